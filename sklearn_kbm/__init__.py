@@ -1,0 +1,17 @@
+"""sklearn_kbm: Kinematic Bézier Maps for robot kinematics and dynamics.
+
+Estimators with the scikit-learn API that learn the forward kinematics and the
+inverse dynamics of serial revolute robots exactly, from the structure of the
+problem (rational Bézier / Fourier tensor-product bases).
+"""
+
+from ._features import BezierFeatures
+from ._kinematics import KBMForwardKinematics
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BezierFeatures",
+    "KBMForwardKinematics",
+    "__version__",
+]

@@ -1,0 +1,247 @@
+"""Per-joint rational Bézier and Fourier bases, tensor products and derivatives.
+
+The symbols follow ``kbm-math.md``. For one joint angle ``theta`` (measured
+from a centre ``c``) the degree-``d`` rational Bézier basis of the KBM is
+
+    phi_i(theta) = w_i B_i^d(t) / sum_k w_k B_k^d(t),   t = tau_gamma(theta - c)
+
+with ``tau_gamma(theta) = 1/2 + tan(theta/2) sqrt((1+gamma)/(1-gamma)) / 2`` and
+weights ``w = (1, gamma, 1)`` (d = 2) or ``(1, gamma, (1+2 gamma^2)/3, gamma, 1)``
+(d = 4).
+
+Evaluation does not form ``tan``: with ``s = sqrt((1+gamma)/(1-gamma))``,
+``C = cos(theta/2)`` and ``S = sin(theta/2)``, the homogeneous Bernstein
+arguments ``T = C + s S`` (proportional to ``t``) and ``U = C - s S``
+(proportional to ``1 - t``) give the same ratio, and the denominator is the
+constant ``(2 (1 + gamma))^(d/2)``. Every basis function is therefore a
+trigonometric polynomial evaluated without a singularity, also at
+``theta = pi`` where ``t`` itself is infinite.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import numpy as np
+
+__all__ = [
+    "MAX_FEATURES",
+    "check_gamma",
+    "check_center",
+    "univariate_basis",
+    "tensor_basis",
+    "n_basis_functions",
+    "basis_function_names",
+]
+
+#: Largest number of basis columns any transformer of this package will build.
+#: ``5**10`` (about 9.8 million columns) is far beyond what a least-squares fit
+#: can use; a request above it fails before anything is allocated.
+MAX_FEATURES = 5**10
+
+#: Largest feature matrix, in bytes of float64, that a transform may allocate.
+MAX_OUTPUT_BYTES = 16 * 2**30
+
+
+def check_gamma(gamma, n_joints: int) -> np.ndarray:
+    """Return ``gamma`` as an array of one value per joint, or raise ValueError."""
+    g = np.asarray(gamma, dtype=float)
+    if g.ndim == 0:
+        g = np.full(n_joints, float(g))
+    elif g.ndim != 1 or g.shape[0] != n_joints:
+        raise ValueError(
+            f"gamma must be a scalar or have one value per joint; got shape "
+            f"{g.shape} for {n_joints} joints."
+        )
+    if not np.all(np.isfinite(g)) or np.any(g == 0) or np.any(np.abs(g) >= 1):
+        raise ValueError(
+            f"gamma must satisfy 0 < |gamma| < 1 for every joint; got {g.tolist()}."
+        )
+    return g
+
+
+def check_center(center, n_joints: int) -> np.ndarray:
+    """Return the angular centre as an array of one value per joint."""
+    c = np.asarray(center, dtype=float)
+    if c.ndim == 0:
+        c = np.full(n_joints, float(c))
+    elif c.ndim != 1 or c.shape[0] != n_joints:
+        raise ValueError(
+            f"center must be a scalar or have one value per joint; got shape "
+            f"{c.shape} for {n_joints} joints."
+        )
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"center must be finite; got {c.tolist()}.")
+    return c
+
+
+def bezier_weights(degree: int, gamma: float) -> np.ndarray:
+    """KBM weights of one joint: ``(1, g, 1)`` or ``(1, g, (1+2g^2)/3, g, 1)``."""
+    if degree == 2:
+        return np.array([1.0, gamma, 1.0])
+    if degree == 4:
+        return np.array([1.0, gamma, (1.0 + 2.0 * gamma**2) / 3.0, gamma, 1.0])
+    raise ValueError(f"degree must be 2 or 4; got {degree}.")
+
+
+def univariate_basis(
+    theta: np.ndarray,
+    *,
+    degree: int,
+    gamma: float = 0.5,
+    basis: str = "bezier",
+    derivative: bool = False,
+):
+    """Basis of one joint at angles ``theta`` (already centred).
+
+    Returns ``values`` of shape ``(m, degree + 1)`` and, if ``derivative``,
+    also their derivatives with respect to ``theta`` (same shape).
+    """
+    theta = np.asarray(theta, dtype=float)
+    if degree not in (2, 4):
+        raise ValueError(f"degree must be 2 or 4; got {degree}.")
+    if basis == "fourier":
+        cols = [np.ones_like(theta), np.cos(theta), np.sin(theta)]
+        dcols = [np.zeros_like(theta), -np.sin(theta), np.cos(theta)]
+        if degree == 4:
+            cols += [np.cos(2 * theta), np.sin(2 * theta)]
+            dcols += [-2 * np.sin(2 * theta), 2 * np.cos(2 * theta)]
+        values = np.stack(cols, axis=-1)
+        if derivative:
+            return values, np.stack(dcols, axis=-1)
+        return values
+    if basis != "bezier":
+        raise ValueError(f"basis must be 'bezier' or 'fourier'; got {basis!r}.")
+    s = np.sqrt((1.0 + gamma) / (1.0 - gamma))
+    half_c, half_s = np.cos(theta / 2), np.sin(theta / 2)
+    T = half_c + s * half_s  # proportional to t
+    U = half_c - s * half_s  # proportional to 1 - t
+    w = bezier_weights(degree, gamma)
+    coef = w * np.array([comb(degree, i) for i in range(degree + 1)])
+    coef = coef / (2.0 * (1.0 + gamma)) ** (degree // 2)
+    # powers T^i and U^(d-i), i = 0..d
+    Tp = np.stack([T**i for i in range(degree + 1)], axis=-1)
+    Up = np.stack([U ** (degree - i) for i in range(degree + 1)], axis=-1)
+    values = coef * Tp * Up
+    if not derivative:
+        return values
+    dT = 0.5 * (-half_s + s * half_c)
+    dU = 0.5 * (-half_s - s * half_c)
+    i = np.arange(degree + 1)
+    Tm = np.stack([T ** max(k - 1, 0) for k in i], axis=-1)
+    Um = np.stack([U ** max(degree - k - 1, 0) for k in i], axis=-1)
+    dvals = coef * (
+        i * Tm * Up * dT[..., None] + (degree - i) * Tp * Um * dU[..., None]
+    )
+    return values, dvals
+
+
+def n_basis_functions(degree: int, n_joints: int) -> int:
+    """Number of tensor-product functions, ``(degree + 1) ** n_joints``."""
+    return (degree + 1) ** n_joints
+
+
+def tensor_basis(
+    Q: np.ndarray,
+    *,
+    degree: int,
+    gamma,
+    center=0.0,
+    basis: str = "bezier",
+    derivative: bool = False,
+):
+    """Tensor-product basis over the columns (joints) of ``Q``.
+
+    Parameters
+    ----------
+    Q : ndarray of shape (m, k)
+        Joint angles; ``k`` may be 0 (the basis is then the constant 1).
+    degree : {2, 4}
+    gamma, center : float or array of shape (k,)
+    basis : {"bezier", "fourier"}
+    derivative : bool
+        Also return the derivatives with respect to each joint angle.
+
+    Returns
+    -------
+    Phi : ndarray of shape (m, (degree + 1) ** k)
+        Joint 0 is the most significant digit of the column index.
+    dPhi : ndarray of shape (m, (degree + 1) ** k, k)
+        Only if ``derivative``; ``dPhi[:, :, j] = dPhi / dQ[:, j]``.
+    """
+    Q = np.asarray(Q, dtype=float)
+    m, k = Q.shape
+    gamma = check_gamma(gamma, k) if k else np.zeros(0)
+    center = check_center(center, k) if k else np.zeros(0)
+    factors, dfactors = [], []
+    for j in range(k):
+        out = univariate_basis(
+            Q[:, j] - center[j],
+            degree=degree,
+            gamma=gamma[j],
+            basis=basis,
+            derivative=derivative,
+        )
+        if derivative:
+            factors.append(out[0])
+            dfactors.append(out[1])
+        else:
+            factors.append(out)
+    Phi = _kron_rows(factors, m)
+    if not derivative:
+        return Phi
+    dPhi = np.empty(Phi.shape + (k,))
+    for j in range(k):
+        dPhi[:, :, j] = _kron_rows(factors[:j] + [dfactors[j]] + factors[j + 1 :], m)
+    return Phi, dPhi
+
+
+def _kron_rows(factors, m: int) -> np.ndarray:
+    """Row-wise Kronecker product of a list of ``(m, d_j)`` matrices."""
+    out = np.ones((m, 1))
+    for f in factors:
+        out = (out[:, :, None] * f[:, None, :]).reshape(m, -1)
+    return out
+
+
+def basis_function_names(
+    joint_names, *, degree: int, basis: str = "bezier"
+) -> list[str]:
+    """Readable names of the tensor-product functions, in column order.
+
+    Bézier: ``"B4_2(q1) B4_0(q2)"``, the Bernstein index of each joint.
+    Fourier: the product of the non-constant factors, e.g. ``"cos(q0) sin2(q1)"``;
+    the all-constant function is ``"1"``.
+    """
+    if basis == "bezier":
+        per = [
+            [f"B{degree}_{i}({name})" for i in range(degree + 1)]
+            for name in joint_names
+        ]
+    else:
+        per = [
+            ["", f"cos({name})", f"sin({name})", f"cos2({name})", f"sin2({name})"][
+                : degree + 1
+            ]
+            for name in joint_names
+        ]
+    names = [""]
+    for opts in per:
+        names = [f"{a} {b}".strip() for a in names for b in opts]
+    return [nm if nm else "1" for nm in names]
+
+
+def check_n_columns(n_columns: int, n_samples: int, what: str) -> None:
+    """Raise ValueError before allocating an oversized feature matrix."""
+    if n_columns > MAX_FEATURES:
+        raise ValueError(
+            f"{what} would have {n_columns} columns, more than the limit "
+            f"MAX_FEATURES = {MAX_FEATURES}; use fewer joints."
+        )
+    nbytes = n_columns * max(n_samples, 1) * 8
+    if nbytes > MAX_OUTPUT_BYTES:
+        raise ValueError(
+            f"{what} of {n_samples} samples x {n_columns} columns would need "
+            f"{nbytes / 2**30:.1f} GiB, more than the limit of "
+            f"{MAX_OUTPUT_BYTES / 2**30:.0f} GiB; transform in smaller batches."
+        )

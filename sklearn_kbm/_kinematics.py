@@ -1,0 +1,192 @@
+"""KBMForwardKinematics: exact forward kinematics of serial revolute chains."""
+
+from __future__ import annotations
+
+from numbers import Integral
+
+import numpy as np
+from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils.validation import check_is_fitted
+
+from ._base import KBMRegressorBase
+from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
+from ._features import _CENTER, _GAMMA, BezierFeatures
+
+__all__ = ["KBMForwardKinematics"]
+
+
+class KBMForwardKinematics(KBMRegressorBase):
+    r"""Kinematic Bézier Map of the forward kinematics, ``G B(theta) = x``.
+
+    Every position coordinate and rotation-matrix entry of any frame of a
+    serial revolute chain with ``n`` joints is a linear combination of the
+    ``3**n`` degree-2 tensor-product basis functions (paper, eq. (2)-(3);
+    ``kbm-math.md``, section 3). :meth:`fit` solves for the control points
+    ``G`` by least squares: exact for noise-free data with at least ``3**n``
+    generic samples. :meth:`partial_fit` adapts them by normalised least mean
+    squares (the paper's delta rule) or recursive least squares.
+
+    Parameters
+    ----------
+    degree : {2, 4}, default=2
+        Degree of the per-joint basis; 2 is exact for kinematics.
+    gamma : float or array-like of shape (n_joints,), default=0.5
+        KBM weight, ``0 < |gamma| < 1`` (see :class:`BezierFeatures`).
+    center : float or array-like of shape (n_joints,), default=0.0
+        Centre of each joint's well-conditioned range.
+    basis : {"bezier", "fourier"}, default="bezier"
+    alpha : float, "auto" or array-like, default=0.0
+        Ridge penalty ``alpha |G|^2``. ``0`` is plain (minimum-norm) least
+        squares; ``"auto"`` picks alpha by generalised cross-validation over a
+        grid relative to the largest squared singular value of the features;
+        an array gives the candidates. The value used is ``alpha_``.
+    learning_rate : float, default=0.5
+        NLMS step ``mu`` in ``w += mu * e * phi / (epsilon + |phi|^2)``,
+        ``0 < mu < 2``.
+    epsilon : float, default=1e-8
+        Regulariser of the NLMS normalisation.
+    incremental : {"nlms", "rls"}, default="nlms"
+        Rule used by :meth:`partial_fit`.
+    forgetting_factor : float, default=1.0
+        RLS forgetting factor ``lambda`` in (0, 1].
+    rls_init : float, default=100.0
+        RLS starts from ``P = rls_init * I`` (a weak prior around the current
+        coefficients).
+
+    Attributes
+    ----------
+    coef_ : ndarray of shape (n_outputs, (degree + 1) ** n_joints)
+        The control points ``G`` in the chosen basis (one row per output).
+    alpha_ : float
+        Ridge penalty used by the last :meth:`fit`.
+    n_features_in_ : int
+        Number of joints.
+    n_outputs_ : int
+    n_params_ : int
+        ``(degree + 1) ** n_joints``.
+    n_samples_seen_ : int
+    features_ : BezierFeatures
+        The fitted feature map.
+
+    Examples
+    --------
+    A planar two-link arm, ``x = l1 cos q0 + l2 cos(q0 + q1)``:
+
+    >>> import numpy as np
+    >>> from sklearn_kbm import KBMForwardKinematics
+    >>> rng = np.random.default_rng(0)
+    >>> Q = rng.uniform(-2, 2, size=(12, 2))
+    >>> def fk(Q):
+    ...     return np.c_[np.cos(Q[:, 0]) + 0.5 * np.cos(Q.sum(1)),
+    ...                  np.sin(Q[:, 0]) + 0.5 * np.sin(Q.sum(1))]
+    >>> model = KBMForwardKinematics().fit(Q, fk(Q))
+    >>> Q_test = rng.uniform(-2, 2, size=(100, 2))
+    >>> bool(np.abs(model.predict(Q_test) - fk(Q_test)).max() < 1e-12)
+    True
+    >>> model.jacobian(Q_test[:1]).shape  # (samples, outputs, joints)
+    (1, 2, 2)
+    """
+
+    _parameter_constraints: dict = {
+        **KBMRegressorBase._parameter_constraints,
+        "degree": [Interval(Integral, 2, 4, closed="both")],
+        "gamma": _GAMMA,
+        "center": _CENTER,
+        "basis": [StrOptions({"bezier", "fourier"})],
+    }
+
+    def __init__(
+        self,
+        *,
+        degree=2,
+        gamma=0.5,
+        center=0.0,
+        basis="bezier",
+        alpha=0.0,
+        learning_rate=0.5,
+        epsilon=1e-8,
+        incremental="nlms",
+        forgetting_factor=1.0,
+        rls_init=100.0,
+    ):
+        self.degree = degree
+        self.gamma = gamma
+        self.center = center
+        self.basis = basis
+        self.alpha = alpha
+        self.learning_rate = learning_rate
+        self.epsilon = epsilon
+        self.incremental = incremental
+        self.forgetting_factor = forgetting_factor
+        self.rls_init = rls_init
+
+    # hooks of KBMRegressorBase
+    def _setup(self, X, Y):
+        self.features_ = BezierFeatures(
+            degree=self.degree, gamma=self.gamma, center=self.center, basis=self.basis
+        ).fit(X)
+        self.n_params_ = self.features_.n_output_features_
+        self._y_1d = Y.ndim == 1
+        self.n_outputs_ = 1 if Y.ndim == 1 else Y.shape[1]
+        self._n_outputs_rows = self.n_outputs_
+
+    def _check_columns(self, X):
+        if hasattr(self, "features_") and X.shape[1] != self.features_.n_features_in_:
+            raise ValueError(
+                f"X has {X.shape[1]} joint columns, but {type(self).__name__} "
+                f"was fitted with {self.features_.n_features_in_} joints."
+            )
+
+    def _design(self, X):
+        return self.features_.transform(X)
+
+    def _target_rows(self, Y):
+        if Y.ndim == 1:
+            Y = Y[:, None]
+        if Y.shape[1] != self.n_outputs_:
+            raise ValueError(
+                f"y has {Y.shape[1]} output columns, but the model was fitted "
+                f"with {self.n_outputs_}."
+            )
+        return Y
+
+    def _set_W(self, W):
+        self.coef_ = np.ascontiguousarray(W.T)
+
+    def _get_W(self):
+        return self.coef_.T
+
+    def _predict_validated(self, X):
+        out = self._design(X) @ self.coef_.T
+        return out[:, 0] if self._y_1d else out
+
+    def jacobian(self, X):
+        """Exact Jacobian of the learned map from the basis derivatives.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, n_joints)
+
+        Returns
+        -------
+        J : ndarray of shape (m, n_outputs, n_joints)
+            ``J[s, k, j] = d prediction_k / d theta_j`` at sample ``s``.
+        """
+        check_is_fitted(self)
+        X = self._check_X(X, reset=False)
+        m, n = X.shape
+        check_n_columns(self.n_params_ * (n + 1), m, "KBMForwardKinematics.jacobian")
+        _, dPhi = tensor_basis(
+            X,
+            degree=self.degree,
+            gamma=check_gamma(self.gamma, n),
+            center=check_center(self.center, n),
+            basis=self.basis,
+            derivative=True,
+        )
+        return np.einsum("spj,kp->skj", dPhi, self.coef_)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags

@@ -1,0 +1,216 @@
+"""Linear solvers shared by every KBM estimator.
+
+* :func:`solve_least_squares` - minimum-norm least squares, ridge, and ridge
+  with ``alpha`` chosen by generalised cross-validation (GCV) from one SVD of
+  the design matrix (as :class:`sklearn.linear_model.RidgeCV` does).
+* :class:`NormalEquations` - the same solutions from a Gram matrix accumulated
+  in chunks of rows, so that memory does not grow with the number of samples.
+  The Gram matrix is formed in column blocks with general matrix products:
+  numpy's bundled OpenBLAS crashes on ``Y.T @ Y`` (its symmetric rank-k path)
+  once ``Y`` has about 16,000 columns (``kbm-math.md``, section 7).
+* :func:`nlms_update` and :func:`rls_update` - the incremental rules.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import linalg
+
+__all__ = [
+    "GRAM_BLOCK",
+    "NormalEquations",
+    "gram",
+    "nlms_update",
+    "rls_update",
+    "solve_least_squares",
+]
+
+#: Width of the column blocks in which Gram matrices are formed; far below the
+#: width at which the symmetric rank-k kernel of OpenBLAS crashes.
+GRAM_BLOCK = 2048
+
+#: Relative ridge candidates of ``alpha="auto"``, in units of the largest
+#: eigenvalue of the (weighted) Gram matrix.
+RELATIVE_ALPHAS = np.logspace(-15, 0, 61)
+
+
+def gram(Phi: np.ndarray, out: np.ndarray | None = None, *, block: int = GRAM_BLOCK):
+    """``Phi.T @ Phi`` built from general products of column blocks.
+
+    Never calls the symmetric rank-k BLAS kernel (``dsyrk``), whatever the
+    width of ``Phi``. If ``out`` is given the product is added to it.
+    """
+    p = Phi.shape[1]
+    if out is None:
+        out = np.zeros((p, p))
+    for a in range(0, p, block):
+        b = min(a + block, p)
+        out[a:b, :] += Phi[:, a:b].T @ Phi
+    return out
+
+
+def _candidate_alphas(alpha, scale: float) -> np.ndarray:
+    if isinstance(alpha, str):  # "auto"
+        return RELATIVE_ALPHAS * max(scale, np.finfo(float).tiny)
+    return np.atleast_1d(np.asarray(alpha, dtype=float))
+
+
+def _gcv_pick(alphas, m, rss_fn, df_fn, y_scale):
+    """Return the alpha of least GCV score ``mean(RSS / y_scale) / (1 - df/m)^2``."""
+    best, best_score, scores = None, np.inf, []
+    for a in alphas:
+        df = df_fn(a)
+        if df >= m:
+            scores.append(np.inf)
+            continue
+        score = float(np.mean(rss_fn(a) / y_scale)) / (1.0 - df / m) ** 2
+        scores.append(score)
+        if score < best_score:
+            best, best_score = a, score
+    if best is None:  # every candidate interpolates the data
+        best = float(alphas[-1])
+    return float(best), np.asarray(scores)
+
+
+def solve_least_squares(Phi: np.ndarray, Y: np.ndarray, alpha=0.0):
+    """Solve ``min |Phi W - Y|^2 + alpha |W|^2``.
+
+    Parameters
+    ----------
+    Phi : ndarray of shape (r, p)
+    Y : ndarray of shape (r, k)
+    alpha : float, "auto" or array of candidates
+        ``0`` gives the minimum-norm least-squares solution (LAPACK ``gelsd``),
+        exact for consistent data. ``"auto"`` or an array picks alpha by GCV.
+
+    Returns
+    -------
+    W : ndarray of shape (p, k)
+    alpha : float
+        The alpha used.
+    """
+    if not isinstance(alpha, str) and np.ndim(alpha) == 0 and float(alpha) == 0.0:
+        W, *_ = linalg.lstsq(Phi, Y, lapack_driver="gelsd", check_finite=False)
+        return W, 0.0
+    U, s, Vt = linalg.svd(Phi, full_matrices=False, check_finite=False)
+    C = U.T @ Y
+    s2 = s**2
+    if isinstance(alpha, str) or np.ndim(alpha) > 0:
+        Y_perp = Y - U @ C  # the part of Y no alpha can fit
+        rss_perp = np.sum(Y_perp**2, axis=0)
+        y_scale = _output_scale(Y)
+        alpha, _ = _gcv_pick(
+            _candidate_alphas(alpha, s2[0] if s2.size else 1.0),
+            Phi.shape[0],
+            lambda a: rss_perp + np.sum(((a / (s2 + a))[:, None] * C) ** 2, axis=0),
+            lambda a: float(np.sum(s2 / (s2 + a))),
+            y_scale,
+        )
+    alpha = float(alpha)
+    W = Vt.T @ ((s / (s2 + alpha))[:, None] * C)
+    return W, alpha
+
+
+def _output_scale(Y):
+    """Per-output variance used to put the GCV score of every output on one scale."""
+    v = np.var(Y, axis=0) * Y.shape[0]
+    return np.where(v > 0, v, 1.0)
+
+
+class NormalEquations:
+    """Gram matrix ``A = Phi^T Phi``, ``B = Phi^T Y`` accumulated over row chunks.
+
+    Parameters
+    ----------
+    n_params : int
+    n_outputs : int
+    """
+
+    def __init__(self, n_params: int, n_outputs: int):
+        self.A = np.zeros((n_params, n_params))
+        self.B = np.zeros((n_params, n_outputs))
+        self.yy = np.zeros(n_outputs)
+        self.ysum = np.zeros(n_outputs)
+        self.n_rows = 0
+
+    def add(self, Phi: np.ndarray, Y: np.ndarray) -> NormalEquations:
+        gram(Phi, self.A)
+        self.B += Phi.T @ Y
+        self.yy += np.sum(Y**2, axis=0)
+        self.ysum += np.sum(Y, axis=0)
+        self.n_rows += Phi.shape[0]
+        return self
+
+    def solve(self, alpha=0.0):
+        """Return ``(W, alpha)``; same contract as :func:`solve_least_squares`."""
+        A, B = self.A, self.B
+        p = A.shape[0]
+        if isinstance(alpha, str) or np.ndim(alpha) > 0:
+            lam, V = linalg.eigh(A, check_finite=False)
+            lam = np.clip(lam, 0.0, None)
+            C = V.T @ B
+            y_scale = self.yy - self.ysum**2 / max(self.n_rows, 1)
+            y_scale = np.where(y_scale > 0, y_scale, 1.0)
+            alpha, _ = _gcv_pick(
+                _candidate_alphas(alpha, lam[-1] if p else 1.0),
+                self.n_rows,
+                lambda a: np.maximum(
+                    self.yy
+                    - np.sum(((lam + 2 * a) / (lam + a) ** 2)[:, None] * C**2, axis=0),
+                    0.0,
+                ),
+                lambda a: float(np.sum(lam / (lam + a))),
+                y_scale,
+            )
+            return V @ (C / (lam + alpha)[:, None]), float(alpha)
+        alpha = float(alpha)
+        try:
+            c = linalg.cho_factor(
+                A + alpha * np.eye(p) if alpha else A, lower=False, check_finite=False
+            )
+            W = linalg.cho_solve(c, B, check_finite=False)
+            if np.all(np.isfinite(W)):
+                return W, alpha
+        except linalg.LinAlgError:
+            pass
+        # rank deficient: minimum-norm solution from the eigendecomposition
+        lam, V = linalg.eigh(A, check_finite=False)
+        keep = lam > lam[-1] * p * np.finfo(float).eps
+        C = V[:, keep].T @ B
+        return V[:, keep] @ (C / (lam[keep] + alpha)[:, None]), alpha
+
+
+def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_step=1):
+    """Normalised least mean squares (the paper's delta rule), in place.
+
+    For each step of ``rows_per_step`` rows ``phi`` (one sample):
+    ``W += mu * phi^T e / (epsilon + |phi|^2)``, ``e = y - phi W``.
+    """
+    r = rows_per_step
+    for start in range(0, Phi.shape[0], r):
+        phi = Phi[start : start + r]
+        e = Y[start : start + r] - phi @ W
+        W += (learning_rate / (epsilon + np.sum(phi * phi))) * (phi.T @ e)
+    return W
+
+
+def rls_update(W, P, Phi, Y, *, forgetting_factor: float, rows_per_step=1):
+    """Recursive least squares with exponential forgetting, in place.
+
+    ``P`` is the (scaled) inverse information matrix. For each sample ``phi``
+    (``rows_per_step`` rows): ``K = P phi^T (lambda I + phi P phi^T)^-1``,
+    ``W += K (y - phi W)``, ``P = (P - K phi P) / lambda``.
+    """
+    lam = forgetting_factor
+    r = rows_per_step
+    for start in range(0, Phi.shape[0], r):
+        phi = Phi[start : start + r]
+        Pphi = P @ phi.T
+        S = lam * np.eye(phi.shape[0]) + phi @ Pphi
+        K = linalg.solve(S, Pphi.T, assume_a="pos", check_finite=False).T
+        W += K @ (Y[start : start + r] - phi @ W)
+        P -= K @ Pphi.T
+        P /= lam
+        P += P.T
+        P *= 0.5
+    return W, P

@@ -1,0 +1,26 @@
+"""Robot data on Pinocchio: the PUMA 560, example-robot-data arms, samplers,
+the paper's noise model, interpolation/extrapolation regions and the figure-eight.
+
+Importing this module does not import Pinocchio; :func:`load_robot` does.
+"""
+
+from ._robot import Robot, example_robot_data_dir, list_robots, load_robot
+from ._samplers import (
+    make_forward_kinematics,
+    make_inverse_dynamics,
+    paper_regions,
+    sample_ranges,
+)
+from ._trajectory import figure_eight
+
+__all__ = [
+    "Robot",
+    "example_robot_data_dir",
+    "figure_eight",
+    "list_robots",
+    "load_robot",
+    "make_forward_kinematics",
+    "make_inverse_dynamics",
+    "paper_regions",
+    "sample_ranges",
+]

@@ -1,0 +1,429 @@
+"""Robot: a serial revolute arm on Pinocchio, with vectorised dynamics and kinematics."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Robot", "load_robot", "list_robots", "example_robot_data_dir"]
+
+# name -> (URDF path under example-robot-data's robots/, joints that are not
+# part of the arm (grippers), end frame)
+_ERD_ARMS = {
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", (), "tool0"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", (), "tool0"),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", (), "tool0"),
+    "panda": (
+        "panda_description/urdf/panda.urdf",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+        "panda_hand_tcp",
+    ),
+    "z1": ("z1_description/urdf/z1.urdf", ("jointGripper",), "gripperStator"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", (), "link_eef"),
+    "so101": ("so_arm_description/urdf/so101.urdf", ("gripper",), "gripper_frame_link"),
+    "kinova": (
+        "kinova_description/robots/kinova.urdf",
+        (),
+        "j2s6s200_end_effector",
+    ),
+    "talos_left_arm": (
+        "talos_data/robots/talos_left_arm.urdf",
+        ("gripper_left_joint",),
+        "arm_left_7_link",
+    ),
+    "double_pendulum": (
+        "double_pendulum_description/urdf/double_pendulum.urdf",
+        (),
+        "link2",
+    ),
+}
+
+_REVOLUTE = ("JointModelR", "JointModelRevoluteUnaligned")
+
+
+def list_robots() -> list[str]:
+    """Names accepted by :func:`load_robot`: ``"puma560"`` and the serial
+    arms of example-robot-data."""
+    return ["puma560", *sorted(_ERD_ARMS)]
+
+
+def example_robot_data_dir() -> Path:
+    """Folder ``.../cmeel.prefix/share/example-robot-data/robots`` of the
+    installed example-robot-data (its 6.x releases ship URDFs only)."""
+    import pinocchio
+
+    candidates = []
+    for base in {Path(pinocchio.__file__).resolve().parents[i] for i in (3, 4, 5)}:
+        candidates.append(
+            base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        )
+        candidates.append(base / "share" / "example-robot-data" / "robots")
+    env = os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR")
+    if env:
+        candidates.insert(0, Path(env))
+    for c in candidates:
+        if c.is_dir():
+            return c
+    raise FileNotFoundError(
+        "example-robot-data's robots/ folder was not found; install it with "
+        "`pip install example-robot-data` or set EXAMPLE_ROBOT_DATA_MODEL_DIR."
+    )
+
+
+class Robot:
+    """A serial revolute arm: a ``pinocchio.Model`` plus drive friction.
+
+    Use :func:`load_robot` to build one. All methods take many samples at once
+    (rows) and return arrays with one row per sample.
+
+    Attributes
+    ----------
+    name : str
+    model : pinocchio.Model
+        The (reduced) model, with payload and armature included.
+    n_joints : int
+    joint_names : list of str
+    lower, upper : ndarray of shape (n_joints,)
+        Joint limits in radians (``-inf``/``inf`` for continuous joints).
+    end_frame : str
+        Frame used by :meth:`forward_kinematics` by default.
+    viscous : ndarray of shape (n_joints,)
+        Viscous friction at the joint side (zero without friction).
+    coulomb : ndarray of shape (n_joints, 2)
+        Coulomb friction for positive and negative velocity (signed values).
+    """
+
+    def __init__(self, model, *, name, end_frame, viscous=None, coulomb=None):
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.end_frame = end_frame
+        n = model.nv
+        self.n_joints = n
+        self.joint_names = [model.names[i] for i in range(1, model.njoints)]
+        self._idx_q = [model.joints[i].idx_q for i in range(1, model.njoints)]
+        self._nq = [model.joints[i].nq for i in range(1, model.njoints)]
+        lower = np.full(n, -np.inf)
+        upper = np.full(n, np.inf)
+        for j, (iq, nq) in enumerate(zip(self._idx_q, self._nq)):
+            if nq == 1:
+                lower[j] = model.lowerPositionLimit[iq]
+                upper[j] = model.upperPositionLimit[iq]
+        self.lower, self.upper = lower, upper
+        self.viscous = np.zeros(n) if viscous is None else np.asarray(viscous, float)
+        self.coulomb = (
+            np.zeros((n, 2)) if coulomb is None else np.asarray(coulomb, float)
+        )
+
+    def __repr__(self):
+        return f"Robot({self.name!r}, n_joints={self.n_joints})"
+
+    # ------------------------------------------------------------ helpers
+    def config(self, q) -> np.ndarray:
+        """Pinocchio configuration vector of joint angles ``q`` (continuous
+        joints are stored as ``(cos, sin)``)."""
+        q = np.asarray(q, dtype=float)
+        out = np.empty(self.model.nq)
+        for j, (iq, nq) in enumerate(zip(self._idx_q, self._nq)):
+            if nq == 1:
+                out[iq] = q[j]
+            else:
+                out[iq] = np.cos(q[j])
+                out[iq + 1] = np.sin(q[j])
+        return out
+
+    def _split(self, X):
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n = self.n_joints
+        if X.shape[1] != 3 * n:
+            raise ValueError(
+                f"X has {X.shape[1]} columns; inverse dynamics of {self.name} needs "
+                f"3*n_joints = {3 * n} columns [q, qd, qdd]."
+            )
+        return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+
+    def _check_Q(self, Q):
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if Q.shape[1] != self.n_joints:
+            raise ValueError(
+                f"Q has {Q.shape[1]} columns; {self.name} has {self.n_joints} joints."
+            )
+        return Q
+
+    def friction(self, Qd) -> np.ndarray:
+        """Joint-side friction torques ``viscous * qd + coulomb(sign(qd))``."""
+        Qd = self._check_Q(Qd)
+        coul = np.where(
+            Qd > 0, self.coulomb[:, 0], np.where(Qd < 0, self.coulomb[:, 1], 0.0)
+        )
+        return self.viscous * Qd + coul
+
+    # ------------------------------------------------------------ dynamics
+    def inverse_dynamics(self, X) -> np.ndarray:
+        """Joint torques for rows ``[q, qd, qdd]`` (RNEA, plus friction).
+
+        Parameters
+        ----------
+        X : array-like of shape (m, 3 * n_joints)
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+        """
+        pin = self._pin
+        Q, Qd, Qdd = self._split(X)
+        tau = np.empty_like(Q)
+        for s in range(Q.shape[0]):
+            tau[s] = pin.rnea(self.model, self.data, self.config(Q[s]), Qd[s], Qdd[s])
+        return tau + self.friction(Qd)
+
+    def inertia_matrix(self, Q) -> np.ndarray:
+        """Joint-space inertia matrices ``M(q)`` (CRBA, armature included).
+
+        Returns
+        -------
+        M : ndarray of shape (m, n_joints, n_joints)
+        """
+        pin = self._pin
+        Q = self._check_Q(Q)
+        out = np.empty((Q.shape[0], self.n_joints, self.n_joints))
+        for s in range(Q.shape[0]):
+            M = pin.crba(self.model, self.data, self.config(Q[s]))
+            out[s] = np.triu(M) + np.triu(M, 1).T
+        return out
+
+    def gravity(self, Q) -> np.ndarray:
+        """Generalised gravity torques ``h(q)``, shape (m, n_joints)."""
+        pin = self._pin
+        Q = self._check_Q(Q)
+        return np.array(
+            [
+                pin.computeGeneralizedGravity(self.model, self.data, self.config(q))
+                for q in Q
+            ]
+        ).reshape(Q.shape)
+
+    def coriolis(self, Q, Qd) -> np.ndarray:
+        """Centripetal and Coriolis torques ``C(q, qd) qd``, shape (m, n_joints)."""
+        pin = self._pin
+        Q, Qd = self._check_Q(Q), self._check_Q(Qd)
+        nle = np.array(
+            [
+                pin.nonLinearEffects(self.model, self.data, self.config(q), v)
+                for q, v in zip(Q, Qd)
+            ]
+        ).reshape(Q.shape)
+        return nle - self.gravity(Q)
+
+    # ------------------------------------------------------------ kinematics
+    def frame_id(self, frame=None) -> int:
+        frame = self.end_frame if frame is None else frame
+        ids = [i for i, f in enumerate(self.model.frames) if f.name == frame]
+        if not ids:
+            names = sorted({f.name for f in self.model.frames})
+            raise ValueError(f"{self.name} has no frame {frame!r}; frames: {names}.")
+        body = [i for i in ids if self.model.frames[i].type == self._pin.FrameType.BODY]
+        return (body or ids)[0]
+
+    def forward_kinematics(self, Q, frame=None, *, rotation=False):
+        """World position (and rotation) of ``frame`` (default the end frame).
+
+        Returns
+        -------
+        P : ndarray of shape (m, 3)
+        R : ndarray of shape (m, 3, 3)
+            Only with ``rotation=True``.
+        """
+        pin = self._pin
+        Q = self._check_Q(Q)
+        fid = self.frame_id(frame)
+        P = np.empty((Q.shape[0], 3))
+        R = np.empty((Q.shape[0], 3, 3))
+        for s, q in enumerate(Q):
+            pin.framesForwardKinematics(self.model, self.data, self.config(q))
+            M = self.data.oMf[fid]
+            P[s], R[s] = M.translation, M.rotation
+        return (P, R) if rotation else P
+
+    def frame_jacobian(self, Q, frame=None) -> np.ndarray:
+        """Jacobian of ``frame`` in the world-aligned frame, shape (m, 6, n_joints)
+        (linear rows first)."""
+        pin = self._pin
+        Q = self._check_Q(Q)
+        fid = self.frame_id(frame)
+        out = np.empty((Q.shape[0], 6, self.n_joints))
+        for s, q in enumerate(Q):
+            out[s] = pin.computeFrameJacobian(
+                self.model, self.data, self.config(q), fid, pin.LOCAL_WORLD_ALIGNED
+            )
+        return out
+
+
+def _check_serial_revolute(model, where):
+    for i in range(1, model.njoints):
+        short = model.joints[i].shortname()
+        if not short.startswith(_REVOLUTE):
+            raise ValueError(
+                f"{where}: joint {model.names[i]!r} is {short}; only serial chains of "
+                f"revolute joints are supported (drop or lock the others)."
+            )
+        if model.parents[i] != i - 1:
+            raise ValueError(
+                f"{where}: joint {model.names[i]!r} hangs from joint "
+                f"{model.names[model.parents[i]]!r}, not from the previous one: "
+                f"the model is not a serial chain."
+            )
+
+
+def load_robot(
+    name_or_urdf: str,
+    *,
+    n_joints: int | None = None,
+    payload: dict | None = None,
+    armature: bool = False,
+    friction: bool = False,
+) -> Robot:
+    """Load a serial revolute arm as a :class:`Robot`.
+
+    Parameters
+    ----------
+    name_or_urdf : str
+        ``"puma560"`` (the Robotics Toolbox model of the paper), a name from
+        :func:`list_robots` (example-robot-data arms, gripper joints dropped),
+        or the path of a URDF of a serial revolute chain.
+    n_joints : int, optional
+        Keep the first ``n_joints`` joints; the others are locked at zero and
+        become a rigid part of the last kept link.
+    payload : dict, optional
+        ``dict(mass=..., com=[x, y, z], inertia=3x3 (optional, about the com))``
+        rigidly attached to the last kept link, in that link's frame (for the
+        PUMA its DH frame). The paper's tool: ``dict(mass=2.5, com=[0.2, 0, 0])``.
+    armature : bool, default=False
+        Add rotor inertia ``G^2 Jm`` (PUMA) or the URDF's armature.
+    friction : bool, default=False
+        Add joint-side viscous and Coulomb friction: the toolbox's
+        ``G^2 B qd + |G| Tc`` for the PUMA, the URDF's damping and friction
+        otherwise.
+
+    Returns
+    -------
+    robot : Robot
+
+    Examples
+    --------
+    >>> from sklearn_kbm.datasets import load_robot
+    >>> puma = load_robot("puma560", n_joints=4)
+    >>> puma.n_joints, puma.joint_names
+    (4, ['joint1', 'joint2', 'joint3', 'joint4'])
+    """
+    import pinocchio as pin
+
+    locked_names = ()
+    if name_or_urdf == "puma560":
+        from ._puma import build_puma560_model
+
+        full, (G, Jm, B, Tc) = build_puma560_model()
+        name, end_frame = "puma560", "link6"
+        arm = G**2 * Jm
+        visc = G**2 * B
+        coul = np.abs(G)[:, None] * Tc
+    else:
+        if name_or_urdf in _ERD_ARMS:
+            rel, locked_names, end_frame = _ERD_ARMS[name_or_urdf]
+            path = example_robot_data_dir() / rel
+            name = name_or_urdf
+        elif str(name_or_urdf).endswith(".urdf") and Path(name_or_urdf).is_file():
+            path, name, end_frame = Path(name_or_urdf), Path(name_or_urdf).stem, None
+        else:
+            raise ValueError(
+                f"Unknown robot {name_or_urdf!r}: expected one of {list_robots()} "
+                f"or the path of an existing .urdf file."
+            )
+        full = pin.buildModelFromUrdf(str(path))
+        arm = np.array(full.armature, dtype=float)
+        visc = np.array(full.damping, dtype=float)
+        fr = np.array(full.friction, dtype=float)
+        coul = np.c_[fr, -fr]
+    # drop the named gripper joints (and any prismatic joint after the arm)
+    lock = [full.getJointId(j) for j in locked_names if full.existJointName(j)]
+    keep = [i for i in range(1, full.njoints) if i not in lock]
+    # a non-revolute joint is allowed only at the end of the chain (a gripper)
+    for pos, i in enumerate(keep):
+        if not full.joints[i].shortname().startswith(_REVOLUTE):
+            if any(
+                full.joints[k].shortname().startswith(_REVOLUTE) for k in keep[pos:]
+            ):
+                raise ValueError(
+                    f"{name}: joint {full.names[i]!r} ({full.joints[i].shortname()}) "
+                    f"lies inside the chain; only revolute joints are supported."
+                )
+            lock.append(i)
+    keep = [i for i in keep if i not in lock]
+    n_avail = len(keep)
+    if n_joints is not None:
+        if not (1 <= int(n_joints) <= n_avail):
+            raise ValueError(
+                f"n_joints={n_joints} is out of range: {name} has {n_avail} "
+                f"revolute joints (1 <= n_joints <= {n_avail})."
+            )
+        lock += keep[int(n_joints) :]
+        keep = keep[: int(n_joints)]
+    # velocity indices of the kept joints, for the drive parameters
+    vidx = [full.joints[i].idx_v for i in keep]
+    arm, visc, coul = arm[vidx], visc[vidx], coul[vidx]
+    if lock:
+        q_ref = pin.neutral(full)
+        model = pin.buildReducedModel(full, sorted(set(lock)), q_ref)
+    else:
+        model = full
+    _check_serial_revolute(model, name)
+    if end_frame is None:
+        end_frame = model.frames[len(model.frames) - 1].name
+    model.armature[:] = arm if armature else 0.0
+    if payload is not None:
+        _attach_payload(pin, model, payload, name)
+    return Robot(
+        model,
+        name=name,
+        end_frame=end_frame,
+        viscous=visc if friction else None,
+        coulomb=coul if friction else None,
+    )
+
+
+def last_link_frame(model) -> int:
+    """Index of the BODY frame of the last joint's own link."""
+    import pinocchio as pin
+
+    last = model.njoints - 1
+    for fid, f in enumerate(model.frames):
+        if f.parentJoint == last and f.type == pin.FrameType.BODY:
+            return fid
+    raise ValueError("the model has no BODY frame on its last joint")
+
+
+def _attach_payload(pin, model, payload, name):
+    try:
+        mass = float(payload["mass"])
+        com = np.asarray(payload.get("com", np.zeros(3)), dtype=float).reshape(3)
+        inertia = np.asarray(payload.get("inertia", np.zeros((3, 3))), dtype=float)
+        inertia = inertia.reshape(3, 3)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(
+            f"payload must be dict(mass=float, com=[x, y, z], inertia=3x3 optional); "
+            f"got {payload!r}."
+        ) from exc
+    if mass < 0 or not np.isfinite(mass):
+        raise ValueError(f"payload mass must be finite and >= 0; got {mass}.")
+    fid = last_link_frame(model)
+    frame = model.frames[fid]
+    body = pin.Inertia(mass, com, inertia)
+    model.inertias[frame.parentJoint] = model.inertias[
+        frame.parentJoint
+    ] + frame.placement.act(body)
+    _ = name

@@ -1,0 +1,174 @@
+"""Random samples of forward kinematics and inverse dynamics, with the paper's noise."""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.utils import check_random_state
+
+__all__ = [
+    "sample_ranges",
+    "make_inverse_dynamics",
+    "make_forward_kinematics",
+    "paper_regions",
+    "add_paper_noise",
+]
+
+
+def sample_ranges(spec, n_joints: int, *, robot=None, what="range") -> np.ndarray:
+    """Normalise a range specification to an ``(n_joints, 2)`` array of ``[low, high]``.
+
+    ``spec`` is a scalar half-width ``h`` (``[-h, h]`` for every joint), a
+    ``(low, high)`` pair for every joint, one pair per joint, or ``"limits"``
+    (the robot's joint limits).
+    """
+    if isinstance(spec, str):
+        if spec != "limits" or robot is None:
+            raise ValueError(
+                f"{what} must be a number, a (low, high) pair, one pair "
+                f"per joint or 'limits'; got {spec!r}."
+            )
+        r = np.c_[robot.lower, robot.upper]
+        r = np.where(np.isfinite(r), r, np.array([-np.pi, np.pi]))
+    else:
+        r = np.asarray(spec, dtype=float)
+        if r.ndim == 0:
+            if not r > 0:
+                raise ValueError(f"{what} half-width must be > 0; got {float(r)}.")
+            r = np.tile([-float(r), float(r)], (n_joints, 1))
+        elif r.shape == (2,):
+            r = np.tile(r, (n_joints, 1))
+        elif r.shape != (n_joints, 2):
+            raise ValueError(
+                f"{what} must be a scalar half-width, a (low, high) pair or "
+                f"{n_joints} pairs; got shape {r.shape}."
+            )
+    if not np.all(np.isfinite(r)) or np.any(r[:, 1] < r[:, 0]):
+        raise ValueError(
+            f"{what} needs finite low <= high for every joint; got {r.tolist()}."
+        )
+    return r
+
+
+def add_paper_noise(y, noise: float, rng) -> np.ndarray:
+    """Gaussian noise of standard deviation ``noise * (max - min)`` of each column
+    of ``y`` (the paper's Sec. IV.A)."""
+    if noise < 0:
+        raise ValueError(f"noise must be >= 0; got {noise}.")
+    if noise == 0:
+        return y
+    span = y.max(axis=0) - y.min(axis=0)
+    return y + rng.normal(size=y.shape) * (noise * span)
+
+
+def _uniform(rng, ranges, m):
+    return rng.uniform(ranges[:, 0], ranges[:, 1], size=(m, ranges.shape[0]))
+
+
+def make_inverse_dynamics(
+    robot,
+    n_samples: int,
+    *,
+    q_range=np.pi,
+    qd_range=1.0,
+    qdd_range=2.0,
+    noise: float = 0.0,
+    random_state=None,
+):
+    """Uniform random ``[q, qd, qdd]`` and the robot's torques.
+
+    Parameters
+    ----------
+    robot : Robot
+    n_samples : int
+    q_range, qd_range, qdd_range : float, (low, high), (n, 2) array or "limits"
+        Sampling ranges (rad, rad/s, rad/s^2); a scalar is a half-width.
+    noise : float, default=0.0
+        Relative noise on the torques only: standard deviation ``noise`` times
+        the value range of each torque over the generated set.
+    random_state : int, Generator or None
+
+    Returns
+    -------
+    X : ndarray of shape (n_samples, 3 n)
+        Columns ``[q, qd, qdd]``.
+    y : ndarray of shape (n_samples, n)
+        Joint torques.
+
+    Examples
+    --------
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> X, y = make_inverse_dynamics(load_robot("puma560", n_joints=4), 10, random_state=0)
+    >>> X.shape, y.shape
+    ((10, 12), (10, 4))
+    """
+    n = robot.n_joints
+    if int(n_samples) < 1:
+        raise ValueError(f"n_samples must be >= 1; got {n_samples}.")
+    rng = check_random_state(random_state)
+    qr = sample_ranges(q_range, n, robot=robot, what="q_range")
+    vr = sample_ranges(qd_range, n, what="qd_range")
+    ar = sample_ranges(qdd_range, n, what="qdd_range")
+    m = int(n_samples)
+    X = np.hstack([_uniform(rng, qr, m), _uniform(rng, vr, m), _uniform(rng, ar, m)])
+    y = robot.inverse_dynamics(X)
+    return X, add_paper_noise(y, noise, rng)
+
+
+def make_forward_kinematics(
+    robot,
+    n_samples: int,
+    *,
+    q_range=np.pi,
+    frame=None,
+    rotation: bool = False,
+    noise: float = 0.0,
+    random_state=None,
+):
+    """Uniform random joint angles and the position of a frame.
+
+    Returns
+    -------
+    Q : ndarray of shape (n_samples, n)
+    P : ndarray of shape (n_samples, 3) or (n_samples, 12)
+        Position, followed by the 9 rotation entries (row-major) if ``rotation``.
+    """
+    n = robot.n_joints
+    if int(n_samples) < 1:
+        raise ValueError(f"n_samples must be >= 1; got {n_samples}.")
+    rng = check_random_state(random_state)
+    Q = _uniform(
+        rng, sample_ranges(q_range, n, robot=robot, what="q_range"), int(n_samples)
+    )
+    if rotation:
+        P, R = robot.forward_kinematics(Q, frame, rotation=True)
+        P = np.hstack([P, R.reshape(len(Q), 9)])
+    else:
+        P = robot.forward_kinematics(Q, frame)
+    return Q, add_paper_noise(P, noise, rng)
+
+
+def paper_regions(
+    n_joints: int, *, half_width=np.pi / 4, center=0.0, volume_factor=16.0
+):
+    """Training and test joint ranges of the paper's Sec. IV.A.2.
+
+    The interpolation region is ``center +- half_width`` for each joint; the
+    extrapolation region has the same centre and ``volume_factor`` times its
+    volume (each range scaled by ``volume_factor ** (1 / n_joints)``: doubled
+    for 4 joints).
+
+    Returns
+    -------
+    train, test : ndarray of shape (n_joints, 2)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> train, test = paper_regions(4)
+    >>> np.degrees(train[0]).round(), np.degrees(test[0]).round()
+    (array([-45.,  45.]), array([-90.,  90.]))
+    """
+    c = np.broadcast_to(np.asarray(center, dtype=float), (n_joints,))
+    h = np.broadcast_to(np.asarray(half_width, dtype=float), (n_joints,))
+    k = float(volume_factor) ** (1.0 / n_joints)
+    return np.c_[c - h, c + h], np.c_[c - k * h, c + k * h]

@@ -1,0 +1,162 @@
+"""The paper's figure-eight trajectory (eq. (10)) by inverse kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["figure_eight", "figure_eight_point"]
+
+
+def figure_eight_point(alpha, *, origin=(0.0, 0.0, 0.0)):
+    """Eq. (10): ``x(alpha) = (0.4 sin a, -0.5, 0.4 cos(a/2) + 0.2) + origin``,
+    with its first and second derivatives with respect to ``alpha``."""
+    a = np.asarray(alpha, dtype=float)
+    o = np.asarray(origin, dtype=float)
+    x = (
+        np.stack(
+            [0.4 * np.sin(a), np.full_like(a, -0.5), 0.4 * np.cos(a / 2) + 0.2], -1
+        )
+        + o
+    )
+    dx = np.stack([0.4 * np.cos(a), np.zeros_like(a), -0.2 * np.sin(a / 2)], -1)
+    ddx = np.stack([-0.4 * np.sin(a), np.zeros_like(a), -0.1 * np.cos(a / 2)], -1)
+    return x, dx, ddx
+
+
+def figure_eight(
+    robot,
+    *,
+    n_samples: int = 42,
+    duration: float = 10.0,
+    frame: str | None = None,
+    origin=None,
+    q_init=None,
+    wrist_amplitude: float = 0.5,
+    n_dense: int = 40,
+):
+    """Joint trajectory that makes ``frame`` trace the paper's figure-eight.
+
+    ``alpha`` runs equidistantly from ``-2 pi`` to ``2 pi`` over ``duration``
+    seconds; the point ``x(alpha)`` of eq. (10) is reached by the first three
+    joints (damped Gauss-Newton inverse kinematics, continued along a dense time
+    grid of ``n_dense`` steps between samples). Joints after the third follow
+    a motion of their own, ``q_j(t) = wrist_amplitude * sin(2 pi t / duration)``:
+    for the 4-joint PUMA 560 joint 4 turns about the axis through the wrist
+    centre, so it moves the dynamics but not the traced point. Velocities and
+    accelerations are exact: ``qd = J^-1 (xd - J_w qd_w)`` and
+    ``qdd = J^-1 (xdd - Jd qd - J_w qdd_w)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        At least 3 joints.
+    n_samples : int, default=42
+    duration : float, default=10.0
+    frame : str, optional
+        Traced frame; default ``"link4"`` (the wrist centre) for the PUMA 560,
+        else the robot's end frame.
+    origin : array-like of shape (3,), optional
+        Where the curve's origin lies in the world: for the PUMA 560 the
+        shoulder, ``(0, 0, d1)`` (the MATLAB toolbox's PUMA has ``d1 = 0``).
+    q_init : array-like, optional
+        Initial guess of the first three joints at ``alpha = -2 pi``.
+
+    Returns
+    -------
+    t : ndarray of shape (n_samples,)
+    X : ndarray of shape (n_samples, 3 n)
+        ``[q, qd, qdd]``.
+    y : ndarray of shape (n_samples, n)
+        Torques of the robot (with its payload, if it has one).
+    """
+    pin = robot._pin
+    model, data = robot.model, robot.data
+    n = robot.n_joints
+    if n < 3:
+        raise ValueError(
+            f"figure_eight needs a robot with >= 3 joints; {robot.name} has {n}."
+        )
+    is_puma = robot.name == "puma560"
+    if frame is None:
+        frame = "link4" if is_puma and model.existFrame("link4") else robot.end_frame
+    fid = robot.frame_id(frame)
+    if origin is None:
+        if is_puma:
+            from ._puma import load_puma560_data
+
+            origin = (0.0, 0.0, load_puma560_data()["links"][0]["d"])
+        else:
+            origin = (0.0, 0.0, 0.0)
+    if q_init is None:
+        q_init = (-np.pi / 2, -0.3, 0.6) if is_puma else (0.0, 0.3, 0.6)
+    w = 2 * np.pi / duration
+
+    def wrist(t):
+        k = n - 3
+        s, c = np.sin(w * t), np.cos(w * t)
+        amp = wrist_amplitude * np.ones(k)
+        return amp * s, amp * w * c, -amp * w**2 * s
+
+    def position_and_jacobian(q):
+        qc = robot.config(q)
+        pin.framesForwardKinematics(model, data, qc)
+        p = data.oMf[fid].translation.copy()
+        J = pin.computeFrameJacobian(model, data, qc, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        return p, J
+
+    def solve_ik(target, q):
+        for _ in range(100):
+            p, J = position_and_jacobian(q)
+            err = target - p
+            if np.linalg.norm(err) < 1e-13:
+                break
+            Ja = J[:, :3]
+            dq = np.linalg.solve(Ja.T @ Ja + 1e-12 * np.eye(3), Ja.T @ err)
+            q = q.copy()
+            q[:3] += dq
+        else:
+            if np.linalg.norm(err) > 1e-9:
+                raise RuntimeError(
+                    f"figure_eight: inverse kinematics did not converge (error "
+                    f"{np.linalg.norm(err):.2e} m); the curve may be out of reach."
+                )
+        return q
+
+    t_samples = np.linspace(0.0, duration, int(n_samples))
+    t_dense = np.linspace(0.0, duration, (int(n_samples) - 1) * n_dense + 1)
+    alpha_of = lambda t: -2 * np.pi + 4 * np.pi * t / duration  # noqa: E731
+    dalpha = 4 * np.pi / duration
+    q = np.zeros(n)
+    q[:3] = q_init
+    Q = np.empty((len(t_samples), n))
+    k = 0
+    for i, t in enumerate(t_dense):
+        q[3:] = wrist(t)[0]
+        x, _, _ = figure_eight_point(alpha_of(t), origin=origin)
+        q = solve_ik(x, q)
+        if i % n_dense == 0:
+            Q[k] = q
+            k += 1
+    Qd = np.empty_like(Q)
+    Qdd = np.empty_like(Q)
+    for i, t in enumerate(t_samples):
+        _, dx, ddx = figure_eight_point(alpha_of(t), origin=origin)
+        xd, xdd = dx * dalpha, ddx * dalpha**2
+        qw, qdw, qddw = wrist(t)
+        _, J = position_and_jacobian(Q[i])
+        Ja, Jw = J[:, :3], J[:, 3:]
+        qd = np.empty(n)
+        qd[3:] = qdw
+        qd[:3] = np.linalg.solve(Ja, xd - Jw @ qdw)
+        qc = robot.config(Q[i])
+        pin.forwardKinematics(model, data, qc, qd, np.zeros(model.nv))
+        pin.updateFramePlacements(model, data)
+        jdqd = pin.getFrameClassicalAcceleration(
+            model, data, fid, pin.LOCAL_WORLD_ALIGNED
+        ).linear
+        qdd = np.empty(n)
+        qdd[3:] = qddw
+        qdd[:3] = np.linalg.solve(Ja, xdd - jdqd - Jw @ qddw)
+        Qd[i], Qdd[i] = qd, qdd
+    X = np.hstack([Q, Qd, Qdd])
+    return t_samples, X, robot.inverse_dynamics(X)

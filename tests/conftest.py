@@ -1,0 +1,10 @@
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
+
+
+collect_ignore = ["data"]
