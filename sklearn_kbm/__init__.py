@@ -5,13 +5,16 @@ inverse dynamics of serial revolute robots exactly, from the structure of the
 problem (rational Bézier / Fourier tensor-product bases).
 """
 
-from ._features import BezierFeatures
+from ._dynamics import KBMInverseDynamics
+from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BezierFeatures",
+    "InverseDynamicsFeatures",
     "KBMForwardKinematics",
+    "KBMInverseDynamics",
     "__version__",
 ]

@@ -11,7 +11,14 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from ._solvers import nlms_update, rls_update, solve_least_squares
+from ._solvers import NormalEquations, nlms_update, rls_update, solve_least_squares
+
+#: Design matrices larger than this are never formed whole: the batch fit then
+#: accumulates normal equations over chunks of samples (``solver="auto"``).
+LSTSQ_MAX_BYTES = 2 * 2**30
+
+#: Size of one chunk of design rows on the normal-equations path.
+CHUNK_BYTES = 256 * 2**20
 
 __all__ = ["KBMRegressorBase"]
 
@@ -42,6 +49,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         "incremental": [StrOptions({"nlms", "rls"})],
         "forgetting_factor": [Interval(Real, 0, 1, closed="right")],
         "rls_init": [Interval(Real, 0, None, closed="neither")],
+        "solver": [StrOptions({"auto", "lstsq", "normal"})],
     }
 
     _rows_per_sample = 1
@@ -138,31 +146,104 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     def _check_columns(self, X):
         """Hook: semantic checks of the columns of a validated X."""
 
-    def _update(self, X, Y, *, method):
+    def _weighted_rows(self, X, Y):
         Phi = self._design(X)
         T = self._target_rows(Y)
         scale = self._row_scale(Phi.shape[0])
         if scale is not None:
             Phi = Phi * scale[:, None]
             T = T * scale[:, None]
+        return Phi, T
+
+    def _batch_solve(self, blocks):
+        """Least squares over validated ``(X, Y)`` blocks: one ``lstsq`` of the
+        whole design when it is small enough (or ``solver="lstsq"``), else normal
+        equations accumulated over chunks of samples."""
+        p = self.n_params_
+        m = sum(X.shape[0] for X, _ in blocks)
+        rows = m * self._rows_per_sample
+        if rows < p:
+            warnings.warn(
+                f"{type(self).__name__} has {p} parameters and got {m} samples; "
+                f"at least {self._n_samples_minimum(p)} samples are needed for a "
+                f"unique solution. Returning the minimum-norm solution.",
+                UserWarning,
+                stacklevel=4,
+            )
+        alpha = self._check_alpha()
+        solver = self.solver
+        if solver == "auto":
+            solver = "lstsq" if rows * p * 8 <= LSTSQ_MAX_BYTES else "normal"
+        if solver == "lstsq":
+            parts = [self._weighted_rows(X, Y) for X, Y in blocks]
+            Phi = np.vstack([a for a, _ in parts])
+            T = np.vstack([b for _, b in parts])
+            return solve_least_squares(Phi, T, alpha)
+        ne = NormalEquations(p, self._n_outputs_rows)
+        for X, Y in blocks:
+            self._accumulate(ne, X, Y)
+        return ne.solve(alpha)
+
+    def _accumulate(self, ne, X, Y):
+        p = self.n_params_
+        step = max(1, CHUNK_BYTES // (8 * p * self._rows_per_sample))
+        for a in range(0, X.shape[0], step):
+            ne.add(*self._weighted_rows(X[a : a + step], Y[a : a + step]))
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit_batches(self, batches):
+        """Exact batch fit of data given as an iterable of ``(X, y)`` blocks.
+
+        The normal equations are accumulated block by block (and in chunks
+        within a block), so memory does not grow with the number of samples;
+        the solution equals that of :meth:`fit` on the stacked data (up to
+        rounding), with the same ``alpha``. Parameters that are estimated from
+        the data at the first fit (``output_weights="auto"``) come from the
+        first block.
+
+        Parameters
+        ----------
+        batches : iterable of (X, y)
+
+        Returns
+        -------
+        self : object
+        """
+        ne = None
+        m = 0
+        for X, y in batches:
+            X, Y = self._validate_Xy(X, y, reset=ne is None)
+            if ne is None:
+                self._setup(X, Y)
+                ne = NormalEquations(self.n_params_, self._n_outputs_rows)
+            self._accumulate(ne, X, Y)
+            m += X.shape[0]
+        if ne is None:
+            raise ValueError("fit_batches got no (X, y) blocks.")
+        if m * self._rows_per_sample < self.n_params_:
+            warnings.warn(
+                f"{type(self).__name__} has {self.n_params_} parameters and got {m} "
+                f"samples; at least {self._n_samples_minimum(self.n_params_)} samples "
+                f"are needed for a unique solution.",
+                UserWarning,
+                stacklevel=3,
+            )
+        W, self.alpha_ = ne.solve(self._check_alpha())
+        self._set_W(W)
+        self.n_samples_seen_ = m
+        self._P = None
+        return self
+
+    def _update(self, X, Y, *, method):
         if method == "batch":
-            p = Phi.shape[1]
-            if Phi.shape[0] < p:
-                need = self._n_samples_minimum(p)
-                warnings.warn(
-                    f"{type(self).__name__} has {p} parameters and got "
-                    f"{X.shape[0]} samples; at least {need} samples are needed "
-                    f"for a unique solution. Returning the minimum-norm solution.",
-                    UserWarning,
-                    stacklevel=3,
-                )
-            alpha = self._check_alpha()
-            W, self.alpha_ = solve_least_squares(Phi, T, alpha)
+            W, self.alpha_ = self._batch_solve([(X, Y)])
             self._set_W(W)
             self.n_samples_seen_ = X.shape[0]
             self._P = None
-        elif method == "nlms":
-            W = self._get_W().copy()
+            return self
+        Phi, T = self._weighted_rows(X, Y)
+        W = self._get_W().copy()
+        if method == "nlms":
             nlms_update(
                 W,
                 Phi,
@@ -171,14 +252,11 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 epsilon=self.epsilon,
                 rows_per_step=self._rows_per_sample,
             )
-            self._set_W(W)
-            self.n_samples_seen_ += X.shape[0]
         else:  # rls
-            W = self._get_W().copy()
             P = getattr(self, "_P", None)
             if P is None:
                 P = self.rls_init * np.eye(Phi.shape[1])
-            W, P = rls_update(
+            W, self._P = rls_update(
                 W,
                 P,
                 Phi,
@@ -186,7 +264,6 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 forgetting_factor=self.forgetting_factor,
                 rows_per_step=self._rows_per_sample,
             )
-            self._P = P
-            self._set_W(W)
-            self.n_samples_seen_ += X.shape[0]
+        self._set_W(W)
+        self.n_samples_seen_ += X.shape[0]
         return self

@@ -22,7 +22,7 @@ from ._basis import (
     tensor_basis,
 )
 
-__all__ = ["BezierFeatures"]
+__all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
 _GAMMA = [Interval(Real, -1, 1, closed="neither"), "array-like"]
 _CENTER = [Interval(Real, None, None, closed="neither"), "array-like"]
@@ -169,3 +169,235 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
 def _check_degree(degree):
     if degree not in (2, 4):
         raise ValueError(f"degree must be 2 or 4; got {degree}.")
+
+
+_ID_TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+
+
+def split_joint_columns(X, n_joints=None, *, what="X"):
+    """Split ``X = [q, qd, qdd]`` into its three blocks, checking the column count."""
+    c = X.shape[1]
+    if c % 3 or c == 0 or (n_joints is not None and c != 3 * n_joints):
+        expected = "3*n_joints" if n_joints is None else f"3*n_joints = {3 * n_joints}"
+        raise ValueError(
+            f"{what} has {c} columns; inverse dynamics needs {expected} columns "
+            f"[q, qd, qdd]."
+        )
+    n = c // 3
+    return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+
+
+def check_terms(terms, allowed=_ID_TERMS):
+    if isinstance(terms, str):
+        terms = (terms,)
+    terms = tuple(terms)
+    bad = [t for t in terms if t not in allowed]
+    if bad or not terms or len(set(terms)) != len(terms):
+        raise ValueError(
+            f"terms must be a non-empty subset of {allowed} without repeats; got {terms!r}."
+        )
+    return tuple(t for t in allowed if t in terms)  # canonical order
+
+
+class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
+    r"""The paper's coefficient matrix ``B_(M,C,h)(theta, theta_d, theta_dd)``.
+
+    For ``X = [q, qd, qdd]`` with ``n`` joints (paper, Sec. III.B;
+    ``kbm-math.md``, section 4) the columns are, in this order:
+
+    * ``B_M`` (``"inertia"``): the degree-4 tensor basis over joints
+      ``2..n`` (1-based; ``M`` does not depend on ``theta_1``) times each
+      ``qdd_j``: ``n * 5**(n-1)`` columns;
+    * ``B_C`` (``"coriolis"``): the same basis times each of the
+      ``n(n+1)/2`` products ``qd_j qd_k``, ``j <= k``;
+    * ``B_h`` (``"gravity"``): the degree-2 tensor basis over all joints,
+      ``3**n`` columns;
+    * optionally ``"viscous"`` (``qd_j``) and ``"coulomb"`` (``sign(qd_j)``),
+      ``n`` columns each: friction, which the paper leaves out.
+
+    All three rigid-body terms: ``p = n(n+3)/2 * 5**(n-1) + 3**n`` columns
+    (1831 for 4 joints). The torques are ``Q = G B`` with ``G`` of shape
+    ``(n, p)``: each joint's torque is one linear model of these features.
+
+    Parameters
+    ----------
+    terms : tuple of str, default=("inertia", "coriolis", "gravity")
+        Any non-empty subset of ``"inertia"``, ``"coriolis"``, ``"gravity"``,
+        ``"viscous"``, ``"coulomb"``.
+    gamma : float or array-like of shape (n_joints,), default=0.5
+    center : float or array-like of shape (n_joints,), default=0.0
+    basis : {"bezier", "fourier"}, default="bezier"
+    n_joints : int or None, default=None
+        If given, X must have exactly ``3 * n_joints`` columns; otherwise
+        ``n`` is inferred (the column count must be a multiple of 3).
+
+    Attributes
+    ----------
+    n_joints_ : int
+    n_output_features_ : int
+    term_slices_ : dict of str to slice
+        Columns of each term.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm import InverseDynamicsFeatures
+    >>> X = np.random.default_rng(0).normal(size=(3, 12))  # 4 joints
+    >>> f = InverseDynamicsFeatures().fit(X)
+    >>> f.n_output_features_
+    1831
+    >>> {k: (s.stop - s.start) for k, s in f.term_slices_.items()}
+    {'inertia': 500, 'coriolis': 1250, 'gravity': 81}
+    """
+
+    _parameter_constraints: dict = {
+        "terms": [tuple, list, str],
+        "gamma": _GAMMA,
+        "center": _CENTER,
+        "basis": [StrOptions({"bezier", "fourier"})],
+        "n_joints": [Interval(Integral, 1, None, closed="left"), None],
+    }
+
+    def __init__(
+        self,
+        *,
+        terms=("inertia", "coriolis", "gravity"),
+        gamma=0.5,
+        center=0.0,
+        basis="bezier",
+        n_joints=None,
+    ):
+        self.terms = terms
+        self.gamma = gamma
+        self.center = center
+        self.basis = basis
+        self.n_joints = n_joints
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Infer the joint count and lay out the columns.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, 3 * n_joints)
+            Columns ``[q, qd, qdd]``.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : InverseDynamicsFeatures
+        """
+        X = validate_data(self, X, dtype=np.float64)
+        q, _, _ = split_joint_columns(X, self.n_joints)
+        n = q.shape[1]
+        self.n_joints_ = n
+        self.terms_ = check_terms(self.terms)
+        self.gamma_ = check_gamma(self.gamma, n)
+        self.center_ = check_center(self.center, n)
+        K = n_basis_functions(4, n - 1)
+        sizes = {
+            "inertia": n * K,
+            "coriolis": n * (n + 1) // 2 * K,
+            "gravity": n_basis_functions(2, n),
+            "viscous": n,
+            "coulomb": n,
+        }
+        self.term_slices_ = {}
+        col = 0
+        for t in self.terms_:
+            self.term_slices_[t] = slice(col, col + sizes[t])
+            col += sizes[t]
+        check_n_columns(col, 0, f"InverseDynamicsFeatures of {n} joints")
+        self.n_output_features_ = col
+        return self
+
+    def transform(self, X):
+        """Build ``B_(M,C,h)`` for each sample.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, 3 * n_joints)
+
+        Returns
+        -------
+        B : ndarray of shape (m, n_output_features_)
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        q, qd, qdd = split_joint_columns(X, self.n_joints_)
+        m, n = q.shape
+        check_n_columns(self.n_output_features_, m, "InverseDynamicsFeatures output")
+        out = np.empty((m, self.n_output_features_))
+        if "inertia" in self.terms_ or "coriolis" in self.terms_:
+            B4 = tensor_basis(
+                q[:, 1:],
+                degree=4,
+                gamma=self.gamma_[1:],
+                center=self.center_[1:],
+                basis=self.basis,
+            )
+        for t, s in self.term_slices_.items():
+            if t == "inertia":
+                out[:, s] = (qdd[:, :, None] * B4[:, None, :]).reshape(m, -1)
+            elif t == "coriolis":
+                j, k = np.triu_indices(n)
+                V = qd[:, j] * qd[:, k]
+                out[:, s] = (V[:, :, None] * B4[:, None, :]).reshape(m, -1)
+            elif t == "gravity":
+                out[:, s] = tensor_basis(
+                    q,
+                    degree=2,
+                    gamma=self.gamma_,
+                    center=self.center_,
+                    basis=self.basis,
+                )
+            elif t == "viscous":
+                out[:, s] = qd
+            else:
+                out[:, s] = np.sign(qd)
+        return out
+
+    def get_feature_names_out(self, input_features=None):
+        """Readable names, e.g. ``"qdd0*B4_1(q1) B4_0(q2)"``, ``"qd0*qd2*..."``.
+
+        Parameters
+        ----------
+        input_features : array-like of str or None
+            Names of the ``3 n`` input columns; the first ``n`` name the joints.
+
+        Returns
+        -------
+        names : ndarray of str
+        """
+        check_is_fitted(self)
+        n = self.n_joints_
+        if input_features is None and not hasattr(self, "feature_names_in_"):
+            cols = (
+                [f"q{i}" for i in range(n)]
+                + [f"qd{i}" for i in range(n)]
+                + [f"qdd{i}" for i in range(n)]
+            )
+        else:
+            cols = list(_check_feature_names_in(self, input_features))
+        q, qd, qdd = cols[:n], cols[n : 2 * n], cols[2 * n :]
+        b4 = basis_function_names(q[1:], degree=4, basis=self.basis)
+        names = []
+        for t in self.terms_:
+            if t == "inertia":
+                names += [f"{qdd[j]}*{b}" for j in range(n) for b in b4]
+            elif t == "coriolis":
+                j, k = np.triu_indices(n)
+                names += [f"{qd[a]}*{qd[c]}*{b}" for a, c in zip(j, k) for b in b4]
+            elif t == "gravity":
+                names += basis_function_names(q, degree=2, basis=self.basis)
+            elif t == "viscous":
+                names += list(qd)
+            else:
+                names += [f"sign({v})" for v in qd]
+        return np.asarray(names, dtype=object)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.transformer_tags.preserves_dtype = ["float64"]
+        return tags

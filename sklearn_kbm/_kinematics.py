@@ -52,6 +52,11 @@ class KBMForwardKinematics(KBMRegressorBase):
     rls_init : float, default=100.0
         RLS starts from ``P = rls_init * I`` (a weak prior around the current
         coefficients).
+    solver : {"auto", "lstsq", "normal"}, default="auto"
+        Batch solver: one LAPACK least squares of the whole design matrix, or
+        normal equations accumulated over chunks of samples (memory independent
+        of the sample count; squares the condition number). ``"auto"`` uses
+        ``"lstsq"`` while the design matrix fits in 2 GiB.
 
     Attributes
     ----------
@@ -108,6 +113,7 @@ class KBMForwardKinematics(KBMRegressorBase):
         incremental="nlms",
         forgetting_factor=1.0,
         rls_init=100.0,
+        solver="auto",
     ):
         self.degree = degree
         self.gamma = gamma
@@ -119,6 +125,7 @@ class KBMForwardKinematics(KBMRegressorBase):
         self.incremental = incremental
         self.forgetting_factor = forgetting_factor
         self.rls_init = rls_init
+        self.solver = solver
 
     # hooks of KBMRegressorBase
     def _setup(self, X, Y):

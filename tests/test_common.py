@@ -2,17 +2,55 @@
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from sklearn_kbm import BezierFeatures, KBMForwardKinematics
+from sklearn_kbm import (
+    BezierFeatures,
+    InverseDynamicsFeatures,
+    KBMForwardKinematics,
+    KBMInverseDynamics,
+)
 
 ESTIMATORS = [
     BezierFeatures(),
-    BezierFeatures(degree=4, basis="fourier"),
+    BezierFeatures(basis="fourier", gamma=0.3),
     KBMForwardKinematics(),
     KBMForwardKinematics(alpha="auto", basis="fourier"),
+    InverseDynamicsFeatures(),
+    KBMInverseDynamics(),
+    KBMInverseDynamics(structure="lagrangian", alpha="auto", friction=True),
 ]
 
-# expected failures: estimator -> {check name: reason}
-EXPECTED_FAILED = {}
+# The inverse-dynamics estimators take X = [q, qd, qdd] with 3 * n_joints columns
+# and y with one torque column per joint. These generic checks feed data with 1, 2,
+# 4, 5 or 10 columns (or 1-D / 5-column targets) and our contract rejects it with a
+# ValueError naming the numbers; nothing else in them fails (verified by reading
+# each failure: they all stop at that ValueError).
+_CONTRACT = "generic data has a column count that is not 3 * n_joints [q, qd, qdd]"
+_ID_CHECKS = [
+    "check_dtype_object",
+    "check_estimators_dtypes",
+    "check_estimators_fit_returns_self",
+    "check_estimators_overwrite_params",
+    "check_fit2d_1feature",
+    "check_fit2d_1sample",
+    "check_fit_check_is_fitted",
+    "check_fit_idempotent",
+    "check_n_features_in",
+    "check_n_features_in_after_fitting",
+    "check_positive_only_tag_during_fit",
+    "check_readonly_memmap_input",
+]
+_ID_REGRESSOR_CHECKS = [
+    "check_estimators_partial_fit_n_features",
+    "check_regressor_data_not_an_array",
+    "check_regressor_multioutput",
+    "check_regressors_int",
+    "check_regressors_no_decision_function",
+    "check_regressors_train",
+]
+EXPECTED_FAILED = {
+    "InverseDynamicsFeatures": dict.fromkeys(_ID_CHECKS, _CONTRACT),
+    "KBMInverseDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
+}
 
 
 def _xfail(est):

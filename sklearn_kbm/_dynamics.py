@@ -1,0 +1,368 @@
+"""KBMInverseDynamics: the paper's structure and the Lagrangian structure."""
+
+from __future__ import annotations
+
+from numbers import Integral
+
+import numpy as np
+from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils.validation import check_array, check_is_fitted
+
+from ._base import KBMRegressorBase
+from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
+from ._features import (
+    _CENTER,
+    _GAMMA,
+    InverseDynamicsFeatures,
+    check_terms,
+    split_joint_columns,
+)
+from ._lagrangian import LagrangianLayout, inertia_from_params, lagrangian_regressor
+
+__all__ = ["KBMInverseDynamics"]
+
+_RIGID = ("inertia", "coriolis", "gravity")
+_FRICTION = {
+    False: (),
+    True: ("viscous", "coulomb"),
+    "viscous": ("viscous",),
+    "coulomb": ("coulomb",),
+}
+
+
+class KBMInverseDynamics(KBMRegressorBase):
+    r"""Kinematic Bézier Map of the inverse dynamics ``Q = M qdd + C qd + h``.
+
+    Two structures share this API:
+
+    * ``structure="paper"`` (Sec. III of the paper): each joint torque is its
+      own linear model of the coefficient matrix ``B_(M,C,h)`` of
+      :class:`InverseDynamicsFeatures`, ``G B = Q`` with ``G`` of shape
+      ``(n, p)``, ``p = n(n+3)/2 * 5**(n-1) + 3**n`` (1831 for 4 joints);
+      at least ``p`` samples are needed.
+    * ``structure="lagrangian"`` (beyond the paper; ``kbm-math.md``,
+      section 5): one symmetric inertia matrix ``M(q)`` and one potential
+      ``V(q)`` in KBM bases, ``Q = M qdd + Mdot qd - 1/2 d(qd^T M qd)/dq +
+      dV/dq``, linear in one shared parameter vector (666 parameters for 4
+      joints, each sample gives ``n`` equations: exact from 167 samples).
+
+    Parameters
+    ----------
+    structure : {"paper", "lagrangian"}, default="paper"
+    terms : tuple of str, default=("inertia", "coriolis", "gravity")
+        The rigid-body components to learn; a subset learns a component on its
+        own from data that contains only it (paper, Sec. III.A.1-3).
+    friction : bool or {"viscous", "coulomb"}, default=False
+        Add joint-side viscous (``qd_i``) and/or Coulomb (``sign(qd_i)``)
+        friction, each acting on its own torque ``i`` only.
+    gamma : float or array-like of shape (n_joints,), default=0.5
+        KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
+        within ``center +- a`` the best-conditioned part of the basis: for data
+        on ``+-45`` degrees, ``gamma`` of 0.7-0.9 conditions the fit far better
+        than the Fourier basis.
+    center : float or array-like of shape (n_joints,), default=0.0
+    basis : {"bezier", "fourier"}, default="bezier"
+    alpha : float, "auto" or array-like, default=0.0
+        Ridge penalty; ``"auto"`` selects it by generalised cross-validation
+        (one SVD of the design, or one eigendecomposition of the normal
+        equations); the value used is ``alpha_``.
+    output_weights : "auto", None or array-like of shape (n_joints,), default="auto"
+        Lagrangian structure only: torque row ``i`` is weighted by
+        ``output_weights[i]`` in the shared least-squares problem. ``"auto"``
+        uses ``1 / (max - min)`` of each training torque, the inverse of its
+        noise scale under the paper's noise model, so that the noise of a large
+        joint does not swamp a small one. (In the paper structure each joint has
+        its own parameters and weighting changes nothing.)
+    solver : {"auto", "lstsq", "normal"}, default="auto"
+        See :class:`KBMForwardKinematics`.
+    learning_rate, epsilon, incremental, forgetting_factor, rls_init
+        Incremental learning by :meth:`partial_fit`, see
+        :class:`KBMForwardKinematics`.
+    n_joints : int or None, default=None
+        Fix the joint count (X must have ``3 * n_joints`` columns).
+
+    Attributes
+    ----------
+    coef_ : ndarray
+        ``G`` of shape ``(n_joints, p)`` (paper) or the shared parameter
+        vector of shape ``(p,)`` (Lagrangian).
+    n_joints_ : int
+    n_params_ : int
+    alpha_ : float
+    output_weights_ : ndarray of shape (n_joints,)
+    features_ : InverseDynamicsFeatures
+        Paper structure only.
+    layout_ : LagrangianLayout
+        Lagrangian structure only.
+
+    Examples
+    --------
+    >>> from sklearn_kbm import KBMInverseDynamics
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> robot = load_robot("puma560", n_joints=3)
+    >>> X, y = make_inverse_dynamics(robot, 60, random_state=0)
+    >>> model = KBMInverseDynamics(structure="lagrangian").fit(X, y)
+    >>> model.n_params_
+    112
+    >>> Xt, yt = make_inverse_dynamics(robot, 200, random_state=1)
+    >>> bool(abs(model.predict(Xt) - yt).max() < 1e-9)
+    True
+    """
+
+    _parameter_constraints: dict = {
+        **KBMRegressorBase._parameter_constraints,
+        "structure": [StrOptions({"paper", "lagrangian"})],
+        "terms": [tuple, list, str],
+        "friction": ["boolean", StrOptions({"viscous", "coulomb"})],
+        "gamma": _GAMMA,
+        "center": _CENTER,
+        "basis": [StrOptions({"bezier", "fourier"})],
+        "output_weights": [StrOptions({"auto"}), None, "array-like"],
+        "n_joints": [Interval(Integral, 1, None, closed="left"), None],
+    }
+
+    def __init__(
+        self,
+        *,
+        structure="paper",
+        terms=_RIGID,
+        friction=False,
+        gamma=0.5,
+        center=0.0,
+        basis="bezier",
+        alpha=0.0,
+        output_weights="auto",
+        solver="auto",
+        learning_rate=0.5,
+        epsilon=1e-8,
+        incremental="nlms",
+        forgetting_factor=1.0,
+        rls_init=100.0,
+        n_joints=None,
+    ):
+        self.structure = structure
+        self.terms = terms
+        self.friction = friction
+        self.gamma = gamma
+        self.center = center
+        self.basis = basis
+        self.alpha = alpha
+        self.output_weights = output_weights
+        self.solver = solver
+        self.learning_rate = learning_rate
+        self.epsilon = epsilon
+        self.incremental = incremental
+        self.forgetting_factor = forgetting_factor
+        self.rls_init = rls_init
+        self.n_joints = n_joints
+
+    # ------------------------------------------------------------- hooks
+    @property
+    def _rows_per_sample(self):
+        return self.n_joints_ if self.structure == "lagrangian" else 1
+
+    def _check_columns(self, X):
+        n = getattr(self, "n_joints_", self.n_joints)
+        split_joint_columns(X, n)
+
+    def _setup(self, X, Y):
+        n = X.shape[1] // 3
+        rigid = check_terms(self.terms, _RIGID)
+        self.terms_ = rigid + _FRICTION[self.friction]
+        self._y_1d = Y.ndim == 1
+        if Y.ndim == 1 and n != 1:
+            raise ValueError(
+                f"y is 1-D but X has {n} joints; y must have one torque column per joint."
+            )
+        k = 1 if Y.ndim == 1 else Y.shape[1]
+        if k != n:
+            raise ValueError(
+                f"y has {k} columns but X has 3*{n} columns: inverse dynamics "
+                f"needs one torque per joint ({n})."
+            )
+        self.n_joints_ = n
+        self.gamma_ = check_gamma(self.gamma, n)
+        self.center_ = check_center(self.center, n)
+        if self.structure == "paper":
+            self.features_ = InverseDynamicsFeatures(
+                terms=self.terms_,
+                gamma=self.gamma_,
+                center=self.center_,
+                basis=self.basis,
+            ).fit(X)
+            self.n_params_ = self.features_.n_output_features_
+            self._n_outputs_rows = n
+            self.output_weights_ = np.ones(n)
+            for attr in ("layout_",):
+                self.__dict__.pop(attr, None)
+        else:
+            self.layout_ = LagrangianLayout(n, friction=_FRICTION[self.friction])
+            self.n_params_ = self.layout_.n_params
+            check_n_columns(self.n_params_, 0, f"Lagrangian model of {n} joints")
+            self._n_outputs_rows = 1
+            self.output_weights_ = self._compute_output_weights(Y.reshape(len(Y), n))
+            self.__dict__.pop("features_", None)
+
+    def _compute_output_weights(self, Y):
+        n = Y.shape[1]
+        w = self.output_weights
+        if w is None:
+            return np.ones(n)
+        if isinstance(w, str):  # "auto"
+            span = Y.max(axis=0) - Y.min(axis=0)
+            ok = span > 0
+            ref = span[ok].max() if ok.any() else 1.0
+            # 1/range, scaled so the largest joint keeps weight 1
+            return np.where(ok, ref / np.where(ok, span, 1.0), 1.0)
+        w = np.asarray(w, dtype=float)
+        if w.shape != (n,) or np.any(~np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError(
+                f"output_weights must be 'auto', None or {n} positive finite "
+                f"values (one per joint); got {self.output_weights!r}."
+            )
+        return w
+
+    def _split(self, X):
+        return split_joint_columns(X, self.n_joints_)
+
+    def _design(self, X):
+        if self.structure == "paper":
+            return self.features_.transform(X)
+        q, qd, qdd = self._split(X)
+        Y = self._lagrangian(q, qd, qdd, self.terms_)
+        return Y.reshape(-1, self.n_params_)
+
+    def _lagrangian(self, q, qd, qdd, terms):
+        return lagrangian_regressor(
+            q,
+            qd,
+            qdd,
+            self.layout_,
+            basis=self.basis,
+            gamma=self.gamma_,
+            center=self.center_,
+            terms=terms,
+        )
+
+    def _target_rows(self, Y):
+        Y = Y.reshape(len(Y), -1)
+        if Y.shape[1] != self.n_joints_:
+            raise ValueError(
+                f"y has {Y.shape[1]} columns; the model has {self.n_joints_} joints."
+            )
+        return Y if self.structure == "paper" else Y.reshape(-1, 1)
+
+    def _row_scale(self, n_rows):
+        if self.structure == "paper":
+            return None
+        return np.tile(self.output_weights_, n_rows // self.n_joints_)
+
+    def _set_W(self, W):
+        self.coef_ = (
+            np.ascontiguousarray(W.T) if self.structure == "paper" else W[:, 0].copy()
+        )
+
+    def _get_W(self):
+        return self.coef_.T if self.structure == "paper" else self.coef_[:, None]
+
+    def _predict_validated(self, X):
+        if self.structure == "paper":
+            out = self.features_.transform(X) @ self.coef_.T
+        else:
+            n, p = self.n_joints_, self.n_params_
+            step = max(1, 2**25 // (n * p))
+            out = np.empty((X.shape[0], n))
+            for a in range(0, X.shape[0], step):
+                q, qd, qdd = self._split(X[a : a + step])
+                out[a : a + step] = (
+                    self._lagrangian(q, qd, qdd, self.terms_) @ self.coef_
+                )
+        return out[:, 0] if self._y_1d else out
+
+    # ------------------------------------------------------- components
+    def _check_q(self, q, what="q"):
+        check_is_fitted(self)
+        q = check_array(q, dtype=np.float64, input_name=what)
+        if q.shape[1] != self.n_joints_:
+            raise ValueError(
+                f"{what} has {q.shape[1]} columns; the model has {self.n_joints_} joints."
+            )
+        return q
+
+    def _require(self, term):
+        if term not in self.terms_:
+            raise ValueError(f"the model was fitted without the {term!r} term.")
+
+    def inertia_matrix(self, q) -> np.ndarray:
+        """Learned joint-space inertia matrix ``M(q)``.
+
+        Parameters
+        ----------
+        q : array-like of shape (m, n_joints)
+
+        Returns
+        -------
+        M : ndarray of shape (m, n_joints, n_joints)
+            Symmetric by construction in the Lagrangian structure.
+        """
+        q = self._check_q(q)
+        self._require("inertia")
+        if self.structure == "lagrangian":
+            return inertia_from_params(
+                q,
+                self.coef_,
+                self.layout_,
+                basis=self.basis,
+                gamma=self.gamma_,
+                center=self.center_,
+            )
+        n = self.n_joints_
+        B4 = tensor_basis(
+            q[:, 1:],
+            degree=4,
+            gamma=self.gamma_[1:],
+            center=self.center_[1:],
+            basis=self.basis,
+        )
+        G = self.coef_[:, self.features_.term_slices_["inertia"]].reshape(n, n, -1)
+        return np.einsum("ijk,mk->mij", G, B4)
+
+    def gravity(self, q) -> np.ndarray:
+        """Learned gravity torques ``h(q)``, shape (m, n_joints)."""
+        q = self._check_q(q)
+        self._require("gravity")
+        z = np.zeros_like(q)
+        return self._component(q, z, ("gravity",))
+
+    def coriolis(self, q, qd) -> np.ndarray:
+        """Learned centripetal and Coriolis torques ``C(q, qd) qd``, shape (m, n_joints)."""
+        q = self._check_q(q)
+        qd = self._check_q(qd, "qd")
+        self._require("coriolis")
+        return self._component(q, qd, ("coriolis",))
+
+    def friction_torque(self, qd) -> np.ndarray:
+        """Learned friction torques at velocities ``qd``, shape (m, n_joints)."""
+        qd = self._check_q(qd, "qd")
+        terms = tuple(t for t in ("viscous", "coulomb") if t in self.terms_)
+        if not terms:
+            raise ValueError("the model was fitted with friction=False.")
+        return self._component(np.zeros_like(qd), qd, terms)
+
+    def _component(self, q, qd, terms):
+        z = np.zeros_like(q)
+        if self.structure == "lagrangian":
+            return self._lagrangian(q, qd, z, terms) @ self.coef_
+        f = self.features_
+        X = np.hstack([q, qd, z])
+        B = f.transform(X)
+        cols = np.concatenate(
+            [np.arange(f.term_slices_[t].start, f.term_slices_[t].stop) for t in terms]
+        )
+        return B[:, cols] @ self.coef_[:, cols].T
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        return tags

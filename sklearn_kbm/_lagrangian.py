@@ -1,0 +1,140 @@
+"""The Lagrangian regressor: inverse dynamics linear in one shared parameter vector.
+
+``kbm-math.md``, section 5. With the inertia matrix ``M`` and the potential
+``V`` written in KBM bases,
+
+    M_ab(q) = Psi_a(q_{a+1..n-1}) theta_ab         (a <= b, degree 4)
+    V(q)    = Phi(q) theta_V                        (degree 2, no constant)
+
+the torques ``Q = M qdd + Mdot qd - 1/2 d/dq (qd^T M qd) + dV/dq`` are linear
+in ``theta = (theta_ab ..., theta_V [, friction])``. For each sample the
+regressor ``Y`` of shape ``(n, p)`` gives ``Q = Y theta``. ``M`` is symmetric
+by construction (one block per pair ``a <= b``) and ``M_ab`` does not depend on
+``q_0 .. q_a``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._basis import n_basis_functions, tensor_basis
+
+__all__ = ["LagrangianLayout", "lagrangian_regressor"]
+
+TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+
+
+class LagrangianLayout:
+    """Column layout of the shared parameter vector.
+
+    Attributes
+    ----------
+    pairs : list of (a, b, start, stop)
+        Block of ``M_ab`` (basis over joints ``a+1 .. n-1``).
+    gravity : (start, stop)
+        Block of ``V`` (degree-2 basis over all joints, one column dropped:
+        the constant in the Fourier basis, ``B2_0 ... B2_0`` in the Bézier
+        basis, which with the other functions still spans every non-constant
+        potential).
+    viscous, coulomb : (start, stop) or None
+        ``n`` columns each; column ``i`` acts on torque ``i`` only.
+    n_params : int
+    """
+
+    def __init__(self, n_joints: int, *, friction=()):
+        n = n_joints
+        self.n_joints = n
+        self.pairs = []
+        col = 0
+        for a in range(n):
+            K = n_basis_functions(4, n - 1 - a)
+            for b in range(a, n):
+                self.pairs.append((a, b, col, col + K))
+                col += K
+        self.inertia_params = col
+        nv = n_basis_functions(2, n) - 1
+        self.gravity = (col, col + nv)
+        col += nv
+        self.viscous = self.coulomb = None
+        if "viscous" in friction:
+            self.viscous = (col, col + n)
+            col += n
+        if "coulomb" in friction:
+            self.coulomb = (col, col + n)
+            col += n
+        self.n_params = col
+
+
+def lagrangian_regressor(
+    Q, Qd, Qdd, layout: LagrangianLayout, *, basis, gamma, center, terms=TERMS
+) -> np.ndarray:
+    """Regressor ``Y`` of shape ``(m, n, p)`` with ``tau[s] = Y[s] @ theta``.
+
+    ``terms`` selects the parts: ``"inertia"`` (``M qdd``), ``"coriolis"``
+    (``Mdot qd - 1/2 d(qd^T M qd)/dq``), ``"gravity"`` (``dV/dq``),
+    ``"viscous"`` and ``"coulomb"`` (if the layout has them).
+    """
+    m, n = Q.shape
+    Y = np.zeros((m, n, layout.n_params))
+    gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (n,))
+    center = np.broadcast_to(np.asarray(center, dtype=float), (n,))
+    want_M = "inertia" in terms
+    want_C = "coriolis" in terms
+    if want_M or want_C:
+        by_a = {}
+        for a, b, start, stop in layout.pairs:
+            if a not in by_a:
+                J = slice(a + 1, n)
+                Psi, dPsi = tensor_basis(
+                    Q[:, J],
+                    degree=4,
+                    gamma=gamma[J],
+                    center=center[J],
+                    basis=basis,
+                    derivative=True,
+                )
+                # time derivative of every basis function: sum_l dPsi_l qd_l
+                Psi_dot = np.einsum("mkl,ml->mk", dPsi, Qd[:, J])
+                by_a[a] = (Psi, dPsi, Psi_dot)
+            Psi, dPsi, Psi_dot = by_a[a]
+            blk = slice(start, stop)
+            if want_M:
+                Y[:, a, blk] += Psi * Qdd[:, b, None]
+                if a != b:
+                    Y[:, b, blk] += Psi * Qdd[:, a, None]
+            if want_C:
+                Y[:, a, blk] += Psi_dot * Qd[:, b, None]
+                if a != b:
+                    Y[:, b, blk] += Psi_dot * Qd[:, a, None]
+                s = Qd[:, a] * Qd[:, b] if a != b else 0.5 * Qd[:, a] ** 2
+                # - 1/2 d/dq_i (qd^T M qd): only joints i > a appear in M_ab
+                Y[:, a + 1 :, blk] -= np.transpose(dPsi, (0, 2, 1)) * s[:, None, None]
+    if "gravity" in terms:
+        _, dPhi = tensor_basis(
+            Q, degree=2, gamma=gamma, center=center, basis=basis, derivative=True
+        )
+        start, stop = layout.gravity
+        Y[:, :, start:stop] = np.transpose(dPhi[:, 1:, :], (0, 2, 1))
+    idx = np.arange(n)
+    if layout.viscous is not None and "viscous" in terms:
+        Y[:, idx, layout.viscous[0] + idx] = Qd
+    if layout.coulomb is not None and "coulomb" in terms:
+        Y[:, idx, layout.coulomb[0] + idx] = np.sign(Qd)
+    return Y
+
+
+def inertia_from_params(Q, theta, layout, *, basis, gamma, center) -> np.ndarray:
+    """``M(q)`` of shape ``(m, n, n)``, symmetric by construction."""
+    m, n = Q.shape
+    gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (n,))
+    center = np.broadcast_to(np.asarray(center, dtype=float), (n,))
+    M = np.empty((m, n, n))
+    cache = {}
+    for a, b, start, stop in layout.pairs:
+        if a not in cache:
+            J = slice(a + 1, n)
+            cache[a] = tensor_basis(
+                Q[:, J], degree=4, gamma=gamma[J], center=center[J], basis=basis
+            )
+        M[:, a, b] = M[:, b, a] = cache[a] @ theta[start:stop]
+    return M
