@@ -182,7 +182,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         ne = NormalEquations(p, self._n_outputs_rows)
         for X, Y in blocks:
             self._accumulate(ne, X, Y)
-        return ne.solve(alpha)
+        return ne.solve(alpha, overwrite=True)
 
     def _accumulate(self, ne, X, Y):
         p = self.n_params_
@@ -228,7 +228,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 UserWarning,
                 stacklevel=3,
             )
-        W, self.alpha_ = ne.solve(self._check_alpha())
+        W, self.alpha_ = ne.solve(self._check_alpha(), overwrite=True)
         self._set_W(W)
         self.n_samples_seen_ = m
         self._P = None
@@ -244,13 +244,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         Phi, T = self._weighted_rows(X, Y)
         W = self._get_W().copy()
         if method == "nlms":
+            # one normalised step per equation (row): invariant to row weights
             nlms_update(
-                W,
-                Phi,
-                T,
-                learning_rate=self.learning_rate,
-                epsilon=self.epsilon,
-                rows_per_step=self._rows_per_sample,
+                W, Phi, T, learning_rate=self.learning_rate, epsilon=self.epsilon
             )
         else:  # rls
             P = getattr(self, "_P", None)

@@ -53,8 +53,10 @@ class KBMInverseDynamics(KBMRegressorBase):
         The rigid-body components to learn; a subset learns a component on its
         own from data that contains only it (paper, Sec. III.A.1-3).
     friction : bool or {"viscous", "coulomb"}, default=False
-        Add joint-side viscous (``qd_i``) and/or Coulomb (``sign(qd_i)``)
-        friction, each acting on its own torque ``i`` only.
+        Add joint-side viscous (``b_i qd_i``) and/or Coulomb friction
+        (``c+_i`` for ``qd_i > 0``, ``c-_i`` for ``qd_i < 0``: asymmetric, as
+        the Robotics Toolbox's PUMA 560 has it), each acting on its own torque
+        ``i`` only. ``True`` adds both.
     gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
         within ``center +- a`` the best-conditioned part of the basis: for data

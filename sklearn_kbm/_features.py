@@ -212,8 +212,9 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
       ``n(n+1)/2`` products ``qd_j qd_k``, ``j <= k``;
     * ``B_h`` (``"gravity"``): the degree-2 tensor basis over all joints,
       ``3**n`` columns;
-    * optionally ``"viscous"`` (``qd_j``) and ``"coulomb"`` (``sign(qd_j)``),
-      ``n`` columns each: friction, which the paper leaves out.
+    * optionally ``"viscous"`` (``qd_j``, ``n`` columns) and ``"coulomb"``
+      (``[qd_j > 0]`` and ``[qd_j < 0]``, ``2 n`` columns: a Coulomb level for
+      each direction): friction, which the paper leaves out.
 
     All three rigid-body terms: ``p = n(n+3)/2 * 5**(n-1) + 3**n`` columns
     (1831 for 4 joints). The torques are ``Q = G B`` with ``G`` of shape
@@ -301,7 +302,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             "coriolis": n * (n + 1) // 2 * K,
             "gravity": n_basis_functions(2, n),
             "viscous": n,
-            "coulomb": n,
+            "coulomb": 2 * n,
         }
         self.term_slices_ = {}
         col = 0
@@ -355,7 +356,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             elif t == "viscous":
                 out[:, s] = qd
             else:
-                out[:, s] = np.sign(qd)
+                out[:, s] = np.hstack([qd > 0, qd < 0])
         return out
 
     def get_feature_names_out(self, input_features=None):
@@ -394,7 +395,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             elif t == "viscous":
                 names += list(qd)
             else:
-                names += [f"sign({v})" for v in qd]
+                names += [f"[{v}>0]" for v in qd] + [f"[{v}<0]" for v in qd]
         return np.asarray(names, dtype=object)
 
     def __sklearn_tags__(self):

@@ -36,8 +36,11 @@ class LagrangianLayout:
         the constant in the Fourier basis, ``B2_0 ... B2_0`` in the Bézier
         basis, which with the other functions still spans every non-constant
         potential).
-    viscous, coulomb : (start, stop) or None
-        ``n`` columns each; column ``i`` acts on torque ``i`` only.
+    viscous : (start, stop) or None
+        ``n`` columns ``qd_i``; column ``i`` acts on torque ``i`` only.
+    coulomb : (start, stop) or None
+        ``2 n`` columns ``[qd_i > 0]`` then ``[qd_i < 0]``: Coulomb friction
+        with a different level for each direction (as in the toolbox's PUMA).
     n_params : int
     """
 
@@ -60,8 +63,8 @@ class LagrangianLayout:
             self.viscous = (col, col + n)
             col += n
         if "coulomb" in friction:
-            self.coulomb = (col, col + n)
-            col += n
+            self.coulomb = (col, col + 2 * n)
+            col += 2 * n
         self.n_params = col
 
 
@@ -119,7 +122,8 @@ def lagrangian_regressor(
     if layout.viscous is not None and "viscous" in terms:
         Y[:, idx, layout.viscous[0] + idx] = Qd
     if layout.coulomb is not None and "coulomb" in terms:
-        Y[:, idx, layout.coulomb[0] + idx] = np.sign(Qd)
+        Y[:, idx, layout.coulomb[0] + idx] = Qd > 0
+        Y[:, idx, layout.coulomb[0] + n + idx] = Qd < 0
     return Y
 
 

@@ -141,12 +141,16 @@ class NormalEquations:
         self.n_rows += Phi.shape[0]
         return self
 
-    def solve(self, alpha=0.0):
-        """Return ``(W, alpha)``; same contract as :func:`solve_least_squares`."""
+    def solve(self, alpha=0.0, *, overwrite=False):
+        """Return ``(W, alpha)``; same contract as :func:`solve_least_squares`.
+
+        ``overwrite=True`` lets the Cholesky factorisation work in the memory
+        of ``A`` (no second ``p x p`` matrix; ``A`` is destroyed).
+        """
         A, B = self.A, self.B
         p = A.shape[0]
         if isinstance(alpha, str) or np.ndim(alpha) > 0:
-            lam, V = linalg.eigh(A, check_finite=False)
+            lam, V = _eigh(A)
             lam = np.clip(lam, 0.0, None)
             C = V.T @ B
             y_scale = self.yy - self.ysum**2 / max(self.n_rows, 1)
@@ -164,20 +168,43 @@ class NormalEquations:
             )
             return V @ (C / (lam + alpha)[:, None]), float(alpha)
         alpha = float(alpha)
-        try:
-            c = linalg.cho_factor(
-                A + alpha * np.eye(p) if alpha else A, lower=False, check_finite=False
-            )
-            W = linalg.cho_solve(c, B, check_finite=False)
-            if np.all(np.isfinite(W)):
-                return W, alpha
-        except linalg.LinAlgError:
-            pass
+        if alpha > 0 or self.n_rows >= p:
+            M = A if overwrite else A.copy()
+            M.flat[:: p + 1] += alpha  # the ridge, added in place
+            try:
+                c = linalg.cho_factor(
+                    M, lower=False, overwrite_a=True, check_finite=False
+                )
+                W = linalg.cho_solve(c, B, check_finite=False)
+                if np.all(np.isfinite(W)):
+                    return W, alpha
+            except linalg.LinAlgError:
+                pass
+            if overwrite:
+                raise linalg.LinAlgError(
+                    "the normal equations are singular (the samples do not determine "
+                    "every parameter); use alpha > 0 or solver='lstsq'."
+                )
         # rank deficient: minimum-norm solution from the eigendecomposition
-        lam, V = linalg.eigh(A, check_finite=False)
+        lam, V = _eigh(A)
         keep = lam > lam[-1] * p * np.finfo(float).eps
         C = V[:, keep].T @ B
         return V[:, keep] @ (C / (lam[keep] + alpha)[:, None]), alpha
+
+
+def _eigh(A):
+    """Symmetric eigendecomposition; single-threaded BLAS for wide matrices.
+
+    LAPACK's tridiagonal reduction calls the symmetric rank-2k kernels that
+    share the OpenBLAS hazard of ``kbm-math.md`` section 7 for ``p >= 16,000``
+    (one thread does not crash).
+    """
+    if A.shape[0] < 12_000:
+        return linalg.eigh(A, check_finite=False)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return linalg.eigh(A, check_finite=False)
 
 
 def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_step=1):
