@@ -18,7 +18,7 @@ from ._solvers import NormalEquations, nlms_update, rls_update, solve_least_squa
 LSTSQ_MAX_BYTES = 2 * 2**30
 
 #: Size of one chunk of design rows on the normal-equations path.
-CHUNK_BYTES = 256 * 2**20
+CHUNK_BYTES = 512 * 2**20
 
 __all__ = ["KBMRegressorBase"]
 

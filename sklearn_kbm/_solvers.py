@@ -13,6 +13,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 from scipy import linalg
 
@@ -34,19 +36,39 @@ GRAM_BLOCK = 2048
 RELATIVE_ALPHAS = np.logspace(-15, 0, 61)
 
 
-def gram(Phi: np.ndarray, out: np.ndarray | None = None, *, block: int = GRAM_BLOCK):
+def gram(
+    Phi: np.ndarray,
+    out: np.ndarray | None = None,
+    *,
+    block: int = GRAM_BLOCK,
+    upper_only: bool = False,
+):
     """``Phi.T @ Phi`` built from general products of column blocks.
 
     Never calls the symmetric rank-k BLAS kernel (``dsyrk``), whatever the
-    width of ``Phi``. If ``out`` is given the product is added to it.
+    width of ``Phi``. If ``out`` is given the product is added to it. With
+    ``upper_only`` only the blocks on and above the diagonal are formed (half
+    the work; the strict lower triangle of ``out`` is then not meaningful).
     """
     p = Phi.shape[1]
     if out is None:
         out = np.zeros((p, p))
     for a in range(0, p, block):
         b = min(a + block, p)
-        out[a:b, :] += Phi[:, a:b].T @ Phi
+        c = a if upper_only else 0
+        out[a:b, c:] += Phi[:, a:b].T @ Phi[:, c:]
     return out
+
+
+def _single_thread_if_wide(p):
+    """OpenBLAS's threaded symmetric kernels (``syrk``, inside ``potrf`` and the
+    tridiagonal reduction of ``eigh``) crash here from about 16,000 columns
+    (``kbm-math.md`` section 7); one thread does not."""
+    if p < 12_000:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _candidate_alphas(alpha, scale: float) -> np.ndarray:
@@ -119,6 +141,9 @@ def _output_scale(Y):
 
 class NormalEquations:
     """Gram matrix ``A = Phi^T Phi``, ``B = Phi^T Y`` accumulated over row chunks.
+
+    Only the upper triangle of ``A`` is formed and read (the factorisations
+    use ``lower=False``).
 
     Parameters
     ----------
@@ -193,18 +218,9 @@ class NormalEquations:
 
 
 def _eigh(A):
-    """Symmetric eigendecomposition; single-threaded BLAS for wide matrices.
-
-    LAPACK's tridiagonal reduction calls the symmetric rank-2k kernels that
-    share the OpenBLAS hazard of ``kbm-math.md`` section 7 for ``p >= 16,000``
-    (one thread does not crash).
-    """
-    if A.shape[0] < 12_000:
-        return linalg.eigh(A, check_finite=False)
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return linalg.eigh(A, check_finite=False)
+    """Eigendecomposition of the symmetric ``A`` from its upper triangle."""
+    with _single_thread_if_wide(A.shape[0]):
+        return linalg.eigh(A, lower=False, check_finite=False)
 
 
 def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_step=1):
