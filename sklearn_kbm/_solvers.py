@@ -60,6 +60,41 @@ def gram(
     return out
 
 
+def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
+    """Upper Cholesky factor ``U`` (``A = U^T U``) computed in place, from the
+    upper triangle of ``A``, with small ``potrf`` calls on diagonal blocks and
+    general matrix products for the trailing updates.
+
+    LAPACK's ``potrf`` of OpenBLAS crashes on this machine from about 16,000
+    columns (its trailing updates go through the symmetric rank-k kernel,
+    ``kbm-math.md`` section 7); blocks of ``GRAM_BLOCK`` never reach that width.
+    The strict lower triangle of the result is zero.
+    """
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        U_kk = linalg.cholesky(A[k:e, k:e], lower=False, check_finite=False)
+        A[k:e, k:e] = U_kk
+        if e == p:
+            break
+        # panel: U_k,rest = U_kk^-T A_k,rest
+        A[k:e, e:] = linalg.solve_triangular(
+            U_kk, A[k:e, e:], trans="T", lower=False, check_finite=False
+        )
+        panel = np.array(A[k:e, e:], order="F")  # a distinct operand: dgemm, not dsyrk
+        for j in range(e, p, block):
+            f = min(j + block, p)
+            # upper part of the trailing block column j:f
+            A[e:f, j:f] -= panel[:, : f - e].T @ panel[:, j - e : f - e]
+    return _zero_lower(A)
+
+
+def _zero_lower(A):
+    il = np.tril_indices(A.shape[0], -1)
+    A[il] = 0.0
+    return A
+
+
 def _single_thread_if_wide(p):
     """OpenBLAS's threaded symmetric kernels (``syrk``, inside ``potrf`` and the
     tridiagonal reduction of ``eigh``) crash here from about 16,000 columns
@@ -175,6 +210,12 @@ class NormalEquations:
         A, B = self.A, self.B
         p = A.shape[0]
         if isinstance(alpha, str) or np.ndim(alpha) > 0:
+            if p >= 12_000:
+                raise ValueError(
+                    f"alpha='auto' (or candidates) needs an eigendecomposition of the "
+                    f"{p} x {p} normal equations, which this machine's OpenBLAS cannot "
+                    f"do safely beyond 12,000 parameters; give a fixed alpha."
+                )
             lam, V = _eigh(A)
             lam = np.clip(lam, 0.0, None)
             C = V.T @ B

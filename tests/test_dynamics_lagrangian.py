@@ -182,3 +182,16 @@ def test_rls_from_scratch_equals_ridge():
     rls = _lag(incremental="rls", rls_init=c, output_weights=None).partial_fit(X, y)
     ridge = _lag(alpha=1 / c, output_weights=None, solver="lstsq").fit(X, y)
     assert np.abs(rls.coef_ - ridge.coef_).max() < 1e-7 * np.abs(ridge.coef_).max()
+
+
+def test_blocked_cholesky_equals_lapack():
+    from scipy import linalg
+
+    from sklearn_kbm._solvers import blocked_cholesky
+
+    rng = np.random.default_rng(0)
+    G = rng.normal(size=(700, 600))
+    A = G.T @ G
+    U = blocked_cholesky(np.triu(A), block=128)  # reads the upper triangle only
+    assert np.allclose(U, linalg.cholesky(A), rtol=0, atol=1e-10 * np.abs(A).max())
+    assert np.abs(np.tril(U, -1)).max() == 0

@@ -1,0 +1,132 @@
+"""RigidBodyRegressor: classical identification of the inertial parameters."""
+
+from __future__ import annotations
+
+from numbers import Real
+
+import numpy as np
+from scipy import linalg
+from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.utils._param_validation import Interval
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+__all__ = ["RigidBodyRegressor"]
+
+
+class RigidBodyRegressor(RegressorMixin, BaseEstimator):
+    """Least-squares identification with Pinocchio's joint-torque regressor.
+
+    Knows the kinematics (the robot's model) and learns only the 10 inertial
+    parameters per link (``m, m c, I`` in Pinocchio's order), optionally joint
+    friction (viscous ``qd_i`` and a Coulomb level per direction) and armature
+    (``qdd_i``): ``tau = Y(q, qd, qdd) pi``. The parameters of a serial arm are
+    not all identifiable; the fit is the minimum-norm solution on the
+    identifiable (base-parameter) subspace, of dimension ``rank_``, so
+    predictions are unique. This is the physics oracle: the floor on samples
+    for any method that does not know the kinematics.
+
+    Parameters
+    ----------
+    robot : Robot
+        From :func:`sklearn_kbm.datasets.load_robot` (its inertias are not used).
+    friction : bool, default=False
+    armature : bool, default=False
+    rcond : float, default=1e-10
+        Relative singular-value threshold of the identifiable subspace.
+
+    Attributes
+    ----------
+    coef_ : ndarray of shape (n_params,)
+        Minimum-norm parameters; ``coef_[10*k:10*k+10]`` belong to link ``k``.
+    rank_ : int
+        Number of identifiable parameter combinations (base parameters).
+    n_params_ : int
+
+    Examples
+    --------
+    >>> from sklearn_kbm.baselines import RigidBodyRegressor
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> robot = load_robot("puma560", n_joints=4)
+    >>> X, y = make_inverse_dynamics(robot, 20, random_state=0)
+    >>> oracle = RigidBodyRegressor(robot=robot).fit(X, y)
+    >>> Xt, yt = make_inverse_dynamics(robot, 50, random_state=1)
+    >>> bool(abs(oracle.predict(Xt) - yt).max() < 1e-9)
+    True
+    """
+
+    _parameter_constraints: dict = {
+        "robot": [object],
+        "friction": ["boolean"],
+        "armature": ["boolean"],
+        "rcond": [Interval(Real, 0, 1, closed="neither")],
+    }
+
+    def __init__(self, *, robot=None, friction=False, armature=False, rcond=1e-10):
+        self.robot = robot
+        self.friction = friction
+        self.armature = armature
+        self.rcond = rcond
+
+    def _regressor(self, X):
+        import pinocchio as pin
+
+        robot = self.robot
+        n = robot.n_joints
+        if X.shape[1] != 3 * n:
+            raise ValueError(
+                f"X has {X.shape[1]} columns; inverse dynamics of {robot.name} needs "
+                f"3*n_joints = {3 * n} columns [q, qd, qdd]."
+            )
+        q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+        m = len(X)
+        blocks = [np.empty((m, n, 10 * n))]
+        model, data = robot.model, robot.data
+        for s in range(m):
+            blocks[0][s] = pin.computeJointTorqueRegressor(
+                model, data, robot.config(q[s]), qd[s], qdd[s]
+            )
+        idx = np.arange(n)
+        if self.armature:
+            A = np.zeros((m, n, n))
+            A[:, idx, idx] = qdd
+            blocks.append(A)
+        if self.friction:
+            F = np.zeros((m, n, 3 * n))
+            F[:, idx, idx] = qd
+            F[:, idx, n + idx] = qd > 0
+            F[:, idx, 2 * n + idx] = qd < 0
+            blocks.append(F)
+        return np.concatenate(blocks, axis=2)
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y):
+        """Identify the parameters from ``X = [q, qd, qdd]`` and torques ``y``.
+
+        Returns
+        -------
+        self : RigidBodyRegressor
+        """
+        if self.robot is None:
+            raise ValueError("RigidBodyRegressor needs robot=load_robot(...).")
+        X, y = validate_data(
+            self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
+        )
+        n = self.robot.n_joints
+        Y = y.reshape(len(y), -1)
+        if Y.shape[1] != n:
+            raise ValueError(
+                f"y has {Y.shape[1]} columns; {self.robot.name} has {n} joints."
+            )
+        R = self._regressor(X)
+        A = R.reshape(-1, R.shape[2])
+        self.coef_, _, self.rank_, _ = linalg.lstsq(
+            A, Y.reshape(-1), cond=self.rcond, lapack_driver="gelsd"
+        )
+        self.n_params_ = A.shape[1]
+        return self
+
+    def predict(self, X):
+        """Torques ``Y(q, qd, qdd) coef_``, shape (m, n_joints)."""
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        return self._regressor(X) @ self.coef_
