@@ -238,10 +238,12 @@ class NormalEquations:
             M = A if overwrite else A.copy()
             M.flat[:: p + 1] += alpha  # the ridge, added in place
             try:
-                c = linalg.cho_factor(
-                    M, lower=False, overwrite_a=True, check_finite=False
+                U = blocked_cholesky(M)
+                W = linalg.solve_triangular(
+                    U,
+                    linalg.solve_triangular(U, B, trans="T", check_finite=False),
+                    check_finite=False,
                 )
-                W = linalg.cho_solve(c, B, check_finite=False)
                 if np.all(np.isfinite(W)):
                     return W, alpha
             except linalg.LinAlgError:

@@ -8,6 +8,8 @@ from sklearn_kbm import (
     KBMForwardKinematics,
     KBMInverseDynamics,
 )
+from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor
+from sklearn_kbm.datasets import load_robot
 
 ESTIMATORS = [
     BezierFeatures(),
@@ -17,7 +19,13 @@ ESTIMATORS = [
     InverseDynamicsFeatures(),
     KBMInverseDynamics(),
     KBMInverseDynamics(structure="lagrangian", alpha="auto", friction=True),
+    LWPRRegressor(n_epochs=1),
+    RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
 ]
+# make_gpr returns a Pipeline of scikit-learn's own StandardScaler and
+# GaussianProcessRegressor (checked by scikit-learn); its ARD kernel has one
+# length scale per input of the robot, so generic data of other widths does not
+# apply.
 
 # The inverse-dynamics estimators take X = [q, qd, qdd] with 3 * n_joints columns
 # and y with one torque column per joint. These generic checks feed data with 1, 2,
@@ -50,6 +58,10 @@ _ID_REGRESSOR_CHECKS = [
 EXPECTED_FAILED = {
     "InverseDynamicsFeatures": dict.fromkeys(_ID_CHECKS, _CONTRACT),
     "KBMInverseDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
+    "RigidBodyRegressor": dict.fromkeys(
+        _ID_CHECKS + _ID_REGRESSOR_CHECKS[1:],
+        _CONTRACT,  # it has no partial_fit
+    ),
 }
 
 

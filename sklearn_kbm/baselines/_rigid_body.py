@@ -7,7 +7,7 @@ from numbers import Real
 import numpy as np
 from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
-from sklearn.utils._param_validation import Interval
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 __all__ = ["RigidBodyRegressor"]
@@ -33,6 +33,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
     armature : bool, default=False
     rcond : float, default=1e-10
         Relative singular-value threshold of the identifiable subspace.
+    output_weights : "auto" or None, default="auto"
+        Torque row ``i`` is weighted by ``1 / (max - min)`` of the training
+        torque ``i`` (as in :class:`~sklearn_kbm.KBMInverseDynamics`): the
+        parameters are shared between joints, and without weights the noise of
+        a large joint swamps a small one.
 
     Attributes
     ----------
@@ -59,13 +64,23 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         "friction": ["boolean"],
         "armature": ["boolean"],
         "rcond": [Interval(Real, 0, 1, closed="neither")],
+        "output_weights": [StrOptions({"auto"}), None],
     }
 
-    def __init__(self, *, robot=None, friction=False, armature=False, rcond=1e-10):
+    def __init__(
+        self,
+        *,
+        robot=None,
+        friction=False,
+        armature=False,
+        rcond=1e-10,
+        output_weights="auto",
+    ):
         self.robot = robot
         self.friction = friction
         self.armature = armature
         self.rcond = rcond
+        self.output_weights = output_weights
 
     def _regressor(self, X):
         import pinocchio as pin
@@ -112,15 +127,24 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
             self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
         )
         n = self.robot.n_joints
+        self._y_1d = y.ndim == 1
         Y = y.reshape(len(y), -1)
         if Y.shape[1] != n:
             raise ValueError(
                 f"y has {Y.shape[1]} columns; {self.robot.name} has {n} joints."
             )
-        R = self._regressor(X)
+        span = Y.max(axis=0) - Y.min(axis=0)
+        if self.output_weights == "auto" and np.all(span > 0):
+            self.output_weights_ = span.max() / span
+        else:
+            self.output_weights_ = np.ones(n)
+        R = self._regressor(X) * self.output_weights_[None, :, None]
         A = R.reshape(-1, R.shape[2])
         self.coef_, _, self.rank_, _ = linalg.lstsq(
-            A, Y.reshape(-1), cond=self.rcond, lapack_driver="gelsd"
+            A,
+            (Y * self.output_weights_).reshape(-1),
+            cond=self.rcond,
+            lapack_driver="gelsd",
         )
         self.n_params_ = A.shape[1]
         return self
@@ -129,4 +153,10 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         """Torques ``Y(q, qd, qdd) coef_``, shape (m, n_joints)."""
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, dtype=np.float64)
-        return self._regressor(X) @ self.coef_
+        out = self._regressor(X) @ self.coef_
+        return out[:, 0] if self._y_1d else out
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags

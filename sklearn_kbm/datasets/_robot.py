@@ -96,9 +96,6 @@ class Robot:
     """
 
     def __init__(self, model, *, name, end_frame, viscous=None, coulomb=None):
-        import pinocchio as pin
-
-        self._pin = pin
         self.model = model
         self.data = model.createData()
         self.name = name
@@ -122,6 +119,21 @@ class Robot:
 
     def __repr__(self):
         return f"Robot({self.name!r}, n_joints={self.n_joints})"
+
+    @property
+    def _pin(self):
+        import pinocchio
+
+        return pinocchio
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("data", None)  # rebuilt from the model
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.data = self.model.createData()
 
     # ------------------------------------------------------------ helpers
     def config(self, q) -> np.ndarray:
