@@ -19,7 +19,9 @@ def _rows(results, experiment):
     return [r for r in results["rows"] if r["experiment"] == experiment]
 
 
-def plot_fig2(results, ax_arr, cfg_note=""):
+def plot_fig2(results, ax_arr):
+    from matplotlib.ticker import NullFormatter
+
     rows = _rows(results, "fig2")
     sigma = results["meta"]["fig2"]["noise_std_per_joint"]
     methods = sorted({r["method"] for r in rows}, key=list(_STYLE).index)
@@ -37,6 +39,7 @@ def plot_fig2(results, ax_arr, cfg_note=""):
         ax.axhline(sigma[j], ls="--", color="gray", label="noise std")
         ax.set_title(f"joint {j + 1}")
         ax.set_xlabel("training samples")
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax_arr[0].set_ylabel("test RMSE [N m]")
     ax_arr[0].legend(fontsize=7)
 
