@@ -22,7 +22,16 @@ extensions = [
 ]
 
 autosummary_generate = True
-autodoc_default_options = {"members": True, "inherited-members": False}
+# scikit-learn's generated metadata-routing methods and the inherited ``score``
+# cite scikit-learn's own glossary, which this site does not have
+autodoc_default_options = {
+    "members": True,
+    "inherited-members": False,
+    "exclude-members": ",".join(
+        ["score", "set_output", "set_params", "get_params", "get_metadata_routing"]
+        + [f"set_{m}_request" for m in ("fit", "partial_fit", "predict", "score", "transform")]
+    ),
+}
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 templates_path = []

@@ -133,17 +133,17 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------ internals
     def _check_X(self, X, *, reset):
         X = validate_data(self, X, reset=reset, dtype=np.float64)
-        self._check_columns(X)
+        self._check_columns(X, reset=reset)
         return X
 
     def _validate_Xy(self, X, y, *, reset):
         X, y = validate_data(
             self, X, y, reset=reset, multi_output=True, y_numeric=True, dtype=np.float64
         )
-        self._check_columns(X)
+        self._check_columns(X, reset=reset)
         return X, y
 
-    def _check_columns(self, X):
+    def _check_columns(self, X, *, reset):
         """Hook: semantic checks of the columns of a validated X."""
 
     def _weighted_rows(self, X, Y):

@@ -43,16 +43,22 @@ MAX_FEATURES = 5**10
 MAX_OUTPUT_BYTES = 16 * 2**30
 
 
+def _per_joint(value, n_joints: int, name: str) -> np.ndarray:
+    """A scalar or one value per joint, as an array of shape ``(n_joints,)``."""
+    v = np.asarray(value, dtype=float)
+    if v.ndim == 0:
+        return np.full(n_joints, float(v))
+    if v.ndim != 1 or v.shape[0] != n_joints:
+        raise ValueError(
+            f"{name} must be a scalar or have one value per joint; got shape "
+            f"{v.shape} for {n_joints} joints."
+        )
+    return v
+
+
 def check_gamma(gamma, n_joints: int) -> np.ndarray:
     """Return ``gamma`` as an array of one value per joint, or raise ValueError."""
-    g = np.asarray(gamma, dtype=float)
-    if g.ndim == 0:
-        g = np.full(n_joints, float(g))
-    elif g.ndim != 1 or g.shape[0] != n_joints:
-        raise ValueError(
-            f"gamma must be a scalar or have one value per joint; got shape "
-            f"{g.shape} for {n_joints} joints."
-        )
+    g = _per_joint(gamma, n_joints, "gamma")
     if not np.all(np.isfinite(g)) or np.any(g == 0) or np.any(np.abs(g) >= 1):
         raise ValueError(
             f"gamma must satisfy 0 < |gamma| < 1 for every joint; got {g.tolist()}."
@@ -62,14 +68,7 @@ def check_gamma(gamma, n_joints: int) -> np.ndarray:
 
 def check_center(center, n_joints: int) -> np.ndarray:
     """Return the angular centre as an array of one value per joint."""
-    c = np.asarray(center, dtype=float)
-    if c.ndim == 0:
-        c = np.full(n_joints, float(c))
-    elif c.ndim != 1 or c.shape[0] != n_joints:
-        raise ValueError(
-            f"center must be a scalar or have one value per joint; got shape "
-            f"{c.shape} for {n_joints} joints."
-        )
+    c = _per_joint(center, n_joints, "center")
     if not np.all(np.isfinite(c)):
         raise ValueError(f"center must be finite; got {c.tolist()}.")
     return c

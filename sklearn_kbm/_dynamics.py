@@ -163,9 +163,8 @@ class KBMInverseDynamics(KBMRegressorBase):
     def _rows_per_sample(self):
         return self.n_joints_ if self.structure == "lagrangian" else 1
 
-    def _check_columns(self, X):
-        n = getattr(self, "n_joints_", self.n_joints)
-        split_joint_columns(X, n)
+    def _check_columns(self, X, *, reset):
+        split_joint_columns(X, self.n_joints if reset else self.n_joints_)
 
     def _setup(self, X, Y):
         n = X.shape[1] // 3

@@ -137,8 +137,8 @@ class KBMForwardKinematics(KBMRegressorBase):
         self.n_outputs_ = 1 if Y.ndim == 1 else Y.shape[1]
         self._n_outputs_rows = self.n_outputs_
 
-    def _check_columns(self, X):
-        if hasattr(self, "features_") and X.shape[1] != self.features_.n_features_in_:
+    def _check_columns(self, X, *, reset):
+        if not reset and X.shape[1] != self.features_.n_features_in_:
             raise ValueError(
                 f"X has {X.shape[1]} joint columns, but {type(self).__name__} "
                 f"was fitted with {self.features_.n_features_in_} joints."

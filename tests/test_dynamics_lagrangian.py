@@ -195,3 +195,16 @@ def test_blocked_cholesky_equals_lapack():
     U = blocked_cholesky(np.triu(A), block=128)  # reads the upper triangle only
     assert np.allclose(U, linalg.cholesky(A), rtol=0, atol=1e-10 * np.abs(A).max())
     assert np.abs(np.tril(U, -1)).max() == 0
+
+
+@pytest.mark.parametrize("structure", ["paper", "lagrangian"])
+def test_refit_with_another_joint_count(structure):
+    """fit resets: a model fitted on 3 joints can be refitted on 2."""
+    model = KBMInverseDynamics(structure=structure)
+    for n in (3, 2):
+        robot = load_robot("ur5", n_joints=n)
+        X, y = make_inverse_dynamics(robot, 300, random_state=0)
+        Xt, yt = make_inverse_dynamics(robot, 50, random_state=1)
+        model.fit(X, y)
+        assert model.n_joints_ == n
+        assert np.abs(model.predict(Xt) - yt).max() < 1e-8

@@ -241,3 +241,12 @@ def test_sklearn_tools():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         model.set_params(gamma=0.3).fit(Q, P)
+
+
+def test_refit_with_another_joint_count():
+    model = KBMForwardKinematics()
+    for n in (3, 2):
+        robot = load_robot("ur5", n_joints=n)
+        Q, P = _data(robot, 40, np.pi, 0)
+        assert np.abs(model.fit(Q, P).predict(Q) - P).max() < 1e-10
+        assert model.n_features_in_ == n

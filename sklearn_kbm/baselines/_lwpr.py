@@ -73,8 +73,8 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
     >>> from sklearn_kbm.baselines import LWPRRegressor
     >>> rng = np.random.default_rng(0)
     >>> X = rng.uniform(-1, 1, (500, 1))
-    >>> model = LWPRRegressor(init_d=20, n_epochs=5, random_state=0).fit(X, np.sin(3 * X[:, 0]))
-    >>> bool(np.abs(model.predict([[0.3]]) - np.sin(0.9)).max() < 0.05)
+    >>> model = LWPRRegressor(init_d=100, n_epochs=5, random_state=0).fit(X, np.sin(3 * X[:, 0]))
+    >>> bool(np.abs(model.predict([[0.3]]) - np.sin(0.9)).max() < 0.02)
     True
     """
 

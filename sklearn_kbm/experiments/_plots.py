@@ -82,7 +82,10 @@ def plot_all(results, out_dir):
             )
     ax.set_xlabel("noise [% of torque range]")
     ax.set_ylabel("test nMSE")
-    ax.set_title("Fig. 3: error vs noise (solid: interpolation, dashed: 16x region)")
+    ax.set_title(
+        "Fig. 3: error vs noise\n(solid: interpolation, dashed: 16x region)",
+        fontsize=10,
+    )
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     paths.append(out_dir / "fig3.png")

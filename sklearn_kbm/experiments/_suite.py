@@ -43,7 +43,7 @@ class Config:
             noise_levels=(0.01, 0.02, 0.03, 0.04, 0.05),
             fig3_n_train=5493,
             table_n_train=2000,
-            gpr_max=1000,
+            gpr_max=700,
             lwpr_max=4000,
             n_test=1000,
             speed_repeats=20,
