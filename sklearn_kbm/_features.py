@@ -59,8 +59,8 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
         Joint names, when ``X`` had string column names.
     n_output_features_ : int
         ``(degree + 1) ** n``.
-    gamma_ : ndarray of shape (n_features_in_,)
-    center_ : ndarray of shape (n_features_in_,)
+    gamma_ : ndarray of shape (n_joints,)
+    center_ : ndarray of shape (n_joints,)
 
     Notes
     -----
@@ -322,7 +322,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        B : ndarray of shape (m, n_output_features_)
+        B : ndarray of shape (m, p)
         """
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False)
