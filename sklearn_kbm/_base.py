@@ -34,8 +34,10 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     * ``_design(X)``: ``(rows, n_params)`` design matrix;
     * ``_target_rows(Y)``: ``(rows, n_outputs)`` targets;
     * ``_rows_per_sample``: rows that one sample contributes;
-    * ``_row_scale(rows)``: optional per-row weights (ones by default);
-    * ``_coef_to_output(W)``: stores ``W`` as ``coef_``; ``_coef_W()`` reads it back.
+    * ``_row_scale(n_rows)``: optional per-row weights (``None``: unweighted);
+    * ``_set_W(W)`` / ``_get_W()``: store the ``(n_params, n_outputs)`` solution
+      as ``coef_`` and read it back;
+    * ``_predict_validated(X)``: predictions for a validated X.
     """
 
     _parameter_constraints: dict = {

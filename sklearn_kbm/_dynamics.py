@@ -194,15 +194,14 @@ class KBMInverseDynamics(KBMRegressorBase):
             self.n_params_ = self.features_.n_output_features_
             self._n_outputs_rows = n
             self.output_weights_ = np.ones(n)
-            for attr in ("layout_",):
-                self.__dict__.pop(attr, None)
+            self.__dict__.pop("layout_", None)  # left from a Lagrangian fit
         else:
             self.layout_ = LagrangianLayout(n, friction=_FRICTION[self.friction])
             self.n_params_ = self.layout_.n_params
             check_n_columns(self.n_params_, 0, f"Lagrangian model of {n} joints")
             self._n_outputs_rows = 1
             self.output_weights_ = self._compute_output_weights(Y.reshape(len(Y), n))
-            self.__dict__.pop("features_", None)
+            self.__dict__.pop("features_", None)  # left from a paper-structure fit
 
     def _compute_output_weights(self, Y):
         n = Y.shape[1]

@@ -94,6 +94,16 @@ def plot_all(results, out_dir):
 
     rows = _rows(results, "fig5")
     fig, ax = plt.subplots(figsize=(5.5, 4))
+    if not rows:
+        ax.text(
+            0.5,
+            0.5,
+            results["meta"].get("fig5", {}).get("skipped", "no data"),
+            ha="center",
+            va="center",
+            wrap=True,
+            fontsize=8,
+        )
     for r in rows:
         label = f"{r['method']} {r['rule']}" + (
             f" mu={r['learning_rate']}" if r["learning_rate"] else ""
@@ -109,7 +119,8 @@ def plot_all(results, out_dir):
     ax.set_xlabel("training updates (21 samples x 3 passes)")
     ax.set_ylabel("test nMSE")
     ax.set_title("Fig. 5: adaptation to the 2.5 kg tool")
-    ax.legend(fontsize=6)
+    if rows:
+        ax.legend(fontsize=6)
     fig.tight_layout()
     paths.append(out_dir / "fig5.png")
     fig.savefig(paths[-1], dpi=90)

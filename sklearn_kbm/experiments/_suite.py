@@ -155,7 +155,11 @@ def fig5_adaptation(robot, cfg, progress):
     tool = load_robot(
         robot.name, n_joints=robot.n_joints, payload=dict(mass=2.5, com=[0.2, 0.0, 0.0])
     )
-    _, Xf, yf = figure_eight(tool)
+    try:
+        _, Xf, yf = figure_eight(tool)
+    except (RuntimeError, ValueError) as exc:  # eq. (10) is placed for the PUMA 560
+        progress.update(2 * len(cfg.mus) + 1)
+        return [], {"skipped": f"figure-eight not traceable by {robot.name}: {exc}"}
     Xtr, ytr, Xte, yte = Xf[::2], yf[::2], Xf[1::2], yf[1::2]
     rows = []
     settings = [("kbm-paper", "nlms", mu) for mu in cfg.mus]
@@ -302,6 +306,7 @@ def speed(robot, cfg, progress):
             predict_one_seconds=t_pred,
             predict_one_vs_rnea=t_pred / t_rnea,
             nlms_updates_per_second=1.0 / t_nlms,
+            nlms_update_vs_rnea=t_nlms / t_rnea,
         )
         progress.update()
     return [], out
@@ -334,8 +339,9 @@ def run_suite(robot, cfg: Config, *, progress=None):
         meta["fig2"] = m2
         r3, _ = fig3_noise(robot, cfg, progress)
         rows += r3
-        r5, _ = fig5_adaptation(robot, cfg, progress)
+        r5, m5 = fig5_adaptation(robot, cfg, progress)
         rows += r5
+        meta["fig5"] = m5
         rt, mt = comparison_table(robot, cfg, progress, r2)
         rows += rt
         meta["table"] = mt
