@@ -89,9 +89,13 @@ def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
     return _zero_lower(A)
 
 
-def _zero_lower(A):
-    il = np.tril_indices(A.shape[0], -1)
-    A[il] = 0.0
+def _zero_lower(A, block=GRAM_BLOCK):
+    """Zero the strict lower triangle in place, block by block (no p x p index arrays)."""
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        A[e:, k:e] = 0.0
+        A[k:e, k:e] = np.triu(A[k:e, k:e])
     return A
 
 
