@@ -398,7 +398,7 @@ def load_robot(
         end_frame = model.frames[len(model.frames) - 1].name
     model.armature[:] = arm if armature else 0.0
     if payload is not None:
-        _attach_payload(pin, model, payload, name)
+        _attach_payload(pin, model, payload)
     return Robot(
         model,
         name=name,
@@ -419,7 +419,7 @@ def last_link_frame(model) -> int:
     raise ValueError("the model has no BODY frame on its last joint")
 
 
-def _attach_payload(pin, model, payload, name):
+def _attach_payload(pin, model, payload):
     try:
         mass = float(payload["mass"])
         com = np.asarray(payload.get("com", np.zeros(3)), dtype=float).reshape(3)
@@ -435,7 +435,5 @@ def _attach_payload(pin, model, payload, name):
     fid = last_link_frame(model)
     frame = model.frames[fid]
     body = pin.Inertia(mass, com, inertia)
-    model.inertias[frame.parentJoint] = model.inertias[
-        frame.parentJoint
-    ] + frame.placement.act(body)
-    _ = name
+    jid = frame.parentJoint
+    model.inertias[jid] = model.inertias[jid] + frame.placement.act(body)
