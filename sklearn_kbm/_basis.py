@@ -28,8 +28,10 @@ __all__ = [
     "MAX_FEATURES",
     "check_gamma",
     "check_center",
+    "joint_factors",
     "univariate_basis",
     "tensor_basis",
+    "tensor_from_factors",
     "n_basis_functions",
     "basis_function_names",
 ]
@@ -83,6 +85,73 @@ def bezier_weights(degree: int, gamma: float) -> np.ndarray:
     raise ValueError(f"degree must be 2 or 4; got {degree}.")
 
 
+def joint_factors(
+    Q: np.ndarray,
+    *,
+    degree: int,
+    gamma,
+    center=0.0,
+    basis: str = "bezier",
+    derivative: bool = False,
+):
+    """Per-joint bases of all joints at once (vectorised over samples and joints).
+
+    Parameters
+    ----------
+    Q : ndarray of shape (m, k)
+    degree : {2, 4}
+    gamma, center : float or array of shape (k,)
+    basis : {"bezier", "fourier"}
+    derivative : bool
+
+    Returns
+    -------
+    V : ndarray of shape (m, k, degree + 1)
+        ``V[:, j, i]`` is function ``i`` of joint ``j``.
+    dV : ndarray of shape (m, k, degree + 1) or None
+        Derivatives with respect to each joint's own angle (if ``derivative``).
+    """
+    Q = np.asarray(Q, dtype=float)
+    if degree not in (2, 4):
+        raise ValueError(f"degree must be 2 or 4; got {degree}.")
+    m, k = Q.shape
+    gamma = check_gamma(gamma, k) if k else np.zeros(0)
+    theta = Q - (check_center(center, k) if k else np.zeros(0))
+    i = np.arange(degree + 1)
+    if basis == "fourier":
+        h = (i + 1) // 2  # harmonic of each column: 0, 1, 1, 2, 2
+        is_sin = (i % 2 == 0) & (i > 0)
+        arg = theta[..., None] * h
+        V = np.where(is_sin, np.sin(arg), np.cos(arg))
+        if not derivative:
+            return V, None
+        dV = np.where(is_sin, h * np.cos(arg), -h * np.sin(arg))
+        return V, dV
+    if basis != "bezier":
+        raise ValueError(f"basis must be 'bezier' or 'fourier'; got {basis!r}.")
+    sc = np.sqrt((1.0 + gamma) / (1.0 - gamma))  # (k,)
+    half_c, half_s = np.cos(theta / 2), np.sin(theta / 2)
+    T = (half_c + sc * half_s)[..., None]  # proportional to t
+    U = (half_c - sc * half_s)[..., None]  # proportional to 1 - t
+    w = (
+        np.stack([bezier_weights(degree, g) for g in gamma])
+        if k
+        else np.ones((0, degree + 1))
+    )
+    binom = np.array([comb(degree, j) for j in i], dtype=float)
+    coef = w * binom / ((2.0 * (1.0 + gamma)) ** (degree // 2))[:, None]  # (k, d+1)
+    Tp, Up = T**i, U ** (degree - i)
+    V = coef * Tp * Up
+    if not derivative:
+        return V, None
+    dT = (0.5 * (-half_s + sc * half_c))[..., None]
+    dU = (0.5 * (-half_s - sc * half_c))[..., None]
+    Tm = T ** np.maximum(i - 1, 0)
+    Um = U ** np.maximum(degree - i - 1, 0)
+    dV = coef * (i * Tm * Up * dT + (degree - i) * Tp * Um * dU)
+    return V, dV
+
+
 def univariate_basis(
     theta: np.ndarray,
     *,
@@ -96,48 +165,33 @@ def univariate_basis(
     Returns ``values`` of shape ``(m, degree + 1)`` and, if ``derivative``,
     also their derivatives with respect to ``theta`` (same shape).
     """
-    theta = np.asarray(theta, dtype=float)
-    if degree not in (2, 4):
-        raise ValueError(f"degree must be 2 or 4; got {degree}.")
-    if basis == "fourier":
-        cols = [np.ones_like(theta), np.cos(theta), np.sin(theta)]
-        dcols = [np.zeros_like(theta), -np.sin(theta), np.cos(theta)]
-        if degree == 4:
-            cols += [np.cos(2 * theta), np.sin(2 * theta)]
-            dcols += [-2 * np.sin(2 * theta), 2 * np.cos(2 * theta)]
-        values = np.stack(cols, axis=-1)
-        if derivative:
-            return values, np.stack(dcols, axis=-1)
-        return values
-    if basis != "bezier":
-        raise ValueError(f"basis must be 'bezier' or 'fourier'; got {basis!r}.")
-    s = np.sqrt((1.0 + gamma) / (1.0 - gamma))
-    half_c, half_s = np.cos(theta / 2), np.sin(theta / 2)
-    T = half_c + s * half_s  # proportional to t
-    U = half_c - s * half_s  # proportional to 1 - t
-    w = bezier_weights(degree, gamma)
-    coef = w * np.array([comb(degree, i) for i in range(degree + 1)])
-    coef = coef / (2.0 * (1.0 + gamma)) ** (degree // 2)
-    # powers T^i and U^(d-i), i = 0..d
-    Tp = np.stack([T**i for i in range(degree + 1)], axis=-1)
-    Up = np.stack([U ** (degree - i) for i in range(degree + 1)], axis=-1)
-    values = coef * Tp * Up
-    if not derivative:
-        return values
-    dT = 0.5 * (-half_s + s * half_c)
-    dU = 0.5 * (-half_s - s * half_c)
-    i = np.arange(degree + 1)
-    Tm = np.stack([T ** max(k - 1, 0) for k in i], axis=-1)
-    Um = np.stack([U ** max(degree - k - 1, 0) for k in i], axis=-1)
-    dvals = coef * (
-        i * Tm * Up * dT[..., None] + (degree - i) * Tp * Um * dU[..., None]
+    theta = np.asarray(theta, dtype=float).reshape(-1, 1)
+    V, dV = joint_factors(
+        theta, degree=degree, gamma=gamma, basis=basis, derivative=derivative
     )
-    return values, dvals
+    return (V[:, 0], dV[:, 0]) if derivative else V[:, 0]
 
 
 def n_basis_functions(degree: int, n_joints: int) -> int:
     """Number of tensor-product functions, ``(degree + 1) ** n_joints``."""
     return (degree + 1) ** n_joints
+
+
+def tensor_from_factors(V: np.ndarray, dV: np.ndarray | None = None):
+    """Tensor product of per-joint factors ``V`` (m, k, d+1) from :func:`joint_factors`.
+
+    Returns ``Phi`` of shape ``(m, (d+1)**k)`` and, if ``dV`` is given, ``dPhi``
+    of shape ``(m, (d+1)**k, k)``.
+    """
+    m, k, _ = V.shape
+    factors = [V[:, j] for j in range(k)]
+    Phi = _kron_rows(factors, m)
+    if dV is None:
+        return Phi
+    dPhi = np.empty(Phi.shape + (k,))
+    for j in range(k):
+        dPhi[:, :, j] = _kron_rows(factors[:j] + [dV[:, j]] + factors[j + 1 :], m)
+    return Phi, dPhi
 
 
 def tensor_basis(
@@ -168,31 +222,10 @@ def tensor_basis(
     dPhi : ndarray of shape (m, (degree + 1) ** k, k)
         Only if ``derivative``; ``dPhi[:, :, j] = dPhi / dQ[:, j]``.
     """
-    Q = np.asarray(Q, dtype=float)
-    m, k = Q.shape
-    gamma = check_gamma(gamma, k) if k else np.zeros(0)
-    center = check_center(center, k) if k else np.zeros(0)
-    factors, dfactors = [], []
-    for j in range(k):
-        out = univariate_basis(
-            Q[:, j] - center[j],
-            degree=degree,
-            gamma=gamma[j],
-            basis=basis,
-            derivative=derivative,
-        )
-        if derivative:
-            factors.append(out[0])
-            dfactors.append(out[1])
-        else:
-            factors.append(out)
-    Phi = _kron_rows(factors, m)
-    if not derivative:
-        return Phi
-    dPhi = np.empty(Phi.shape + (k,))
-    for j in range(k):
-        dPhi[:, :, j] = _kron_rows(factors[:j] + [dfactors[j]] + factors[j + 1 :], m)
-    return Phi, dPhi
+    V, dV = joint_factors(
+        Q, degree=degree, gamma=gamma, center=center, basis=basis, derivative=derivative
+    )
+    return tensor_from_factors(V, dV) if derivative else tensor_from_factors(V)
 
 
 def _kron_rows(factors, m: int) -> np.ndarray:

@@ -227,7 +227,7 @@ class KBMInverseDynamics(KBMRegressorBase):
 
     def _design(self, X):
         if self.structure == "paper":
-            return self.features_.transform(X)
+            return self.features_._transform(X)
         q, qd, qdd = self._split(X)
         Y = self._lagrangian(q, qd, qdd, self.terms_)
         return Y.reshape(-1, self.n_params_)
@@ -267,7 +267,7 @@ class KBMInverseDynamics(KBMRegressorBase):
 
     def _predict_validated(self, X):
         if self.structure == "paper":
-            out = self.features_.transform(X) @ self.coef_.T
+            out = self.features_._transform(X) @ self.coef_.T
         else:
             n, p = self.n_joints_, self.n_params_
             step = max(1, 2**25 // (n * p))
@@ -355,7 +355,7 @@ class KBMInverseDynamics(KBMRegressorBase):
             return self._lagrangian(q, qd, z, terms) @ self.coef_
         f = self.features_
         X = np.hstack([q, qd, z])
-        B = f.transform(X)
+        B = f._transform(X)
         cols = np.concatenate(
             [np.arange(f.term_slices_[t].start, f.term_slices_[t].stop) for t in terms]
         )

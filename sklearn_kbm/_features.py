@@ -131,7 +131,10 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
         Phi : ndarray of shape (m, (degree + 1) ** n)
         """
         check_is_fitted(self)
-        X = validate_data(self, X, dtype=np.float64, reset=False)
+        return self._transform(validate_data(self, X, dtype=np.float64, reset=False))
+
+    def _transform(self, X):
+        """``transform`` of an already validated X (used by the estimators)."""
         check_n_columns(self.n_output_features_, X.shape[0], "BezierFeatures output")
         return tensor_basis(
             X,
@@ -325,7 +328,10 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
         B : ndarray of shape (m, p)
         """
         check_is_fitted(self)
-        X = validate_data(self, X, dtype=np.float64, reset=False)
+        return self._transform(validate_data(self, X, dtype=np.float64, reset=False))
+
+    def _transform(self, X):
+        """``transform`` of an already validated X (used by the estimators)."""
         q, qd, qdd = split_joint_columns(X, self.n_joints_)
         m, n = q.shape
         check_n_columns(self.n_output_features_, m, "InverseDynamicsFeatures output")

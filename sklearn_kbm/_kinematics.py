@@ -145,7 +145,7 @@ class KBMForwardKinematics(KBMRegressorBase):
             )
 
     def _design(self, X):
-        return self.features_.transform(X)
+        return self.features_._transform(X)
 
     def _target_rows(self, Y):
         if Y.ndim == 1:

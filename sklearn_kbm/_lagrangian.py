@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._basis import n_basis_functions, tensor_basis
+from ._basis import joint_factors, n_basis_functions, tensor_from_factors
 
 __all__ = ["LagrangianLayout", "lagrangian_regressor"]
 
@@ -84,18 +84,15 @@ def lagrangian_regressor(
     want_M = "inertia" in terms
     want_C = "coriolis" in terms
     if want_M or want_C:
+        # every joint's degree-4 factors once; M_ab uses joints a+1 .. n-1
+        V4, dV4 = joint_factors(
+            Q, degree=4, gamma=gamma, center=center, basis=basis, derivative=True
+        )
         by_a = {}
         for a, b, start, stop in layout.pairs:
             if a not in by_a:
                 J = slice(a + 1, n)
-                Psi, dPsi = tensor_basis(
-                    Q[:, J],
-                    degree=4,
-                    gamma=gamma[J],
-                    center=center[J],
-                    basis=basis,
-                    derivative=True,
-                )
+                Psi, dPsi = tensor_from_factors(V4[:, J], dV4[:, J])
                 # time derivative of every basis function: sum_l dPsi_l qd_l
                 Psi_dot = np.einsum("mkl,ml->mk", dPsi, Qd[:, J])
                 by_a[a] = (Psi, dPsi, Psi_dot)
@@ -113,8 +110,10 @@ def lagrangian_regressor(
                 # - 1/2 d/dq_i (qd^T M qd): only joints i > a appear in M_ab
                 Y[:, a + 1 :, blk] -= np.transpose(dPsi, (0, 2, 1)) * s[:, None, None]
     if "gravity" in terms:
-        _, dPhi = tensor_basis(
-            Q, degree=2, gamma=gamma, center=center, basis=basis, derivative=True
+        _, dPhi = tensor_from_factors(
+            *joint_factors(
+                Q, degree=2, gamma=gamma, center=center, basis=basis, derivative=True
+            )
         )
         start, stop = layout.gravity
         Y[:, :, start:stop] = np.transpose(dPhi[:, 1:, :], (0, 2, 1))
@@ -133,12 +132,10 @@ def inertia_from_params(Q, theta, layout, *, basis, gamma, center) -> np.ndarray
     gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (n,))
     center = np.broadcast_to(np.asarray(center, dtype=float), (n,))
     M = np.empty((m, n, n))
+    V4, _ = joint_factors(Q, degree=4, gamma=gamma, center=center, basis=basis)
     cache = {}
     for a, b, start, stop in layout.pairs:
         if a not in cache:
-            J = slice(a + 1, n)
-            cache[a] = tensor_basis(
-                Q[:, J], degree=4, gamma=gamma[J], center=center[J], basis=basis
-            )
+            cache[a] = tensor_from_factors(V4[:, a + 1 :])
         M[:, a, b] = M[:, b, a] = cache[a] @ theta[start:stop]
     return M
