@@ -119,20 +119,21 @@ def joint_factors(
     theta = Q - (check_center(center, k) if k else np.zeros(0))
     i = np.arange(degree + 1)
     if basis == "fourier":
-        h = (i + 1) // 2  # harmonic of each column: 0, 1, 1, 2, 2
-        is_sin = (i % 2 == 0) & (i > 0)
-        arg = theta[..., None] * h
-        V = np.where(is_sin, np.sin(arg), np.cos(arg))
-        if not derivative:
-            return V, None
-        dV = np.where(is_sin, h * np.cos(arg), -h * np.sin(arg))
-        return V, dV
+        c1, s1 = np.cos(theta), np.sin(theta)
+        cols = [np.ones_like(theta), c1, s1]
+        dcols = [np.zeros_like(theta), -s1, c1]
+        if degree == 4:
+            c2, s2 = c1 * c1 - s1 * s1, 2.0 * s1 * c1
+            cols += [c2, s2]
+            dcols += [-2.0 * s2, 2.0 * c2]
+        V = np.stack(cols, axis=-1)
+        return (V, np.stack(dcols, axis=-1)) if derivative else (V, None)
     if basis != "bezier":
         raise ValueError(f"basis must be 'bezier' or 'fourier'; got {basis!r}.")
     sc = np.sqrt((1.0 + gamma) / (1.0 - gamma))  # (k,)
     half_c, half_s = np.cos(theta / 2), np.sin(theta / 2)
-    T = (half_c + sc * half_s)[..., None]  # proportional to t
-    U = (half_c - sc * half_s)[..., None]  # proportional to 1 - t
+    T = half_c + sc * half_s  # proportional to t
+    U = half_c - sc * half_s  # proportional to 1 - t
     w = (
         np.stack([bezier_weights(degree, g) for g in gamma])
         if k
@@ -140,16 +141,26 @@ def joint_factors(
     )
     binom = np.array([comb(degree, j) for j in i], dtype=float)
     coef = w * binom / ((2.0 * (1.0 + gamma)) ** (degree // 2))[:, None]  # (k, d+1)
-    Tp, Up = T**i, U ** (degree - i)
+    Tpow, Upow = _powers(T, degree), _powers(U, degree)  # [..., j] = T^j, U^j
+    Tp, Up = Tpow, Upow[..., ::-1]  # T^i and U^(d-i)
     V = coef * Tp * Up
     if not derivative:
         return V, None
     dT = (0.5 * (-half_s + sc * half_c))[..., None]
     dU = (0.5 * (-half_s - sc * half_c))[..., None]
-    Tm = T ** np.maximum(i - 1, 0)
-    Um = U ** np.maximum(degree - i - 1, 0)
+    Tm = Tpow[..., np.maximum(i - 1, 0)]  # T^(i-1)
+    Um = Upow[..., np.maximum(degree - i - 1, 0)]  # U^(d-i-1)
     dV = coef * (i * Tm * Up * dT + (degree - i) * Tp * Um * dU)
     return V, dV
+
+
+def _powers(T, degree):
+    """``out[..., j] = T ** j`` for ``j = 0..degree`` by repeated products."""
+    out = np.empty(T.shape + (degree + 1,))
+    out[..., 0] = 1.0
+    for j in range(1, degree + 1):
+        out[..., j] = out[..., j - 1] * T
+    return out
 
 
 def univariate_basis(

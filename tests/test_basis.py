@@ -65,7 +65,8 @@ def test_span_equals_fourier(degree):
         assert np.abs(A @ coef - C).max() < 1e-12
     # and the Fourier basis of this module is that closed form
     assert (
-        np.abs(univariate_basis(theta, degree=degree, basis="fourier") - F).max() == 0
+        np.abs(univariate_basis(theta, degree=degree, basis="fourier") - F).max()
+        < 1e-14
     )
 
 
