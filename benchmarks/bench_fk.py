@@ -5,20 +5,10 @@ features written), fit time with 2 * 3^n samples, and one-sample predict
 latency. Run: ``python benchmarks/bench_fk.py``.
 """
 
-import time
-
 import numpy as np
+from _timing import best_of
 
 from sklearn_kbm import BezierFeatures, KBMForwardKinematics
-
-
-def best_of(fn, *args, repeat=5):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn(*args)
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main():

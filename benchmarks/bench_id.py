@@ -5,21 +5,11 @@ Lagrangian structure with 1.3 p_L / n samples) and one-sample predict latency.
 Run: ``python benchmarks/bench_id.py``.
 """
 
-import time
-
 import numpy as np
+from _timing import best_of
 
 from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
 from sklearn_kbm._lagrangian import LagrangianLayout
-
-
-def best_of(fn, *args, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn(*args)
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main():
