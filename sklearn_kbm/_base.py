@@ -157,14 +157,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             T = T * scale[:, None]
         return Phi, T
 
-    def _batch_solve(self, blocks):
-        """Least squares over validated ``(X, Y)`` blocks: one ``lstsq`` of the
-        whole design when it is small enough (or ``solver="lstsq"``), else normal
-        equations accumulated over chunks of samples."""
+    def _warn_if_underdetermined(self, m):
         p = self.n_params_
-        m = sum(X.shape[0] for X, _ in blocks)
-        rows = m * self._rows_per_sample
-        if rows < p:
+        if m * self._rows_per_sample < p:
             warnings.warn(
                 f"{type(self).__name__} has {p} parameters and got {m} samples; "
                 f"at least {self._n_samples_minimum(p)} samples are needed for a "
@@ -172,18 +167,29 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 UserWarning,
                 stacklevel=4,
             )
+
+    def _store_batch(self, W, alpha, m):
+        self._set_W(W)
+        self.alpha_ = alpha
+        self.n_samples_seen_ = m
+        self._P = None  # RLS restarts from rls_init after a batch fit
+        return self
+
+    def _batch_solve(self, X, Y):
+        """Least squares of validated data: one ``lstsq`` of the whole design
+        when it is small enough (or ``solver="lstsq"``), else normal equations
+        accumulated over chunks of samples."""
+        p = self.n_params_
+        self._warn_if_underdetermined(X.shape[0])
         alpha = self._check_alpha()
         solver = self.solver
         if solver == "auto":
+            rows = X.shape[0] * self._rows_per_sample
             solver = "lstsq" if rows * p * 8 <= LSTSQ_MAX_BYTES else "normal"
         if solver == "lstsq":
-            parts = [self._weighted_rows(X, Y) for X, Y in blocks]
-            Phi = np.vstack([a for a, _ in parts])
-            T = np.vstack([b for _, b in parts])
-            return solve_least_squares(Phi, T, alpha)
+            return solve_least_squares(*self._weighted_rows(X, Y), alpha)
         ne = NormalEquations(p, self._n_outputs_rows)
-        for X, Y in blocks:
-            self._accumulate(ne, X, Y)
+        self._accumulate(ne, X, Y)
         return ne.solve(alpha, overwrite=True)
 
     def _accumulate(self, ne, X, Y):
@@ -222,27 +228,13 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             m += X.shape[0]
         if ne is None:
             raise ValueError("fit_batches got no (X, y) blocks.")
-        if m * self._rows_per_sample < self.n_params_:
-            warnings.warn(
-                f"{type(self).__name__} has {self.n_params_} parameters and got {m} "
-                f"samples; at least {self._n_samples_minimum(self.n_params_)} samples "
-                f"are needed for a unique solution.",
-                UserWarning,
-                stacklevel=3,
-            )
-        W, self.alpha_ = ne.solve(self._check_alpha(), overwrite=True)
-        self._set_W(W)
-        self.n_samples_seen_ = m
-        self._P = None
-        return self
+        self._warn_if_underdetermined(m)
+        W, alpha = ne.solve(self._check_alpha(), overwrite=True)
+        return self._store_batch(W, alpha, m)
 
     def _update(self, X, Y, *, method):
         if method == "batch":
-            W, self.alpha_ = self._batch_solve([(X, Y)])
-            self._set_W(W)
-            self.n_samples_seen_ = X.shape[0]
-            self._P = None
-            return self
+            return self._store_batch(*self._batch_solve(X, Y), X.shape[0])
         Phi, T = self._weighted_rows(X, Y)
         W = self._get_W().copy()
         if method == "nlms":

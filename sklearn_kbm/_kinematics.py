@@ -9,7 +9,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import KBMRegressorBase
-from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
+from ._basis import check_n_columns, tensor_basis
 from ._features import _CENTER, _GAMMA, BezierFeatures
 
 __all__ = ["KBMForwardKinematics"]
@@ -186,8 +186,8 @@ class KBMForwardKinematics(KBMRegressorBase):
         _, dPhi = tensor_basis(
             X,
             degree=self.degree,
-            gamma=check_gamma(self.gamma, n),
-            center=check_center(self.center, n),
+            gamma=self.features_.gamma_,
+            center=self.features_.center_,
             basis=self.basis,
             derivative=True,
         )

@@ -84,13 +84,19 @@ def test_puma_gravity_is_gradient_of_potential():
         assert np.abs(g - fd).max() < 1e-6
 
 
-def test_inertia_symmetric_positive_definite():
+def test_inertia_matrix_is_the_kinetic_energy_and_positive_definite():
+    """1/2 qd^T M(q) qd equals Pinocchio's kinetic energy (computed from the link
+    velocities, not from the CRBA), and M is positive definite."""
+    rng = np.random.default_rng(1)
     for name in ("puma560", "ur5", "panda"):
         robot = load_robot(name)
-        M = robot.inertia_matrix(
-            np.random.default_rng(1).uniform(-3, 3, (20, robot.n_joints))
-        )
-        assert np.array_equal(M, np.transpose(M, (0, 2, 1)))
+        Q = rng.uniform(-3, 3, (20, robot.n_joints))
+        Qd = rng.uniform(-2, 2, (20, robot.n_joints))
+        M = robot.inertia_matrix(Q)
+        data = robot.model.createData()
+        for q, qd, Ms in zip(Q, Qd, M):
+            T = pin.computeKineticEnergy(robot.model, data, robot.config(q), qd)
+            assert abs(0.5 * qd @ Ms @ qd - T) < 1e-12 * max(1.0, T)
         assert np.all(np.linalg.eigvalsh(M) > 0)
 
 
@@ -160,7 +166,7 @@ def test_payload_equals_body_added_by_hand():
     robot = load_robot("puma560", n_joints=4, payload=tool)
     # by hand: the 6-joint model, a body on joint 4 at the link-4 DH frame
     r6 = load_robot("puma560")
-    model = r6.model.copy() if hasattr(r6.model, "copy") else r6.model
+    model = r6.model.copy()
     X4 = model.frames[model.getFrameId("link4", pin.FrameType.BODY)].placement
     model.appendBodyToJoint(
         4,

@@ -89,6 +89,23 @@ def _row(experiment, method, n_train, noise, region, res, fit_s, **extra):
     )
 
 
+def _region_tests(robot, cfg, seed):
+    """The training range and noise-free test sets on the paper's interpolation
+    and extrapolation regions (seeds ``seed`` and ``seed + 1``)."""
+    from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
+
+    train, test = paper_regions(robot.n_joints)
+    tests = {
+        region: make_inverse_dynamics(
+            robot, cfg.n_test, q_range=r, random_state=seed + k
+        )
+        for k, (region, r) in enumerate(
+            (("interpolation", train), ("extrapolation", test))
+        )
+    }
+    return train, tests
+
+
 def fig2_learning_curves(robot, cfg, progress):
     """Test error vs training samples at 5 % noise (full joint circle)."""
     from sklearn_kbm.datasets import make_inverse_dynamics
@@ -115,18 +132,10 @@ def fig2_learning_curves(robot, cfg, progress):
 
 def fig3_noise(robot, cfg, progress):
     """Error vs noise level, interpolation and extrapolation (16x region)."""
-    from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
+    from sklearn_kbm.datasets import make_inverse_dynamics
 
     rows = []
-    train, test = paper_regions(robot.n_joints)
-    tests = {
-        "interpolation": make_inverse_dynamics(
-            robot, cfg.n_test, q_range=train, random_state=cfg.seed + 2
-        ),
-        "extrapolation": make_inverse_dynamics(
-            robot, cfg.n_test, q_range=test, random_state=cfg.seed + 3
-        ),
-    }
+    train, tests = _region_tests(robot, cfg, cfg.seed + 2)
     for noise in cfg.noise_levels:
         for method in cfg.methods:
             n = cfg.fig3_n_train
@@ -216,18 +225,10 @@ def fig5_adaptation(robot, cfg, progress):
 def comparison_table(robot, cfg, progress, fig2_rows):
     """Equal samples, noise-free and 5 % noise, interpolation and extrapolation;
     and the samples each method needs to reach a target error (from Fig. 2)."""
-    from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
+    from sklearn_kbm.datasets import make_inverse_dynamics
 
     rows = []
-    train, test = paper_regions(robot.n_joints)
-    tests = {
-        "interpolation": make_inverse_dynamics(
-            robot, cfg.n_test, q_range=train, random_state=cfg.seed + 4
-        ),
-        "extrapolation": make_inverse_dynamics(
-            robot, cfg.n_test, q_range=test, random_state=cfg.seed + 5
-        ),
-    }
+    train, tests = _region_tests(robot, cfg, cfg.seed + 4)
     n = cfg.table_n_train
     for noise in (0.0, 0.05):
         X, y = make_inverse_dynamics(
