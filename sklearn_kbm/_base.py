@@ -1,17 +1,22 @@
 """One base class for every KBM estimator: validation, the batch and the
-incremental update path, ridge and automatic alpha, NLMS and RLS."""
+incremental update path, the three estimation modes (ridge, Bayesian with
+group priors, sparse), predictive standard deviations, NLMS and RLS."""
 
 from __future__ import annotations
 
-import warnings
-from numbers import Real
+from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from ._bayes import evidence_maximisation, symmetrize_upper
+from ._columns import GROUPINGS
 from ._solvers import NormalEquations, nlms_update, rls_update, solve_least_squares
+from ._sparse import omp_information_criterion
+from ._warnings import warn_user
 
 #: Design matrices larger than this are never formed whole: the batch fit then
 #: accumulates normal equations over chunks of samples (``solver="auto"``).
@@ -19,6 +24,23 @@ LSTSQ_MAX_BYTES = 2 * 2**30
 
 #: Size of one chunk of design rows on the normal-equations path.
 CHUNK_BYTES = 512 * 2**20
+
+#: Largest normal-equations matrix (``p x p`` float64) a fit may allocate.
+NORMAL_MAX_BYTES = 16 * 2**30
+
+#: Design rows evaluated at once for predictive standard deviations.
+STD_CHUNK_ROWS = 4096
+
+#: Fitted attributes that only some estimation modes set.
+_MODE_ATTRIBUTES = (
+    "alpha_",
+    "lambda_",
+    "scores_",
+    "n_iter_",
+    "groups_",
+    "n_nonzero_coefs_",
+    "support_",
+)
 
 __all__ = ["KBMRegressorBase"]
 
@@ -31,13 +53,19 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
 
     * ``_check_X(X, reset)``: validated float array;
     * ``_setup(X, Y)``: model-specific fitted attributes, at the first fit;
-    * ``_design(X)``: ``(rows, n_params)`` design matrix;
+    * ``_design(X, basis=None)``: ``(rows, n_params)`` design matrix, in the
+      estimator's basis or the one given;
+    * ``_column_layout()``: the :class:`~sklearn_kbm._columns.ColumnLayout`
+      of the design (blocks, joints, orders, change of basis);
+    * ``_gamma_per_joint``: the KBM weights, one per joint;
+    * ``_rows_to_outputs(V)``: ``(rows, k)`` row values to ``(m, n_outputs)``;
     * ``_target_rows(Y)``: ``(rows, n_outputs)`` targets;
     * ``_rows_per_sample``: rows that one sample contributes;
     * ``_row_scale(n_rows)``: optional per-row weights (``None``: unweighted);
     * ``_set_W(W)`` / ``_get_W()``: store the ``(n_params, n_outputs)`` solution
       as ``coef_`` and read it back;
-    * ``_predict_validated(X)``: predictions for a validated X.
+    * ``_predict_validated(X)``: predictions for a validated X;
+    * ``_missing_excitation(lo, hi)``: what the input ranges leave undetermined.
     """
 
     _parameter_constraints: dict = {
@@ -52,6 +80,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         "forgetting_factor": [Interval(Real, 0, 1, closed="right")],
         "rls_init": [Interval(Real, 0, None, closed="neither")],
         "solver": [StrOptions({"auto", "lstsq", "normal"})],
+        "estimation": [StrOptions({"ridge", "bayesian", "sparse"})],
+        "prior_groups": [StrOptions(set(GROUPINGS)), "array-like"],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "tol": [Interval(Real, 0, None, closed="left")],
+        "max_terms": [Interval(Integral, 1, None, closed="left"), None],
+        "criterion": [StrOptions({"bic", "aic"})],
     }
 
     _rows_per_sample = 1
@@ -77,7 +111,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------ public API
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y):
-        """Batch least squares (ridge if ``alpha`` > 0) on all samples.
+        """Batch fit on all samples, by the rule of ``estimation``.
 
         Parameters
         ----------
@@ -97,7 +131,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         """One incremental pass (NLMS or RLS) over the samples, in order.
 
         The first call (on an unfitted estimator) starts from zero parameters;
-        a call after :meth:`fit` refines the fitted model.
+        a call after :meth:`fit` refines the fitted model (whatever its
+        ``estimation``; a Bayesian posterior is then dropped, as it no longer
+        describes the parameters).
 
         Parameters
         ----------
@@ -115,22 +151,33 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             self._set_W(np.zeros((self.n_params_, self._n_outputs_rows)))
             self.alpha_ = 0.0
             self.n_samples_seen_ = 0
+        self._posterior = None
         return self._update(X, Y, method=self.incremental)
 
-    def predict(self, X):
-        """Predict the targets.
+    def predict(self, X, return_std=False):
+        """Predict the targets, and their standard deviations if asked.
 
         Parameters
         ----------
         X : array-like of shape (m, n_features)
+        return_std : bool, default=False
+            Also return the predictive standard deviation of each output (the
+            noise and the parameter uncertainty), as scikit-learn's
+            ``BayesianRidge`` and ``GaussianProcessRegressor`` do. Needs a
+            model fitted with ``estimation="bayesian"``.
 
         Returns
         -------
         y : ndarray of shape (m,) or (m, n_outputs)
+        y_std : ndarray of the same shape
+            Only if ``return_std``.
         """
         check_is_fitted(self)
         X = self._check_X(X, reset=False)
-        return self._predict_validated(X)
+        y = self._predict_validated(X)
+        if not return_std:
+            return y
+        return y, self._predict_std(X)
 
     # ------------------------------------------------------------ internals
     def _check_X(self, X, *, reset):
@@ -148,8 +195,8 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     def _check_columns(self, X, *, reset):
         """Hook: semantic checks of the columns of a validated X."""
 
-    def _weighted_rows(self, X, Y):
-        Phi = self._design(X)
+    def _weighted_rows(self, X, Y, *, basis=None):
+        Phi = self._design(X, basis=basis)
         T = self._target_rows(Y)
         scale = self._row_scale(Phi.shape[0])
         if scale is not None:
@@ -157,46 +204,151 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             T = T * scale[:, None]
         return Phi, T
 
+    @property
+    def _solve_basis(self):
+        """Basis of the batch solve: the Bayesian and sparse modes work in
+        Fourier coordinates (their groups and supports are defined there) and
+        map the coefficients back to ``basis``."""
+        return self.basis if self.estimation == "ridge" else "fourier"
+
     def _warn_if_underdetermined(self, m):
         p = self.n_params_
-        if m * self._rows_per_sample < p:
-            warnings.warn(
+        if self.estimation == "ridge" and m * self._rows_per_sample < p:
+            warn_user(
                 f"{type(self).__name__} has {p} parameters and got {m} samples; "
                 f"at least {self._n_samples_minimum(p)} samples are needed for a "
-                f"unique solution. Returning the minimum-norm solution.",
-                UserWarning,
-                stacklevel=4,
+                f"unique solution. Returning the minimum-norm solution "
+                f"(estimation='sparse' or 'bayesian' can do with fewer)."
             )
 
-    def _store_batch(self, W, alpha, m):
+    def _check_mode_parameters(self):
+        """Cross-parameter checks of the estimation mode (in ``fit``)."""
+        if self.estimation == "bayesian":
+            self._column_layout().groups(self.prior_groups)  # raises if nonsense
+
+    def _check_normal_size(self):
+        """Refuse, before allocating, normal equations beyond NORMAL_MAX_BYTES."""
+        p = self.n_params_
+        if (self.estimation != "ridge" or self.solver == "normal") and (
+            8 * p * p > NORMAL_MAX_BYTES
+        ):
+            raise ValueError(
+                f"estimation={self.estimation!r} with {p} parameters needs "
+                f"{8 * p * p / 2**30:.1f} GiB of normal equations, more than the "
+                f"limit of {NORMAL_MAX_BYTES / 2**30:.0f} GiB; use fewer joints "
+                f"(or estimation='ridge' with solver='lstsq')."
+            )
+
+    def _store_batch(self, W, info, m):
         self._set_W(W)
-        self.alpha_ = alpha
+        for key in _MODE_ATTRIBUTES:  # left from a fit in another mode
+            self.__dict__.pop(key, None)
+        self._posterior = None
+        for key, value in info.items():
+            setattr(self, key, value)
         self.n_samples_seen_ = m
         self._P = None  # RLS restarts from rls_init after a batch fit
         return self
 
     def _batch_solve(self, X, Y):
-        """Least squares of validated data: one ``lstsq`` of the whole design
-        when it is small enough (or ``solver="lstsq"``), else normal equations
-        accumulated over chunks of samples."""
+        """Validated data to ``(W, fitted attributes)``: for ridge one
+        ``lstsq`` of the whole design when it is small enough (or
+        ``solver="lstsq"``), else normal equations accumulated over chunks of
+        samples; the Bayesian and sparse modes always take the latter."""
         p = self.n_params_
-        self._warn_if_underdetermined(X.shape[0])
-        alpha = self._check_alpha()
+        self._check_mode_parameters()
+        self._check_normal_size()
         solver = self.solver
         if solver == "auto":
             rows = X.shape[0] * self._rows_per_sample
             solver = "lstsq" if rows * p * 8 <= LSTSQ_MAX_BYTES else "normal"
-        if solver == "lstsq":
-            return solve_least_squares(*self._weighted_rows(X, Y), alpha)
+        if solver == "lstsq" and self.estimation == "ridge":
+            self._warn_if_underdetermined(X.shape[0])
+            W, alpha = solve_least_squares(
+                *self._weighted_rows(X, Y), self._check_alpha()
+            )
+            return W, {"alpha_": alpha, "n_iter_": 1}
         ne = NormalEquations(p, self._n_outputs_rows)
         self._accumulate(ne, X, Y)
-        return ne.solve(alpha, overwrite=True)
+        return self._solve_normal(ne, X.shape[0])
 
     def _accumulate(self, ne, X, Y):
         p = self.n_params_
         step = max(1, CHUNK_BYTES // (8 * p * self._rows_per_sample))
         for a in range(0, X.shape[0], step):
-            ne.add(*self._weighted_rows(X[a : a + step], Y[a : a + step]))
+            sl = slice(a, a + step)
+            ne.add(*self._weighted_rows(X[sl], Y[sl], basis=self._solve_basis))
+
+    def _solve_normal(self, ne, m):
+        """Solve accumulated normal equations by the rule of ``estimation``."""
+        self._warn_if_underdetermined(m)
+        if self.estimation == "ridge":
+            W, alpha = ne.solve(self._check_alpha(), overwrite=True)
+            return W, {"alpha_": alpha, "n_iter_": 1}
+        layout = self._column_layout()
+        A = symmetrize_upper(ne.A)
+        k = ne.B.shape[1]
+        single = k == 1
+        if self.estimation == "bayesian":
+            groups = layout.groups(self.prior_groups)
+            fits = [
+                evidence_maximisation(
+                    A,
+                    ne.B[:, j],
+                    ne.yy[j],
+                    ne.n_rows,
+                    groups,
+                    max_iter=self.max_iter,
+                    tol=self.tol,
+                )
+                for j in range(k)
+            ]
+            W_F = np.column_stack([f.coef for f in fits])
+            if not all(f.converged for f in fits):
+                warn_user(
+                    f"the evidence maximisation did not converge in max_iter="
+                    f"{self.max_iter} iterations; increase max_iter.",
+                    ConvergenceWarning,
+                )
+            info = {
+                "alpha_": _one(np.array([f.noise_precision for f in fits]), single),
+                "lambda_": _one(np.array([f.group_precision for f in fits]), single),
+                "scores_": fits[0].scores if single else [f.scores for f in fits],
+                "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
+                "groups_": groups,
+                "_posterior": [f.posterior for f in fits],
+            }
+        else:
+            rows = ne.n_rows
+            if self.max_terms is not None and self.max_terms > rows:
+                raise ValueError(
+                    f"max_terms={self.max_terms} exceeds the {rows} equations of "
+                    f"the data ({m} samples x {self._rows_per_sample} rows each): "
+                    f"a sparse model cannot have more terms than equations."
+                )
+            fits = [
+                omp_information_criterion(
+                    A,
+                    ne.B[:, j],
+                    ne.yy[j],
+                    rows,
+                    max_terms=self.max_terms,
+                    criterion=self.criterion,
+                )
+                for j in range(k)
+            ]
+            W_F = np.column_stack([f.coef for f in fits])
+            info = {
+                "alpha_": 0.0,
+                "support_": _one(np.array([f.support for f in fits]), single),
+                "n_nonzero_coefs_": _one(
+                    np.array([int(f.support.sum()) for f in fits]), single
+                ),
+                "scores_": fits[0].scores if single else [f.scores for f in fits],
+                "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
+            }
+        W = layout.from_fourier(W_F, basis=self.basis, gamma=self._gamma_per_joint)
+        return W, info
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit_batches(self, batches):
@@ -205,9 +357,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         The normal equations are accumulated block by block (and in chunks
         within a block), so memory does not grow with the number of samples;
         the solution equals that of :meth:`fit` on the stacked data (up to
-        rounding), with the same ``alpha``. Parameters that are estimated from
-        the data at the first fit (``output_weights="auto"``) come from the
-        first block.
+        rounding), with the same ``alpha`` and in every ``estimation`` mode.
+        Parameters that are estimated from the data at the first fit
+        (``output_weights="auto"``) come from the first block.
 
         Parameters
         ----------
@@ -223,17 +375,60 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             X, Y = self._validate_Xy(X, y, reset=ne is None)
             if ne is None:
                 self._setup(X, Y)
+                self._check_mode_parameters()
+                self._check_normal_size()
                 ne = NormalEquations(self.n_params_, self._n_outputs_rows)
+                lo, hi = X.min(axis=0), X.max(axis=0)
             self._accumulate(ne, X, Y)
+            lo, hi = np.minimum(lo, X.min(axis=0)), np.maximum(hi, X.max(axis=0))
             m += X.shape[0]
         if ne is None:
             raise ValueError("fit_batches got no (X, y) blocks.")
-        self._warn_if_underdetermined(m)
-        W, alpha = ne.solve(self._check_alpha(), overwrite=True)
-        return self._store_batch(W, alpha, m)
+        self._warn_if_unexcited(lo, hi)
+        return self._store_batch(*self._solve_normal(ne, m), m)
+
+    def _predict_std(self, X):
+        posterior = getattr(self, "_posterior", None)
+        if not posterior:
+            raise ValueError(
+                f"return_std=True needs a model fitted with estimation='bayesian'; "
+                f"this {type(self).__name__} has estimation={self.estimation!r}"
+                + (
+                    " and was refined by partial_fit since, which drops the posterior."
+                    if self.estimation == "bayesian"
+                    else "."
+                )
+            )
+        step = max(1, STD_CHUNK_ROWS // self._rows_per_sample)
+        parts = []
+        for a in range(0, X.shape[0], step):
+            Phi = self._design(X[a : a + step], basis="fourier")
+            scale = self._row_scale(Phi.shape[0])
+            scale = np.ones(Phi.shape[0]) if scale is None else scale
+            var = np.column_stack(
+                [
+                    post.parameter_variance(Phi)
+                    + 1.0 / (post.noise_precision * scale**2)
+                    for post in posterior
+                ]
+            )
+            parts.append(self._rows_to_outputs(var))
+        return np.sqrt(np.concatenate(parts))
+
+    def _warn_if_unexcited(self, lo, hi):
+        """Warn when the data leave parameters undetermined, naming the inputs
+        that never vary (``lo``/``hi``: column-wise range of X)."""
+        missing = self._missing_excitation(lo, hi)
+        if missing:
+            warn_user(
+                f"the samples do not determine every parameter of "
+                f"{type(self).__name__}: " + "; ".join(missing) + ". Predictions "
+                "that need the missing terms are not determined by the data."
+            )
 
     def _update(self, X, Y, *, method):
         if method == "batch":
+            self._warn_if_unexcited(X.min(axis=0), X.max(axis=0))
             return self._store_batch(*self._batch_solve(X, Y), X.shape[0])
         Phi, T = self._weighted_rows(X, Y)
         W = self._get_W().copy()
@@ -257,3 +452,8 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         self._set_W(W)
         self.n_samples_seen_ += X.shape[0]
         return self
+
+
+def _one(values, single):
+    """The first entry for a single-output system, else the whole array."""
+    return values[0] if single else values

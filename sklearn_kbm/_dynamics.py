@@ -5,6 +5,7 @@ from __future__ import annotations
 from numbers import Integral
 
 import numpy as np
+from sklearn.base import clone
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
@@ -65,9 +66,39 @@ class KBMInverseDynamics(KBMRegressorBase):
     center : float or array-like of shape (n_joints,), default=0.0
     basis : {"bezier", "fourier"}, default="bezier"
     alpha : float, "auto" or array-like, default=0.0
-        Ridge penalty; ``"auto"`` selects it by generalised cross-validation
-        (one SVD of the design, or one eigendecomposition of the normal
-        equations); the value used is ``alpha_``.
+        Ridge penalty, used by ``estimation="ridge"`` only; ``"auto"`` selects it by
+        generalised cross-validation (one SVD of the design, or one
+        eigendecomposition of the normal equations); the value used is
+        ``alpha_``.
+    estimation : {"ridge", "bayesian", "sparse"}, default="ridge"
+        How :meth:`fit` estimates the parameters (user guide,
+        :ref:`estimation-modes`): ridge least squares; ``"bayesian"``, one
+        prior precision per group of columns (``prior_groups``) and one noise
+        precision per torque (paper) or for the weighted torque rows
+        (Lagrangian), set by maximising the marginal likelihood, with
+        ``predict(X, return_std=True)``; ``"sparse"``, orthogonal matching
+        pursuit stopped by ``criterion``. On noisy torques use
+        ``"bayesian"``: with the default groups it is the most accurate mode,
+        in interpolation and extrapolation (see the benchmarks). The Bayesian
+        and sparse modes work in Fourier coordinates (their predictions do not
+        depend on ``basis`` or ``gamma``).
+    prior_groups : {"block+joints", "block", "joints", "single"} or array-like, default="block+joints"
+        Bayesian mode: columns that share a prior precision. ``"block+joints"``
+        gives each block (``M_ab`` or ``V`` in the Lagrangian structure, each
+        multiplier ``qdd_j``, ``qd_j qd_k`` or ``h`` in the paper's) one
+        precision per set of joints its basis functions depend on: distal
+        links are light, so terms in distal joints are small, and a shared
+        prior cannot know that. An array gives one integer label per parameter.
+    max_iter : int, default=300
+        Bayesian mode: most evidence-maximisation iterations.
+    tol : float, default=1e-6
+        Bayesian mode: relative change of the log marginal likelihood at which
+        the iterations stop.
+    max_terms : int or None, default=None
+        Sparse mode: longest selection path, at most the number of equations
+        (samples, times ``n_joints`` in the Lagrangian structure).
+    criterion : {"bic", "aic"}, default="bic"
+        Sparse mode: information criterion that picks the number of terms.
     output_weights : "auto", None or array-like of shape (n_joints,), default="auto"
         Lagrangian structure only: torque row ``i`` is weighted by
         ``output_weights[i]`` in the shared least-squares problem. ``"auto"``
@@ -90,7 +121,27 @@ class KBMInverseDynamics(KBMRegressorBase):
         vector of shape ``(p,)`` (Lagrangian).
     n_joints_ : int
     n_params_ : int
-    alpha_ : float
+    alpha_ : float or ndarray of shape (n_joints,)
+        Ridge mode: the penalty used. Bayesian mode: the learned noise
+        precision (one per torque in the paper structure, one for the weighted
+        rows in the Lagrangian structure). Sparse mode: 0.
+    lambda_ : ndarray
+        Bayesian mode: learned prior precision of each group, shape
+        ``(n_joints, n_groups)`` (paper) or ``(n_groups,)`` (Lagrangian);
+        ``inf`` for a pruned group (coefficients zero).
+    groups_ : ndarray of shape (n_params,)
+        Bayesian mode: the group label of each parameter.
+    support_ : ndarray of bool
+        Sparse mode: the selected Fourier-basis columns, ``(n_joints, p)``
+        (paper) or ``(p,)`` (Lagrangian).
+    n_nonzero_coefs_ : int or ndarray of shape (n_joints,)
+        Sparse mode: the number of selected terms.
+    scores_ : ndarray or list of ndarray
+        Log marginal likelihood per iteration (Bayesian) or criterion per path
+        step (sparse), per torque in the paper structure.
+    n_iter_ : int or ndarray
+        Iterations (Bayesian) or selection steps (sparse); 1 for ridge (one
+        direct solve).
     output_weights_ : ndarray of shape (n_joints,)
     features_ : InverseDynamicsFeatures
         Paper structure only.
@@ -141,6 +192,12 @@ class KBMInverseDynamics(KBMRegressorBase):
         forgetting_factor=1.0,
         rls_init=100.0,
         n_joints=None,
+        estimation="ridge",
+        prior_groups="block+joints",
+        max_iter=300,
+        tol=1e-6,
+        max_terms=None,
+        criterion="bic",
     ):
         self.structure = structure
         self.terms = terms
@@ -157,6 +214,12 @@ class KBMInverseDynamics(KBMRegressorBase):
         self.forgetting_factor = forgetting_factor
         self.rls_init = rls_init
         self.n_joints = n_joints
+        self.estimation = estimation
+        self.prior_groups = prior_groups
+        self.max_iter = max_iter
+        self.tol = tol
+        self.max_terms = max_terms
+        self.criterion = criterion
 
     # ------------------------------------------------------------- hooks
     @property
@@ -225,20 +288,64 @@ class KBMInverseDynamics(KBMRegressorBase):
     def _split(self, X):
         return split_joint_columns(X, self.n_joints_)
 
-    def _design(self, X):
+    def _design(self, X, basis=None):
+        basis = self.basis if basis is None else basis
         if self.structure == "paper":
-            return self.features_._transform(X)
+            return self._paper_features(basis)._transform(X)
         q, qd, qdd = self._split(X)
-        Y = self._lagrangian(q, qd, qdd, self.terms_)
+        Y = self._lagrangian(q, qd, qdd, self.terms_, basis=basis)
         return Y.reshape(-1, self.n_params_)
 
-    def _lagrangian(self, q, qd, qdd, terms):
+    def _paper_features(self, basis):
+        """The fitted ``features_``, or its twin in another basis."""
+        if basis == self.basis:
+            return self.features_
+        return (
+            clone(self.features_)
+            .set_params(basis=basis)
+            .fit(np.zeros((1, 3 * self.n_joints_)))
+        )
+
+    def _missing_excitation(self, lo, hi):
+        n = self.n_joints_
+        still = hi <= lo
+        zero = still & (lo == 0)
+        out = [
+            f"joint {j} never moves (q{j} is constant)" for j in range(n) if still[j]
+        ]
+        needs = {"coriolis": "qd", "viscous": "qd", "coulomb": "qd", "inertia": "qdd"}
+        offset = {"qd": n, "qdd": 2 * n}
+        for what in ("qd", "qdd"):
+            terms = [t for t in self.terms_ if needs.get(t) == what]
+            dead = [j for j in range(n) if zero[offset[what] + j]]
+            if terms and dead:
+                names = ", ".join(f"{what}{j}" for j in dead)
+                out.append(
+                    f"{names} always 0, so the {'/'.join(terms)} terms "
+                    f"that multiply {'them' if len(dead) > 1 else 'it'} are unseen"
+                )
+        return out
+
+    def _column_layout(self):
+        if self.structure == "paper":
+            return self.features_.column_layout_
+        return self.layout_.columns
+
+    @property
+    def _gamma_per_joint(self):
+        return self.gamma_
+
+    def _rows_to_outputs(self, V):
+        out = V if self.structure == "paper" else V.reshape(-1, self.n_joints_)
+        return out[:, 0] if self._y_1d else out
+
+    def _lagrangian(self, q, qd, qdd, terms, basis=None):
         return lagrangian_regressor(
             q,
             qd,
             qdd,
             self.layout_,
-            basis=self.basis,
+            basis=self.basis if basis is None else basis,
             gamma=self.gamma_,
             center=self.center_,
             terms=terms,
@@ -296,6 +403,10 @@ class KBMInverseDynamics(KBMRegressorBase):
     def inertia_matrix(self, q) -> np.ndarray:
         """Learned joint-space inertia matrix ``M(q)``.
 
+        (No ``return_std``: the ``n x n`` entries are correlated, and a
+        standard deviation per entry would not describe that; the torque
+        standard deviations of :meth:`predict` carry the uncertainty.)
+
         Parameters
         ----------
         q : array-like of shape (m, n_joints)
@@ -327,39 +438,95 @@ class KBMInverseDynamics(KBMRegressorBase):
         G = self.coef_[:, self.features_.term_slices_["inertia"]].reshape(n, n, -1)
         return np.einsum("ijk,mk->mij", G, B4)
 
-    def gravity(self, q) -> np.ndarray:
-        """Learned gravity torques ``h(q)``, shape (m, n_joints)."""
+    def gravity(self, q, return_std=False):
+        """Learned gravity torques ``h(q)``.
+
+        Parameters
+        ----------
+        q : array-like of shape (m, n_joints)
+        return_std : bool, default=False
+            Also return the posterior standard deviation of each torque (the
+            parameter uncertainty; no sensor noise). Bayesian mode only.
+
+        Returns
+        -------
+        h : ndarray of shape (m, n_joints)
+        h_std : ndarray of shape (m, n_joints)
+            Only if ``return_std``.
+        """
         q = self._check_q(q)
         self._require("gravity")
-        z = np.zeros_like(q)
-        return self._component(q, z, ("gravity",))
+        return self._component(q, np.zeros_like(q), ("gravity",), return_std)
 
-    def coriolis(self, q, qd) -> np.ndarray:
-        """Learned centripetal and Coriolis torques ``C(q, qd) qd``, shape (m, n_joints)."""
+    def coriolis(self, q, qd, return_std=False):
+        """Learned centripetal and Coriolis torques ``C(q, qd) qd``.
+
+        Parameters
+        ----------
+        q, qd : array-like of shape (m, n_joints)
+        return_std : bool, default=False
+            Also return the posterior standard deviation (Bayesian mode).
+
+        Returns
+        -------
+        c : ndarray of shape (m, n_joints)
+        c_std : ndarray of shape (m, n_joints)
+            Only if ``return_std``.
+        """
         q = self._check_q(q)
         qd = self._check_q(qd, "qd")
         self._require("coriolis")
-        return self._component(q, qd, ("coriolis",))
+        return self._component(q, qd, ("coriolis",), return_std)
 
-    def friction_torque(self, qd) -> np.ndarray:
-        """Learned friction torques at velocities ``qd``, shape (m, n_joints)."""
+    def friction_torque(self, qd, return_std=False):
+        """Learned friction torques at velocities ``qd``.
+
+        Parameters
+        ----------
+        qd : array-like of shape (m, n_joints)
+        return_std : bool, default=False
+            Also return the posterior standard deviation (Bayesian mode).
+
+        Returns
+        -------
+        f : ndarray of shape (m, n_joints)
+        f_std : ndarray of shape (m, n_joints)
+            Only if ``return_std``.
+        """
         qd = self._check_q(qd, "qd")
         terms = tuple(t for t in ("viscous", "coulomb") if t in self.terms_)
         if not terms:
             raise ValueError("the model was fitted with friction=False.")
-        return self._component(np.zeros_like(qd), qd, terms)
+        return self._component(np.zeros_like(qd), qd, terms, return_std)
 
-    def _component(self, q, qd, terms):
+    def _component(self, q, qd, terms, return_std=False):
+        value = self._component_rows(q, qd, terms, self.basis)
+        if not return_std:
+            return value
+        posterior = getattr(self, "_posterior", None)
+        if not posterior:
+            self._predict_std(q[:0].repeat(3, axis=1))  # raises the clear error
+        rows = self._component_rows(q, qd, terms, "fourier", design=True)
+        if self.structure == "lagrangian":
+            var = posterior[0].parameter_variance(rows).reshape(-1, self.n_joints_)
+        else:
+            var = np.column_stack([p.parameter_variance(rows) for p in posterior])
+        return value, np.sqrt(var)
+
+    def _component_rows(self, q, qd, terms, basis, design=False):
+        """The part ``terms`` of the model at ``(q, qd, qdd = 0)``: its design
+        rows (``design=True``) or its torques."""
         z = np.zeros_like(q)
         if self.structure == "lagrangian":
-            return self._lagrangian(q, qd, z, terms) @ self.coef_
-        f = self.features_
-        X = np.hstack([q, qd, z])
-        B = f._transform(X)
-        cols = np.concatenate(
-            [np.arange(f.term_slices_[t].start, f.term_slices_[t].stop) for t in terms]
-        )
-        return B[:, cols] @ self.coef_[:, cols].T
+            Y = self._lagrangian(q, qd, z, terms, basis=basis)
+            return Y.reshape(-1, self.n_params_) if design else Y @ self.coef_
+        f = self._paper_features(basis)
+        B = f._transform(np.hstack([q, qd, z]))
+        keep = np.zeros(B.shape[1], dtype=bool)
+        for t in terms:
+            keep[f.term_slices_[t]] = True
+        B[:, ~keep] = 0.0
+        return B if design else B @ self.coef_.T
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

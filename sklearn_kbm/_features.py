@@ -21,6 +21,7 @@ from ._basis import (
     n_basis_functions,
     tensor_basis,
 )
+from ._columns import ColumnLayout, Segment
 
 __all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
@@ -61,6 +62,10 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
         ``(degree + 1) ** n``.
     gamma_ : ndarray of shape (n_joints,)
     center_ : ndarray of shape (n_joints,)
+    column_layout_ : ColumnLayout
+        Per-column description: ``column_layout_.joints`` is the bit mask of
+        the joints each basis function depends on (in Fourier coordinates),
+        ``column_layout_.order`` its harmonic order.
 
     Notes
     -----
@@ -117,6 +122,9 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
         p = n_basis_functions(self.degree, n)
         check_n_columns(p, 0, f"BezierFeatures(degree={self.degree}) of {n} joints")
         self.n_output_features_ = p
+        self.column_layout_ = ColumnLayout(
+            [Segment("B", tuple(range(n)), self.degree)], n
+        )
         return self
 
     def transform(self, X):
@@ -202,6 +210,25 @@ def check_terms(terms, allowed=_ID_TERMS):
     return tuple(t for t in allowed if t in terms)  # canonical order
 
 
+def _paper_segments(terms, n):
+    """Column segments of ``B_(M,C,h)``, in the order of :meth:`transform`."""
+    distal = tuple(range(1, n))
+    segments = []
+    for t in terms:
+        if t == "inertia":
+            segments += [Segment(f"qdd{j}", distal, 4) for j in range(n)]
+        elif t == "coriolis":
+            j, k = np.triu_indices(n)
+            segments += [Segment(f"qd{a}*qd{c}", distal, 4) for a, c in zip(j, k)]
+        elif t == "gravity":
+            segments.append(Segment("h", tuple(range(n)), 2))
+        elif t == "viscous":
+            segments.append(Segment("viscous", (), n_mult=n))
+        else:
+            segments.append(Segment("coulomb", (), n_mult=2 * n))
+    return segments
+
+
 class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
     r"""The paper's coefficient matrix ``B_(M,C,h)(theta, theta_d, theta_dd)``.
 
@@ -241,6 +268,10 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
     n_output_features_ : int
     term_slices_ : dict of str to slice
         Columns of each term.
+    column_layout_ : ColumnLayout
+        Per-column description: ``block`` (``"qdd0"``, ``"qd0*qd1"``, ``"h"``,
+        ``"viscous"``, ``"coulomb"``), ``joints`` (bit mask of the joints the
+        basis function depends on, Fourier coordinates) and ``order``.
 
     Examples
     --------
@@ -314,6 +345,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             col += sizes[t]
         check_n_columns(col, 0, f"InverseDynamicsFeatures of {n} joints")
         self.n_output_features_ = col
+        self.column_layout_ = ColumnLayout(_paper_segments(self.terms_, n), n)
         return self
 
     def transform(self, X):

@@ -36,10 +36,42 @@ class KBMForwardKinematics(KBMRegressorBase):
         Centre of each joint's well-conditioned range.
     basis : {"bezier", "fourier"}, default="bezier"
     alpha : float, "auto" or array-like, default=0.0
-        Ridge penalty ``alpha |G|^2``. ``0`` is plain (minimum-norm) least
-        squares; ``"auto"`` picks alpha by generalised cross-validation over a
-        grid relative to the largest squared singular value of the features;
-        an array gives the candidates. The value used is ``alpha_``.
+        Ridge penalty ``alpha |G|^2``, used by ``estimation="ridge"`` only. ``0`` is plain
+        (minimum-norm) least squares; ``"auto"`` picks alpha by generalised
+        cross-validation over a grid relative to the largest squared singular
+        value of the features; an array gives the candidates.
+    estimation : {"ridge", "bayesian", "sparse"}, default="ridge"
+        How :meth:`fit` estimates the parameters (see the user guide,
+        :ref:`estimation-modes`):
+
+        * ``"ridge"``: least squares, with the ridge penalty ``alpha``;
+        * ``"bayesian"``: a Gaussian prior with one precision per group of
+          columns (``prior_groups``) and one noise precision per output, all
+          set by maximising the marginal likelihood; gives
+          ``predict(X, return_std=True)``;
+        * ``"sparse"``: orthogonal matching pursuit, the number of terms
+          chosen by ``criterion``; exact from fewer samples than parameters
+          when the true map is sparse in the Fourier basis.
+
+        The Bayesian and sparse modes work in Fourier coordinates and map
+        ``coef_`` to ``basis``: their predictions do not depend on ``basis``
+        or ``gamma``.
+    prior_groups : {"block+joints", "block", "joints", "single"} or array-like, default="block+joints"
+        Bayesian mode: which columns share a prior precision. ``"joints"``
+        (here the same as ``"block+joints"``) groups the basis functions by
+        the set of joints they depend on; ``"single"`` is one precision for
+        all (scikit-learn's ``BayesianRidge``); an array gives one integer
+        label per parameter.
+    max_iter : int, default=300
+        Bayesian mode: most evidence-maximisation iterations.
+    tol : float, default=1e-6
+        Bayesian mode: stop when the log marginal likelihood changes by less
+        than ``tol`` times its magnitude.
+    max_terms : int or None, default=None
+        Sparse mode: longest selection path (at most the number of samples
+        times outputs per sample); ``None`` lets the criterion stop it.
+    criterion : {"bic", "aic"}, default="bic"
+        Sparse mode: information criterion that picks the number of terms.
     learning_rate : float, default=0.5
         NLMS step ``mu`` in ``w += mu * e * phi / (epsilon + |phi|^2)``,
         ``0 < mu < 2``.
@@ -62,8 +94,24 @@ class KBMForwardKinematics(KBMRegressorBase):
     ----------
     coef_ : ndarray of shape (n_outputs, (degree + 1) ** n_joints)
         The control points ``G`` in the chosen basis (one row per output).
-    alpha_ : float
-        Ridge penalty used by the last :meth:`fit`.
+    alpha_ : float or ndarray of shape (n_outputs,)
+        Ridge mode: the ridge penalty used. Bayesian mode: the learned noise
+        precision of each output (as in ``BayesianRidge``). Sparse mode: 0.
+    lambda_ : ndarray of shape (n_outputs, n_groups)
+        Bayesian mode: learned prior precision of each group (``inf``: the
+        group was pruned, its coefficients are zero).
+    groups_ : ndarray of shape (n_params,)
+        Bayesian mode: group label of each parameter.
+    support_ : ndarray of bool, shape (n_outputs, n_params)
+        Sparse mode: the selected Fourier-basis columns of each output.
+    n_nonzero_coefs_ : ndarray of shape (n_outputs,)
+        Sparse mode: number of selected terms per output.
+    scores_ : list of ndarray
+        Bayesian mode: the log marginal likelihood after each iteration;
+        sparse mode: the criterion after 0, 1, 2, ... terms (per output).
+    n_iter_ : ndarray of shape (n_outputs,)
+        Iterations (Bayesian) or selection steps (sparse) per output; 1 for
+        ridge (one direct solve).
     n_features_in_ : int
         Number of joints.
     n_outputs_ : int
@@ -114,6 +162,12 @@ class KBMForwardKinematics(KBMRegressorBase):
         forgetting_factor=1.0,
         rls_init=100.0,
         solver="auto",
+        estimation="ridge",
+        prior_groups="block+joints",
+        max_iter=300,
+        tol=1e-6,
+        max_terms=None,
+        criterion="bic",
     ):
         self.degree = degree
         self.gamma = gamma
@@ -126,6 +180,12 @@ class KBMForwardKinematics(KBMRegressorBase):
         self.forgetting_factor = forgetting_factor
         self.rls_init = rls_init
         self.solver = solver
+        self.estimation = estimation
+        self.prior_groups = prior_groups
+        self.max_iter = max_iter
+        self.tol = tol
+        self.max_terms = max_terms
+        self.criterion = criterion
 
     # hooks of KBMRegressorBase
     def _setup(self, X, Y):
@@ -144,8 +204,30 @@ class KBMForwardKinematics(KBMRegressorBase):
                 f"was fitted with {self.features_.n_features_in_} joints."
             )
 
-    def _design(self, X):
-        return self.features_._transform(X)
+    def _design(self, X, basis=None):
+        f = self.features_
+        if basis is None or basis == self.basis:
+            return f._transform(X)
+        check_n_columns(self.n_params_, X.shape[0], "BezierFeatures output")
+        return tensor_basis(
+            X, degree=self.degree, gamma=f.gamma_, center=f.center_, basis=basis
+        )
+
+    def _column_layout(self):
+        return self.features_.column_layout_
+
+    def _missing_excitation(self, lo, hi):
+        return [
+            f"joint {j} never moves (X[:, {j}] is constant)"
+            for j in np.flatnonzero(hi <= lo)
+        ]
+
+    @property
+    def _gamma_per_joint(self):
+        return self.features_.gamma_
+
+    def _rows_to_outputs(self, V):
+        return V[:, 0] if self._y_1d else V
 
     def _target_rows(self, Y):
         if Y.ndim == 1:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._basis import joint_factors, n_basis_functions, tensor_from_factors
+from ._columns import ColumnLayout, Segment
 
 __all__ = ["LagrangianLayout", "lagrangian_regressor"]
 
@@ -42,6 +43,9 @@ class LagrangianLayout:
         ``2 n`` columns ``[qd_i > 0]`` then ``[qd_i < 0]``: Coulomb friction
         with a different level for each direction (as in the toolbox's PUMA).
     n_params : int
+    columns : ColumnLayout
+        Per-column description (blocks ``"M_ab"``, ``"V"``, ``"viscous"``,
+        ``"coulomb"``; joints; orders) and the change of basis.
     """
 
     def __init__(self, n_joints: int, *, friction=()):
@@ -66,6 +70,15 @@ class LagrangianLayout:
             self.coulomb = (col, col + 2 * n)
             col += 2 * n
         self.n_params = col
+        segments = [
+            Segment(f"M_{a}{b}", tuple(range(a + 1, n)), 4) for a, b, _, _ in self.pairs
+        ]
+        segments.append(Segment("V", tuple(range(n)), 2, drop_first=True))
+        if self.viscous is not None:
+            segments.append(Segment("viscous", (), n_mult=n))
+        if self.coulomb is not None:
+            segments.append(Segment("coulomb", (), n_mult=2 * n))
+        self.columns = ColumnLayout(segments, n)
 
 
 def lagrangian_regressor(

@@ -19,6 +19,10 @@ ESTIMATORS = [
     InverseDynamicsFeatures(),
     KBMInverseDynamics(),
     KBMInverseDynamics(structure="lagrangian", alpha="auto", friction=True),
+    KBMForwardKinematics(estimation="bayesian"),
+    KBMForwardKinematics(estimation="sparse", basis="fourier"),
+    KBMInverseDynamics(structure="lagrangian", estimation="bayesian"),
+    KBMInverseDynamics(estimation="sparse"),
     LWPRRegressor(n_epochs=1),
     RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
 ]
@@ -49,6 +53,7 @@ _ID_CHECKS = [
 ]
 _ID_REGRESSOR_CHECKS = [
     "check_estimators_partial_fit_n_features",
+    "check_non_transformer_estimators_n_iter",
     "check_regressor_data_not_an_array",
     "check_regressor_multioutput",
     "check_regressors_int",
@@ -59,13 +64,35 @@ EXPECTED_FAILED = {
     "InverseDynamicsFeatures": dict.fromkeys(_ID_CHECKS, _CONTRACT),
     "KBMInverseDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
     "RigidBodyRegressor": dict.fromkeys(
-        _ID_CHECKS + _ID_REGRESSOR_CHECKS[1:],
+        [
+            c
+            for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS
+            if "partial_fit" not in c and "n_iter" not in c
+        ],
         _CONTRACT,  # it has no partial_fit
     ),
 }
 
 
+# Generic data of 10 columns make a forward-kinematics model of 3**10 = 59049
+# parameters; the Bayesian and sparse modes work on p x p normal equations
+# (26 GiB here) and refuse that size with a ValueError before allocating (the
+# ridge mode's minimum-norm lstsq on the design handles it). Verified: each of
+# these stops at that ValueError.
+_WIDE = "10 generic columns give 59049 parameters: 26 GiB normal equations, refused"
+_WIDE_CHECKS = [
+    "check_dtype_object",
+    "check_fit2d_1sample",
+    "check_regressor_data_not_an_array",
+    "check_regressor_multioutput",
+    "check_regressors_int",
+    "check_regressors_train",
+]
+
+
 def _xfail(est):
+    if type(est).__name__ == "KBMForwardKinematics" and est.estimation != "ridge":
+        return dict.fromkeys(_WIDE_CHECKS, _WIDE)
     return EXPECTED_FAILED.get(type(est).__name__, {})
 
 

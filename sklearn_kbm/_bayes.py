@@ -1,0 +1,248 @@
+"""Evidence maximisation with one prior precision per group of columns.
+
+Linear model ``t = Phi w + e``, ``e ~ N(0, 1/beta)`` per row, prior
+``w_k ~ N(0, 1/lambda_g(k))`` with one precision per group ``g``. The
+hyper-parameters maximise the marginal likelihood (type-II maximum likelihood;
+MacKay's fixed-point updates, grouped as in Tipping's relevance vectors), from
+the normal equations ``A = Phi^T Phi``, ``b = Phi^T t``, ``t^T t`` and the row
+count ``r`` alone, so that the design is never needed whole:
+
+    P = beta A + diag(lambda_g(k)),   Sigma = P^-1,   w = beta Sigma b
+    gamma_k  = 1 - lambda_g(k) Sigma_kk
+    lambda_g <- sum_{k in g} gamma_k / sum_{k in g} w_k^2
+    beta     <- (r - sum_k gamma_k) / |t - Phi w|^2
+
+With a single group and no hyper-priors this is scikit-learn's ``BayesianRidge``
+without intercept. A group whose precision diverges (the data say its
+coefficients are zero) is held at a finite cap, from which it can come back;
+columns that the data never excite are left out. The predictive variance of a new row ``phi`` is
+``1/beta + phi^T Sigma phi``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+from scipy.linalg import lapack
+
+from ._solvers import GRAM_BLOCK, blocked_cholesky
+
+__all__ = ["GaussianPosterior", "evidence_maximisation", "symmetrize_upper"]
+
+#: A group's precision is capped at this multiple of the largest data
+#: precision ``beta * A_kk`` of its columns: its coefficients are then zero to
+#: rounding, yet it can come back when later iterations see more signal.
+LAMBDA_CAP_RATIO = 1e12
+
+#: The noise variance is kept above this fraction of ``t^T t / r``: noise-free
+#: data would otherwise drive ``beta`` to infinity.
+NOISE_FLOOR = 1e-20
+
+#: Iterations without a better log marginal likelihood after which the
+#: iterations stop (the best hyper-parameters seen are kept).
+STALL = 3
+
+
+def symmetrize_upper(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
+    """Copy the upper triangle of ``A`` onto its lower one, in place, by blocks."""
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        A[e:, k:e] = A[k:e, e:].T
+        D = A[k:e, k:e]
+        A[k:e, k:e] = np.triu(D) + np.triu(D, 1).T
+    return A
+
+
+@dataclass
+class GaussianPosterior:
+    """``N(w, Sigma)`` over the active columns, with ``Sigma = (S U^T U S)^-1``.
+
+    ``U`` is the upper Cholesky factor of the Jacobi-scaled posterior
+    precision ``S P S`` (``S = diag(scale)``), ``active`` the columns it covers
+    (the others are pruned: zero with zero variance).
+    """
+
+    active: np.ndarray
+    U: np.ndarray
+    scale: np.ndarray
+    noise_precision: float
+
+    def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
+        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""
+        if self.active.size == 0:
+            return np.zeros(Phi.shape[0])
+        Z = (Phi[:, self.active] * self.scale).T
+        Z = linalg.solve_triangular(self.U, Z, trans="T", check_finite=False)
+        return np.einsum("km,km->m", Z, Z)
+
+
+@dataclass
+class EvidenceResult:
+    coef: np.ndarray
+    noise_precision: float
+    group_precision: np.ndarray
+    scores: np.ndarray
+    n_iter: int
+    posterior: GaussianPosterior
+    converged: bool
+
+
+def _factor(A_act, beta, lam_act):
+    """Scaled Cholesky factor of ``beta A + diag(lam)``; returns (U, scale, logdet)."""
+    P = A_act * beta
+    P.flat[:: P.shape[0] + 1] += lam_act
+    scale = 1.0 / np.sqrt(np.diag(P))
+    P *= scale[:, None]
+    P *= scale[None, :]
+    U = blocked_cholesky(P)
+    logdet = 2.0 * np.sum(np.log(np.diag(U))) - 2.0 * np.sum(np.log(scale))
+    return U, scale, logdet
+
+
+def _solve(U, scale, v):
+    """``P^-1 v`` from the scaled factor."""
+    z = linalg.solve_triangular(U, v * scale, trans="T", check_finite=False)
+    return scale * linalg.solve_triangular(U, z, check_finite=False)
+
+
+def _sigma_diag(U, scale):
+    """Diagonal of ``P^-1``; overwrites ``U`` with its inverse."""
+    Uinv, info = lapack.dtrtri(U, lower=0, overwrite_c=1)
+    if info != 0:
+        raise linalg.LinAlgError("singular posterior precision")
+    return scale**2 * np.einsum("ij,ij->i", Uinv, Uinv)
+
+
+def evidence_maximisation(
+    A: np.ndarray,
+    b: np.ndarray,
+    yy: float,
+    n_rows: int,
+    groups: np.ndarray,
+    *,
+    max_iter: int = 300,
+    tol: float = 1e-6,
+    beta_init: float | None = None,
+    lambda_init: float | None = None,
+) -> EvidenceResult:
+    """Type-II maximum likelihood of the group-prior linear model.
+
+    Parameters
+    ----------
+    A : ndarray of shape (p, p)
+        Symmetric ``Phi^T Phi`` (both triangles; not modified).
+    b : ndarray of shape (p,)
+        ``Phi^T t``.
+    yy : float
+        ``t^T t``.
+    n_rows : int
+        Number of rows ``r`` of the design.
+    groups : ndarray of int, shape (p,)
+        Group label ``0 .. G-1`` of each column.
+    max_iter : int
+    tol : float
+        Stop when the log marginal likelihood changes by less than
+        ``tol * max(1, |log evidence|)``.
+    beta_init, lambda_init : float or None
+        Starting precisions; by default ``1 / (t^T t / r)`` and the precision
+        that makes the prior explain the data's power.
+
+    Returns
+    -------
+    EvidenceResult
+    """
+    p = A.shape[0]
+    groups = np.asarray(groups, dtype=int)
+    n_groups = int(groups.max()) + 1 if p else 0
+    r = float(n_rows)
+    yy = float(yy)
+    t_power = max(yy / max(r, 1.0), np.finfo(float).tiny)
+    diagA = np.diag(A).copy()
+    beta = 1.0 / t_power if beta_init is None else float(beta_init)
+    if lambda_init is None:
+        lambda_init = max(p * np.mean(diagA) * beta / max(r, 1.0), 1e-300) if p else 1.0
+    lam = np.full(n_groups, float(lambda_init))
+    active_g = np.bincount(groups, weights=diagA, minlength=n_groups) > 0
+    lam[~active_g] = np.inf
+    beta_max = 1.0 / (NOISE_FLOOR * t_power)
+    scores = []
+    best = (-np.inf, lam, beta, 0)
+    w = np.zeros(p)
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        act = np.flatnonzero(np.isfinite(lam[groups]))
+        w = np.zeros(p)
+        if act.size == 0:
+            rss = yy
+            gamma = np.zeros(0)
+            score = 0.5 * (r * np.log(beta) - beta * rss - r * np.log(2 * np.pi))
+        else:
+            A_act = A if act.size == p else A[np.ix_(act, act)]
+            lam_act = lam[groups[act]]
+            U, scale, logdet = _factor(A_act, beta, lam_act)
+            w_act = beta * _solve(U, scale, b[act])
+            w[act] = w_act
+            rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
+            rss = max(rss, NOISE_FLOOR * yy)
+            sigma = _sigma_diag(U, scale)
+            del U
+            gamma = np.clip(1.0 - lam_act * sigma, 0.0, 1.0)
+            score = 0.5 * (
+                np.sum(np.log(lam_act))
+                + r * np.log(beta)
+                - beta * rss
+                - np.sum(lam_act * w_act**2)
+                - logdet
+                - r * np.log(2 * np.pi)
+            )
+        scores.append(score)
+        if score > best[0]:
+            best = (score, lam.copy(), beta, it)
+        if it > 1 and abs(scores[-1] - scores[-2]) < tol * max(1.0, abs(score)):
+            converged = True
+            break
+        if it - best[3] >= STALL:
+            # no gain for STALL iterations: rounding (noise-free data at the
+            # noise floor) or a cycle; the best hyper-parameters are kept
+            converged = True
+            break
+        # updates
+        if act.size:
+            g_act = groups[act]
+            gsum = np.bincount(g_act, weights=gamma, minlength=n_groups)
+            wsum = np.bincount(g_act, weights=w[act] ** 2, minlength=n_groups)
+            dmax = np.zeros(n_groups)
+            np.maximum.at(dmax, g_act, diagA[act])
+            live = np.isfinite(lam)
+            with np.errstate(divide="ignore"):
+                new = np.where(wsum > 0, gsum / np.where(wsum > 0, wsum, 1.0), np.inf)
+            lam = np.where(live, new, np.inf)
+            lam[live & (lam <= 0)] = np.finfo(float).tiny  # gamma == 0 cannot happen
+            beta = (r - float(np.sum(gamma))) / rss
+            beta = float(min(max(beta, 1e-300), beta_max))
+            lam = np.minimum(lam, LAMBDA_CAP_RATIO * beta * np.maximum(dmax, 1e-300))
+        else:
+            beta = float(min(max(r / rss, 1e-300), beta_max))
+    # the posterior at the best hyper-parameters
+    _, lam, beta, _ = best
+    act = np.flatnonzero(np.isfinite(lam[groups]))
+    w = np.zeros(p)
+    if act.size:
+        A_act = A if act.size == p else A[np.ix_(act, act)]
+        U, scale, _ = _factor(A_act, beta, lam[groups[act]])
+        w[act] = beta * _solve(U, scale, b[act])
+    else:
+        U, scale = np.zeros((0, 0)), np.zeros(0)
+    return EvidenceResult(
+        coef=w,
+        noise_precision=beta,
+        group_precision=lam,
+        scores=np.asarray(scores),
+        n_iter=it,
+        posterior=GaussianPosterior(act, U, scale, beta),
+        converged=converged,
+    )

@@ -1,0 +1,186 @@
+"""One description of design columns: block, joints, harmonic order, basis change.
+
+Every KBM design (the forward-kinematics features, the paper's ``B_(M,C,h)``,
+the Lagrangian regressor) is a concatenation of *segments*: a few multipliers
+(``qdd_j``, ``qd_j qd_k``, ``1``) times a tensor-product basis over a subset of
+the joints, in that order (multiplier-major). :class:`ColumnLayout` turns a list
+of segments into per-column arrays (the block of each column, the set of joints
+its basis function depends on, its harmonic order), into prior groups, and into
+the exact change of coefficients from the Fourier basis to the rational Bézier
+basis (a Kronecker product of per-joint ``(d+1) x (d+1)`` matrices).
+
+The joint set and the order are defined in *Fourier* coordinates: digit ``0`` of
+a joint is the constant function, digits 1-2 are ``cos, sin`` and 3-4 are
+``cos 2, sin 2``. In the Bézier basis no column is constant in any joint, so a
+Bézier model is estimated in Fourier coordinates and mapped back (both bases
+span the same functions: the predictions are the same).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import numpy as np
+
+from ._basis import joint_factors
+
+__all__ = ["ColumnLayout", "Segment", "GROUPINGS"]
+
+#: The named ways of grouping columns for the Bayesian prior.
+GROUPINGS = ("block+joints", "block", "joints", "single")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """``n_mult`` multipliers times the degree-``degree`` tensor basis over ``joints``.
+
+    ``drop_first`` drops the first tensor function of the segment (the constant
+    of the Lagrangian potential ``V``).
+    """
+
+    block: str
+    joints: tuple
+    degree: int = 2
+    n_mult: int = 1
+    drop_first: bool = False
+
+    @property
+    def n_basis(self) -> int:
+        return (self.degree + 1) ** len(self.joints)
+
+    @property
+    def n_columns(self) -> int:
+        return self.n_mult * self.n_basis - int(self.drop_first)
+
+
+class ColumnLayout:
+    """Per-column description of a design built from :class:`Segment` s.
+
+    Parameters
+    ----------
+    segments : list of Segment
+    n_joints : int
+
+    Attributes
+    ----------
+    block : ndarray of str, shape (p,)
+        Block of each column (``"M_01"``, ``"V"``, ``"qdd2"``, ``"viscous"``, ...).
+    joints : ndarray of int, shape (p,)
+        Bit mask of the joints on which the column's (Fourier) basis function
+        depends: bit ``j`` set if joint ``j`` is not constant in it.
+    order : ndarray of int, shape (p,)
+        Harmonic order of the basis function (sum over joints of 0, 1 or 2).
+    n_params : int
+    """
+
+    def __init__(self, segments, n_joints: int):
+        self.segments = list(segments)
+        self.n_joints = int(n_joints)
+        blocks, masks, orders = [], [], []
+        for seg in self.segments:
+            k, base = len(seg.joints), seg.degree + 1
+            idx = np.arange(seg.n_basis)[:, None]
+            # digit j of the tensor index (joint 0 most significant)
+            digits = (idx // base ** np.arange(k - 1, -1, -1)) % base
+            bits = (1 << np.asarray(seg.joints, dtype=int)).reshape(1, -1)
+            mask = np.sum((digits > 0) * bits, axis=1)
+            order = np.sum((digits + 1) // 2, axis=1)
+            mask, order = np.tile(mask, seg.n_mult), np.tile(order, seg.n_mult)
+            if seg.drop_first:
+                mask, order = mask[1:], order[1:]
+            blocks.append(np.full(seg.n_columns, seg.block, dtype=object))
+            masks.append(mask)
+            orders.append(order)
+        self.block = np.concatenate(blocks) if blocks else np.zeros(0, object)
+        self.joints = np.concatenate(masks) if masks else np.zeros(0, int)
+        self.order = np.concatenate(orders) if orders else np.zeros(0, int)
+        self.n_params = len(self.block)
+
+    # ----------------------------------------------------------- groups
+    def groups(self, grouping="block+joints") -> np.ndarray:
+        """Integer group label of every column (``0 .. n_groups - 1``).
+
+        ``grouping`` is one of ``"block+joints"`` (one group per block and set
+        of joints the basis function depends on), ``"block"``, ``"joints"``,
+        ``"single"``, or an array of ``n_params`` non-negative integers.
+        """
+        if isinstance(grouping, str):
+            if grouping == "single":
+                keys = np.zeros(self.n_params, dtype=int)
+            elif grouping == "block":
+                keys = self.block
+            elif grouping == "joints":
+                keys = self.joints
+            elif grouping == "block+joints":
+                keys = np.array(
+                    [f"{b}|{j}" for b, j in zip(self.block, self.joints)], dtype=object
+                )
+            else:
+                raise ValueError(
+                    f"groups must be one of {GROUPINGS} or an array of "
+                    f"{self.n_params} integer labels; got {grouping!r}."
+                )
+            _, labels = np.unique(keys, return_inverse=True)
+            return labels.astype(int)
+        g = np.asarray(grouping)
+        if (
+            g.shape != (self.n_params,)
+            or g.dtype.kind not in "iu"
+            or (g.size and g.min() < 0)
+        ):
+            raise ValueError(
+                f"groups as an array must hold one non-negative integer label per "
+                f"parameter: shape ({self.n_params},); got shape {g.shape} and "
+                f"dtype {g.dtype}."
+            )
+        _, labels = np.unique(g, return_inverse=True)  # dense 0..G-1
+        return labels.astype(int)
+
+    # ---------------------------------------------------- change of basis
+    def from_fourier(self, W, *, basis, gamma) -> np.ndarray:
+        """Coefficients in ``basis`` of the model with Fourier coefficients ``W``.
+
+        ``W`` has shape ``(p,)`` or ``(p, k)``; the result predicts the same
+        values with the ``basis`` design (exactly, up to rounding). For a
+        segment without its first function (the potential ``V``) the two
+        results differ by a constant, which the model does not see.
+        """
+        if basis == "fourier":
+            return W
+        W = np.asarray(W, dtype=float)
+        squeeze = W.ndim == 1
+        W2 = W.reshape(self.n_params, -1)
+        out = np.empty_like(W2)
+        gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (self.n_joints,))
+        inv = {}
+        col = 0
+        for seg in self.segments:
+            w = W2[col : col + seg.n_columns]
+            if seg.drop_first:
+                w = np.vstack([np.zeros((1, w.shape[1])), w])
+            w = w.reshape(seg.n_mult, *([seg.degree + 1] * len(seg.joints)), -1)
+            for axis, j in enumerate(seg.joints, start=1):
+                key = (seg.degree, float(gamma[j]))
+                if key not in inv:
+                    inv[key] = np.linalg.inv(fourier_to_bezier(seg.degree, gamma[j]))
+                w = np.moveaxis(np.tensordot(inv[key], w, axes=([1], [axis])), 0, axis)
+            w = w.reshape(seg.n_mult * seg.n_basis, -1)
+            if seg.drop_first:
+                # the Bézier tensor basis sums to one: shifting every coefficient
+                # by the first one changes the function by a constant only
+                w = (w - w[:1])[1:]
+            out[col : col + seg.n_columns] = w
+            col += seg.n_columns
+        return out[:, 0] if squeeze else out
+
+
+def fourier_to_bezier(degree: int, gamma: float) -> np.ndarray:
+    """``T`` with ``bezier(theta) = fourier(theta) @ T`` for one joint.
+
+    Both bases span the same trigonometric polynomials, so ``T`` is exact; it is
+    obtained from both bases evaluated at ``2 (degree + 1)`` angles.
+    """
+    theta = np.linspace(-2.5, 2.5, 2 * (degree + 1))[:, None]
+    F, _ = joint_factors(theta, degree=degree, gamma=1.0 / 3.0, basis="fourier")
+    B, _ = joint_factors(theta, degree=degree, gamma=gamma, basis="bezier")
+    T, *_ = np.linalg.lstsq(F[:, 0], B[:, 0], rcond=None)
+    return T
