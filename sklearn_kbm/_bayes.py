@@ -91,13 +91,26 @@ class EvidenceResult:
 
 
 def _factor(A_act, beta, lam_act):
-    """Scaled Cholesky factor of ``beta A + diag(lam)``; returns (U, scale, logdet)."""
-    P = A_act * beta
-    P.flat[:: P.shape[0] + 1] += lam_act
-    scale = 1.0 / np.sqrt(np.diag(P))
-    P *= scale[:, None]
-    P *= scale[None, :]
-    U = blocked_cholesky(P)
+    """Scaled Cholesky factor of ``beta A + diag(lam)``; returns (U, scale, logdet).
+
+    The scaled matrix has a unit diagonal. Where the data leave directions
+    unseen and the prior is weak, rounding can make it indefinite; a jitter of
+    at most 1e-8 (relative) then restores the factorisation.
+    """
+    scale = 1.0 / np.sqrt(beta * np.diag(A_act) + lam_act)
+    for jitter in (0.0, 1e-12, 1e-10, 1e-8):
+        P = A_act * beta  # a new p x p array, factored in place
+        P.flat[:: P.shape[0] + 1] += lam_act
+        P *= scale[:, None]
+        P *= scale[None, :]
+        P.flat[:: P.shape[0] + 1] += jitter
+        try:
+            U = blocked_cholesky(P)
+            break
+        except linalg.LinAlgError:
+            del P
+            if jitter == 1e-8:
+                raise
     logdet = 2.0 * np.sum(np.log(np.diag(U))) - 2.0 * np.sum(np.log(scale))
     return U, scale, logdet
 

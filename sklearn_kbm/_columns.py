@@ -19,6 +19,7 @@ span the same functions: the predictions are the same).
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 
 from ._basis import joint_factors

@@ -29,7 +29,20 @@ _GAMMA = [Interval(Real, -1, 1, closed="neither"), "array-like"]
 _CENTER = [Interval(Real, None, None, closed="neither"), "array-like"]
 
 
-class BezierFeatures(TransformerMixin, BaseEstimator):
+class _ColumnLayoutMixin:
+    """``column_layout_``, built on first use from the segments of ``fit``."""
+
+    @property
+    def column_layout_(self) -> ColumnLayout:
+        check_is_fitted(self)
+        cached = self.__dict__.get("_column_layout")
+        if cached is None or cached.segments != self._segments:
+            cached = ColumnLayout(self._segments, self._n_joints_of_layout())
+            self._column_layout = cached
+        return cached
+
+
+class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
     r"""Tensor-product rational Bézier (or Fourier) features of joint angles.
 
     Maps ``(m, n)`` joint angles ``theta`` to the ``(degree + 1) ** n`` KBM basis
@@ -122,9 +135,7 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
         p = n_basis_functions(self.degree, n)
         check_n_columns(p, 0, f"BezierFeatures(degree={self.degree}) of {n} joints")
         self.n_output_features_ = p
-        self.column_layout_ = ColumnLayout(
-            [Segment("B", tuple(range(n)), self.degree)], n
-        )
+        self._segments = [Segment("B", tuple(range(n)), self.degree)]
         return self
 
     def transform(self, X):
@@ -151,6 +162,9 @@ class BezierFeatures(TransformerMixin, BaseEstimator):
             center=self.center_,
             basis=self.basis,
         )
+
+    def _n_joints_of_layout(self):
+        return self.n_features_in_
 
     def get_feature_names_out(self, input_features=None):
         """Names of the basis functions, e.g. ``"B2_0(q0) B2_2(q1)"``.
@@ -229,7 +243,7 @@ def _paper_segments(terms, n):
     return segments
 
 
-class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
+class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
     r"""The paper's coefficient matrix ``B_(M,C,h)(theta, theta_d, theta_dd)``.
 
     For ``X = [q, qd, qdd]`` with ``n`` joints (paper, Sec. III.B;
@@ -345,7 +359,7 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             col += sizes[t]
         check_n_columns(col, 0, f"InverseDynamicsFeatures of {n} joints")
         self.n_output_features_ = col
-        self.column_layout_ = ColumnLayout(_paper_segments(self.terms_, n), n)
+        self._segments = _paper_segments(self.terms_, n)
         return self
 
     def transform(self, X):
@@ -396,6 +410,9 @@ class InverseDynamicsFeatures(TransformerMixin, BaseEstimator):
             else:
                 out[:, s] = np.hstack([qd > 0, qd < 0])
         return out
+
+    def _n_joints_of_layout(self):
+        return self.n_joints_
 
     def get_feature_names_out(self, input_features=None):
         """Readable names, e.g. ``"qdd0*B4_1(q1) B4_0(q2)"``, ``"qd0*qd2*..."``.

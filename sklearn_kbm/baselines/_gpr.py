@@ -2,12 +2,87 @@
 
 from __future__ import annotations
 
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, clone
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
-__all__ = ["make_gpr"]
+__all__ = ["PerOutputRegressor", "make_gpr"]
+
+
+class PerOutputRegressor(RegressorMixin, BaseEstimator):
+    """One clone of ``estimator`` per output column, with ``return_std``.
+
+    Like scikit-learn's ``MultiOutputRegressor`` (each output gets its own
+    hyper-parameters: for a GPR its own length scales and noise level), and
+    ``predict(X, return_std=True)`` stacks the outputs' standard deviations.
+
+    Parameters
+    ----------
+    estimator : estimator
+        A regressor whose ``predict`` accepts ``return_std`` if that is used.
+
+    Attributes
+    ----------
+    estimators_ : list of estimators
+        One fitted clone per output.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.linear_model import BayesianRidge
+    >>> from sklearn_kbm.baselines import PerOutputRegressor
+    >>> X = np.arange(20.0)[:, None]
+    >>> m = PerOutputRegressor(BayesianRidge()).fit(X, np.c_[X, -3 * X])
+    >>> m.predict([[1.0]], return_std=True)[0].round(3)
+    array([[ 1., -3.]])
+    """
+
+    def __init__(self, estimator):
+        self.estimator = estimator
+
+    def fit(self, X, y):
+        """Fit one clone per column of ``y``.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, n_features)
+        y : array-like of shape (m, n_outputs)
+
+        Returns
+        -------
+        self : PerOutputRegressor
+        """
+        y = np.asarray(y)
+        Y = y.reshape(len(y), -1)
+        self.estimators_ = [
+            clone(self.estimator).fit(X, Y[:, j]) for j in range(Y.shape[1])
+        ]
+        return self
+
+    def predict(self, X, return_std=False):
+        """Stack the outputs' predictions (and standard deviations).
+
+        Parameters
+        ----------
+        X : array-like of shape (m, n_features)
+        return_std : bool, default=False
+
+        Returns
+        -------
+        y : ndarray of shape (m, n_outputs)
+        y_std : ndarray of shape (m, n_outputs)
+            Only if ``return_std``.
+        """
+        if not return_std:
+            return np.column_stack([e.predict(X) for e in self.estimators_])
+        parts = [e.predict(X, return_std=True) for e in self.estimators_]
+        return (
+            np.column_stack([p[0] for p in parts]),
+            np.column_stack([p[1] for p in parts]),
+        )
 
 
 def make_gpr(
@@ -16,15 +91,20 @@ def make_gpr(
     n_restarts_optimizer: int = 2,
     length_scale: float = 1.0,
     noise_level: float = 1e-2,
+    per_output: bool = False,
     random_state=None,
-) -> Pipeline:
+):
     """Standardised inputs -> GPR with ``C * ARD-RBF + white noise``, ``normalize_y``.
 
     One length scale per input (automatic relevance determination), signal
     variance and noise level all learned by maximising the log marginal
     likelihood with ``n_restarts_optimizer`` random restarts (the set-up of
     Rasmussen & Williams and of Nguyen-Tuong et al. for inverse dynamics).
-    Multi-output targets share the kernel hyperparameters.
+    With ``per_output=True`` each output (joint torque) gets its own GPR, its
+    own length scales and its own noise level: the set-up of the
+    inverse-dynamics literature (one GP per joint), and the strongest
+    baseline; with ``False`` the outputs share the kernel hyper-parameters
+    (scikit-learn's multi-output GPR).
 
     Parameters
     ----------
@@ -35,13 +115,15 @@ def make_gpr(
         Initial length scale (standardised units).
     noise_level : float, default=1e-2
         Initial noise variance (in units of the normalised targets).
+    per_output : bool, default=False
+        One GPR per output column (:class:`PerOutputRegressor`).
     random_state : int or None
 
     Returns
     -------
-    model : Pipeline
+    model : Pipeline or PerOutputRegressor
         ``StandardScaler`` then ``GaussianProcessRegressor``; the fitted kernel is
-        ``model[-1].kernel_``.
+        ``model[-1].kernel_`` (per output: ``model.estimators_[j][-1].kernel_``).
 
     Examples
     --------
@@ -62,4 +144,5 @@ def make_gpr(
         n_restarts_optimizer=n_restarts_optimizer,
         random_state=random_state,
     )
-    return Pipeline([("scale", StandardScaler()), ("gpr", gpr)])
+    pipe = Pipeline([("scale", StandardScaler()), ("gpr", gpr)])
+    return PerOutputRegressor(pipe) if per_output else pipe

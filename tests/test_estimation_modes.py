@@ -1,0 +1,244 @@
+"""The Bayesian and sparse estimation modes, against closed forms, scikit-learn's
+own estimators and the robots' true dynamics."""
+
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.linear_model import BayesianRidge, Ridge
+
+from sklearn_kbm import BezierFeatures, KBMForwardKinematics, KBMInverseDynamics
+from sklearn_kbm._bayes import evidence_maximisation
+from sklearn_kbm._sparse import omp_information_criterion
+from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
+
+
+def _nmse(pred, y):
+    return float(np.mean(np.mean((pred - y) ** 2, axis=0) / np.var(y, axis=0)))
+
+
+def _rel(pred, y):
+    return float(np.abs(pred - y).max() / np.abs(y).max())
+
+
+# ------------------------------------------------------------ Bayesian, closed forms
+def test_posterior_mean_is_ridge_at_fixed_precisions(rng):
+    X = rng.normal(size=(80, 12))
+    y = X @ rng.normal(size=12) + 0.1 * rng.normal(size=80)
+    beta, lam = 2.0, 6.0  # ridge penalty lam / beta = 3
+    res = evidence_maximisation(
+        X.T @ X,
+        X.T @ y,
+        y @ y,
+        80,
+        np.zeros(12, int),
+        max_iter=1,
+        beta_init=beta,
+        lambda_init=lam,
+    )
+    ref = Ridge(alpha=lam / beta, fit_intercept=False).fit(X, y).coef_
+    assert np.abs(res.coef - ref).max() < 1e-12
+
+
+def test_one_group_matches_bayesian_ridge():
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-np.pi, np.pi, size=(150, 2))
+    y = np.cos(Q[:, 0]) + 0.5 * np.sin(Q[:, 0] + Q[:, 1]) + 0.05 * rng.normal(size=150)
+    model = KBMForwardKinematics(
+        basis="fourier", estimation="bayesian", prior_groups="single", tol=1e-14
+    )
+    model.fit(Q, y)
+    Phi = BezierFeatures(basis="fourier").fit_transform(Q)
+    br = BayesianRidge(
+        fit_intercept=False,
+        alpha_1=0,
+        alpha_2=0,
+        lambda_1=0,
+        lambda_2=0,
+        tol=1e-14,
+        max_iter=5000,
+    ).fit(Phi, y)
+    assert abs(model.alpha_ - br.alpha_) < 1e-6 * br.alpha_
+    assert abs(model.lambda_[0] - br.lambda_) < 1e-6 * br.lambda_
+    Qt = rng.uniform(-np.pi, np.pi, size=(50, 2))
+    mean, std = model.predict(Qt, return_std=True)
+    ref_mean, ref_std = br.predict(
+        BezierFeatures(basis="fourier").fit_transform(Qt), return_std=True
+    )
+    assert np.abs(mean - ref_mean).max() < 1e-6 * np.abs(ref_mean).max()
+    assert np.abs(std - ref_std).max() < 1e-6 * ref_std.max()
+
+
+def test_intervals_are_calibrated_on_linear_data():
+    """Data in the model's span with known noise: 95 % intervals cover 93-97 %."""
+    rng = np.random.default_rng(0)
+    G = rng.normal(size=27) * 0.5 ** rng.integers(0, 4, size=27)
+    sigma = 0.2
+
+    def sample(m):
+        Q = rng.uniform(-np.pi, np.pi, size=(m, 3))
+        f = BezierFeatures(basis="fourier").fit_transform(Q) @ G
+        return Q, f + sigma * rng.normal(size=m)
+
+    model = KBMForwardKinematics(estimation="bayesian").fit(*sample(300))
+    Qt, yt = sample(6000)
+    mean, std = model.predict(Qt, return_std=True)
+    coverage = np.mean(np.abs(yt - mean) <= 1.959964 * std)
+    assert 0.93 <= coverage <= 0.97
+    assert abs(1 / np.sqrt(model.alpha_) - sigma) < 0.1 * sigma
+
+
+# ------------------------------------------------------- Bayesian, on robot data
+@pytest.fixture(scope="module")
+def noisy_puma():
+    robot = load_robot("puma560", n_joints=4)
+    train, test = paper_regions(4)
+    X, y = make_inverse_dynamics(robot, 1000, q_range=train, noise=0.05, random_state=0)
+    Xi, yi = make_inverse_dynamics(robot, 1000, q_range=train, random_state=1)
+    Xe, ye = make_inverse_dynamics(robot, 1000, q_range=test, random_state=2)
+    sigma = 0.05 * (y.max(axis=0) - y.min(axis=0))
+    return robot, X, y, (Xi, yi), (Xe, ye), sigma
+
+
+def test_group_priors_beat_ridge_under_noise(noisy_puma):
+    _, X, y, (Xi, yi), (Xe, ye), sigma = noisy_puma
+    bayes = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    ridge = KBMInverseDynamics(structure="lagrangian", basis="fourier", alpha="auto")
+    ridge.fit(X, y)
+    assert _nmse(bayes.predict(Xe), ye) < 0.1 * _nmse(ridge.predict(Xe), ye)
+    assert _nmse(bayes.predict(Xi), yi) < _nmse(ridge.predict(Xi), yi)
+    # every joint below the noise in extrapolation
+    rmse = np.sqrt(np.mean((bayes.predict(Xe) - ye) ** 2, axis=0))
+    assert np.all(rmse < sigma)
+    # the physics groups carry it: one precision per block only is far worse
+    block = KBMInverseDynamics(
+        structure="lagrangian", estimation="bayesian", prior_groups="block"
+    ).fit(X, y)
+    assert _nmse(bayes.predict(Xe), ye) < 0.2 * _nmse(block.predict(Xe), ye)
+
+
+def test_std_covers_noisy_torques_and_grows_outside(noisy_puma):
+    robot, X, y, (Xi, _), (Xe, _), sigma = noisy_puma
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    rng = np.random.default_rng(5)
+    yi = robot.inverse_dynamics(Xi) + rng.normal(size=(len(Xi), 4)) * sigma
+    mean, std = model.predict(Xi, return_std=True)
+    coverage = np.mean(np.abs(yi - mean) <= 1.96 * std, axis=0)
+    assert np.all((coverage >= 0.88) & (coverage <= 0.99))
+    _, std_e = model.predict(Xe, return_std=True)
+    assert np.all(np.mean(std_e, axis=0) > np.mean(std, axis=0))
+    # components: gravity's std is the parameter part only, below the torque std
+    g, g_std = model.gravity(Xi[:, :4], return_std=True)
+    assert np.all(g_std < std)
+    assert np.allclose(g, model.gravity(Xi[:, :4]))
+
+
+@pytest.mark.parametrize(
+    "structure, n_samples", [("lagrangian", 300), ("paper", 2500)]
+)
+def test_bayesian_is_exact_without_noise(structure, n_samples):
+    robot = load_robot("puma560", n_joints=4)
+    X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
+    Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
+    model = KBMInverseDynamics(structure=structure, estimation="bayesian").fit(X, y)
+    # the Lagrangian model reaches 1e-20; the paper's noise estimate stops at
+    # the rounding of its normal equations (measured 1e-19, see the user guide)
+    bound = 1e-20 if structure == "lagrangian" else 1e-18
+    assert _nmse(model.predict(Xt), yt) < bound
+
+
+def test_bases_agree_and_fit_batches_equals_fit(noisy_puma):
+    _, X, y, (Xi, _), _, _ = noisy_puma
+    kw = dict(structure="lagrangian", estimation="bayesian", friction=True)
+    a = KBMInverseDynamics(basis="bezier", gamma=0.7, **kw).fit(X, y)
+    b = KBMInverseDynamics(basis="fourier", **kw).fit(X, y)
+    c = KBMInverseDynamics(basis="bezier", output_weights=b.output_weights_, **kw)
+    c.fit_batches((X[i : i + 300], y[i : i + 300]) for i in range(0, 1000, 300))
+    ref = b.predict(Xi)
+    scale = np.abs(ref).max()
+    assert np.abs(a.predict(Xi) - ref).max() < 1e-9 * scale
+    assert np.abs(c.predict(Xi) - ref).max() < 1e-9 * scale
+    assert np.allclose(a.predict(Xi, return_std=True)[1], b.predict(Xi, True)[1])
+
+
+# ------------------------------------------------------------------------ sparse
+@pytest.mark.parametrize("name", ["puma560", "ur5"])
+def test_sparse_lagrangian_exact_from_100_samples(name):
+    robot = load_robot(name, n_joints=4)
+    X, y = make_inverse_dynamics(robot, 100, random_state=0)  # dense needs 167
+    Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="sparse").fit(X, y)
+    assert _rel(model.predict(Xt), yt) < 1e-9
+    assert model.n_nonzero_coefs_ < 100
+
+
+def test_sparse_paper_structure_exact_from_1000_samples():
+    robot = load_robot("puma560", n_joints=4)
+    X, y = make_inverse_dynamics(robot, 1000, random_state=0)  # dense needs 1831
+    Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
+    model = KBMInverseDynamics(estimation="sparse").fit(X, y)
+    assert _rel(model.predict(Xt), yt) < 1e-9
+    assert model.support_.shape == (4, 1831)
+    assert np.all(model.n_nonzero_coefs_ == model.support_.sum(axis=1))
+
+
+def test_omp_recovers_a_sparse_vector_and_bic_stops(rng):
+    X = rng.normal(size=(60, 200))
+    w = np.zeros(200)
+    w[[3, 50, 120, 199]] = [2.0, -1.0, 0.5, 3.0]
+    y = X @ w
+    res = omp_information_criterion(X.T @ X, X.T @ y, y @ y, 60)
+    assert set(np.flatnonzero(res.support)) == {3, 50, 120, 199}
+    assert np.abs(res.coef - w).max() < 1e-12
+    assert np.argmin(res.scores) == 4
+
+
+def test_sparse_beats_ridge_under_noise(noisy_puma):
+    _, X, y, (Xi, yi), (Xe, ye), _ = noisy_puma
+    sparse = KBMInverseDynamics(structure="lagrangian", estimation="sparse").fit(X, y)
+    ridge = KBMInverseDynamics(structure="lagrangian", basis="fourier", alpha="auto")
+    ridge.fit(X, y)
+    assert _nmse(sparse.predict(Xe), ye) < 0.1 * _nmse(ridge.predict(Xe), ye)
+
+
+# --------------------------------------------------------------------- bad input
+def test_bad_input_to_the_modes():
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 40, random_state=0)
+    ridge = KBMInverseDynamics().fit(X, y)
+    with pytest.raises(ValueError, match="estimation='bayesian'"):
+        ridge.predict(X, return_std=True)
+    with pytest.raises(ValueError, match="estimation='bayesian'"):
+        ridge.gravity(X[:, :2], return_std=True)
+    bayes = KBMInverseDynamics(estimation="bayesian").fit(X, y)
+    bayes.partial_fit(X[:5], y[:5])
+    with pytest.raises(ValueError, match="partial_fit"):
+        bayes.predict(X, return_std=True)
+    with pytest.raises(ValueError, match="one non-negative integer label"):
+        KBMInverseDynamics(estimation="bayesian", prior_groups=[0, 1, 2]).fit(X, y)
+    with pytest.raises(ValueError, match="prior_groups"):
+        KBMInverseDynamics(estimation="bayesian", prior_groups="colour").fit(X, y)
+    with pytest.raises(ValueError, match="max_terms=41 exceeds the 40 equations"):
+        KBMInverseDynamics(estimation="sparse", max_terms=41).fit(X, y)
+    with pytest.raises(ValueError, match="max_terms=81 exceeds the 80 equations"):
+        KBMInverseDynamics(
+            structure="lagrangian", estimation="sparse", max_terms=81
+        ).fit(X, y)
+
+
+def test_unexcited_joint_is_named():
+    robot = load_robot("puma560", n_joints=3)
+    X, _ = make_inverse_dynamics(robot, 200, random_state=0)
+    X[:, 2] = 0.4  # joint 2 never moves
+    y = robot.inverse_dynamics(X)
+    for estimation in ("ridge", "bayesian", "sparse"):
+        with pytest.warns(UserWarning, match="joint 2 never moves") as rec:
+            KBMInverseDynamics(structure="lagrangian", estimation=estimation).fit(X, y)
+        assert rec[0].filename == __file__
+    X[:, 3:6] = 0.0
+    with pytest.warns(UserWarning, match="qd0, qd1, qd2 always 0"):
+        KBMInverseDynamics(structure="lagrangian").fit(X, robot.inverse_dynamics(X))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        X, y = make_inverse_dynamics(robot, 200, random_state=0)
+        KBMInverseDynamics(structure="lagrangian").fit(X, y)
