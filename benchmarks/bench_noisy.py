@@ -56,6 +56,12 @@ def main():
         "--gpr-max", type=int, default=2000, help="largest GPR training set"
     )
     ap.add_argument("--out", default="benchmarks/results/noisy.json")
+    ap.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        help="run only these methods; rows of the others are kept from --out",
+    )
     args = ap.parse_args()
     print(f"uptime: {os.popen('uptime').read().strip()}")
     robot = load_robot("puma560", n_joints=4)
@@ -76,7 +82,7 @@ def main():
         sigma = 0.05 * (y.max(axis=0) - y.min(axis=0))
         yi_noisy = yi + rng.normal(size=yi.shape) * sigma
         names = [*KBM, "gpr", "rigid-body"]
-        for name in names:
+        for name in names if args.methods is None else args.methods:
             if name == "gpr" and m > args.gpr_max:
                 continue
             model = make(name, robot, args.gpr_restarts)
@@ -110,6 +116,10 @@ def main():
                 f"{max(res['rmse_over_sigma_extrap']):16.2f} {cov_s:>20} {fit_s:7.1f}",
                 flush=True,
             )
+    if args.methods is not None and os.path.exists(args.out):
+        with open(args.out) as fh:
+            old = json.load(fh)["rows"]
+        rows = [r for r in old if r["method"] not in args.methods] + rows
     with open(args.out, "w") as fh:
         json.dump(
             dict(rows=rows, uptime=os.popen("uptime").read().strip()), fh, indent=1

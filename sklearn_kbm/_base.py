@@ -28,6 +28,13 @@ CHUNK_BYTES = 512 * 2**20
 #: Largest normal-equations matrix (``p x p`` float64) a fit may allocate.
 NORMAL_MAX_BYTES = 16 * 2**30
 
+#: Widest design on which the Bayesian mode estimates every column; wider
+#: designs are first reduced to candidates by the sparse path.
+BAYES_DENSE_MAX = 6000
+
+#: Most candidate columns of the Bayesian mode on a wide design.
+BAYES_CANDIDATES_MAX = 5000
+
 #: Design rows evaluated at once for predictive standard deviations.
 STD_CHUNK_ROWS = 4096
 
@@ -300,6 +307,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                     groups,
                     max_iter=self.max_iter,
                     tol=self.tol,
+                    candidates=_bayes_candidates(A, ne.B[:, j], ne.yy[j], ne.n_rows),
                 )
                 for j in range(k)
             ]
@@ -457,3 +465,27 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
 def _one(values, single):
     """The first entry for a single-output system, else the whole array."""
     return values[0] if single else values
+
+
+def _bayes_candidates(A, b, yy, n_rows):
+    """Columns for the Bayesian mode on designs wider than BAYES_DENSE_MAX.
+
+    Each evidence iteration factors the ``p x p`` posterior precision; beyond
+    BAYES_DENSE_MAX columns (the 6-joint Lagrangian model has 23,189) the
+    candidates are the first columns of the orthogonal-matching-pursuit path,
+    run on past its BIC optimum (to twice its length, at most
+    BAYES_CANDIDATES_MAX), so that the prior, not the greedy path, decides
+    which of them stay. ``None`` (all columns) on smaller designs.
+    """
+    p = A.shape[0]
+    if p <= BAYES_DENSE_MAX:
+        return None
+    path = omp_information_criterion(
+        A,
+        b,
+        yy,
+        n_rows,
+        max_terms=min(p, max(n_rows - 1, 1), BAYES_CANDIDATES_MAX),
+        patience_factor=1.0,
+    ).path
+    return path

@@ -1,6 +1,6 @@
 """Per-joint rational Bézier and Fourier bases, tensor products and derivatives.
 
-The symbols follow ``kbm-math.md``. For one joint angle ``theta`` (measured
+The symbols follow the user guide (section "What a Kinematic Bézier Map is"). For one joint angle ``theta`` (measured
 from a centre ``c``) the degree-``d`` rational Bézier basis of the KBM is
 
     phi_i(theta) = w_i B_i^d(t) / sum_k w_k B_k^d(t),   t = tau_gamma(theta - c)

@@ -137,9 +137,10 @@ def evidence_maximisation(
     groups: np.ndarray,
     *,
     max_iter: int = 300,
-    tol: float = 1e-6,
+    tol: float = 1e-4,
     beta_init: float | None = None,
     lambda_init: float | None = None,
+    candidates: np.ndarray | None = None,
 ) -> EvidenceResult:
     """Type-II maximum likelihood of the group-prior linear model.
 
@@ -162,11 +163,35 @@ def evidence_maximisation(
     beta_init, lambda_init : float or None
         Starting precisions; by default ``1 / (t^T t / r)`` and the precision
         that makes the prior explain the data's power.
+    candidates : ndarray of int or None
+        Estimate only these columns (the others are zero with zero variance);
+        used on designs too wide to factor at every iteration.
 
     Returns
     -------
     EvidenceResult
     """
+    if candidates is not None:
+        cand = np.sort(np.asarray(candidates, dtype=int))
+        sub = evidence_maximisation(
+            A[np.ix_(cand, cand)],
+            b[cand],
+            yy,
+            n_rows,
+            np.unique(groups[cand], return_inverse=True)[1],
+            max_iter=max_iter,
+            tol=tol,
+            beta_init=beta_init,
+            lambda_init=lambda_init,
+        )
+        coef = np.zeros(A.shape[0])
+        coef[cand] = sub.coef
+        lam = np.full(int(np.max(groups)) + 1, np.inf)
+        lam[np.unique(groups[cand])] = sub.group_precision
+        post = sub.posterior
+        post.active = cand[post.active]
+        sub.coef, sub.group_precision = coef, lam
+        return sub
     p = A.shape[0]
     groups = np.asarray(groups, dtype=int)
     n_groups = int(groups.max()) + 1 if p else 0

@@ -27,7 +27,7 @@ from ._basis import joint_factors
 __all__ = ["ColumnLayout", "Segment", "GROUPINGS"]
 
 #: The named ways of grouping columns for the Bayesian prior.
-GROUPINGS = ("block+joints", "block", "joints", "single")
+GROUPINGS = ("block+joints+order", "block+joints", "block", "joints", "single")
 
 
 @dataclass(frozen=True)
@@ -97,12 +97,13 @@ class ColumnLayout:
         self.n_params = len(self.block)
 
     # ----------------------------------------------------------- groups
-    def groups(self, grouping="block+joints") -> np.ndarray:
+    def groups(self, grouping="block+joints+order") -> np.ndarray:
         """Integer group label of every column (``0 .. n_groups - 1``).
 
-        ``grouping`` is one of ``"block+joints"`` (one group per block and set
-        of joints the basis function depends on), ``"block"``, ``"joints"``,
-        ``"single"``, or an array of ``n_params`` non-negative integers.
+        ``grouping`` is one of ``"block+joints+order"`` (one group per block,
+        set of joints the basis function depends on, and harmonic order),
+        ``"block+joints"``, ``"block"``, ``"joints"``, ``"single"``, or an
+        array of ``n_params`` non-negative integers.
         """
         if isinstance(grouping, str):
             if grouping == "single":
@@ -114,6 +115,14 @@ class ColumnLayout:
             elif grouping == "block+joints":
                 keys = np.array(
                     [f"{b}|{j}" for b, j in zip(self.block, self.joints)], dtype=object
+                )
+            elif grouping == "block+joints+order":
+                keys = np.array(
+                    [
+                        f"{b}|{j}|{o}"
+                        for b, j, o in zip(self.block, self.joints, self.order)
+                    ],
+                    dtype=object,
                 )
             else:
                 raise ValueError(

@@ -41,8 +41,8 @@ class KBMInverseDynamics(KBMRegressorBase):
       :class:`InverseDynamicsFeatures`, ``G B = Q`` with ``G`` of shape
       ``(n, p)``, ``p = n(n+3)/2 * 5**(n-1) + 3**n`` (1831 for 4 joints);
       at least ``p`` samples are needed.
-    * ``structure="lagrangian"`` (beyond the paper; ``kbm-math.md``,
-      section 5): one symmetric inertia matrix ``M(q)`` and one potential
+    * ``structure="lagrangian"`` (beyond the paper; user guide,
+      :ref:`lagrangian-structure`): one symmetric inertia matrix ``M(q)`` and one potential
       ``V(q)`` in KBM bases, ``Q = M qdd + Mdot qd - 1/2 d(qd^T M qd)/dq +
       dV/dq``, linear in one shared parameter vector (666 parameters for 4
       joints, each sample gives ``n`` equations: exact from 167 samples).
@@ -60,9 +60,12 @@ class KBMInverseDynamics(KBMRegressorBase):
         ``i`` only. ``True`` adds both.
     gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
-        within ``center +- a`` the best-conditioned part of the basis: for data
-        on ``+-45`` degrees, ``gamma`` of 0.7-0.9 conditions the fit far better
-        than the Fourier basis.
+        within ``center +- a`` the best-conditioned part of the basis, which
+        helps noise-free least squares on a restricted range. On noisy data it
+        does not: ridge extrapolates best in the Fourier basis and worse the
+        larger gamma (measured on the PUMA, +-45 deg, 5 % noise: extrapolation
+        nMSE 0.16 Fourier, 0.55 at 0.5, 5.8 at cos 45 deg); the Bayesian and
+        sparse modes do not depend on gamma (user guide, "Choosing gamma").
     center : float or array-like of shape (n_joints,), default=0.0
     basis : {"bezier", "fourier"}, default="bezier"
     alpha : float, "auto" or array-like, default=0.0
@@ -82,16 +85,20 @@ class KBMInverseDynamics(KBMRegressorBase):
         in interpolation and extrapolation (see the benchmarks). The Bayesian
         and sparse modes work in Fourier coordinates (their predictions do not
         depend on ``basis`` or ``gamma``).
-    prior_groups : {"block+joints", "block", "joints", "single"} or array-like, default="block+joints"
-        Bayesian mode: columns that share a prior precision. ``"block+joints"``
-        gives each block (``M_ab`` or ``V`` in the Lagrangian structure, each
-        multiplier ``qdd_j``, ``qd_j qd_k`` or ``h`` in the paper's) one
-        precision per set of joints its basis functions depend on: distal
-        links are light, so terms in distal joints are small, and a shared
-        prior cannot know that. An array gives one integer label per parameter.
+    prior_groups : {"block+joints+order", "block+joints", "block", "joints", "single"} or array-like, default="block+joints+order"
+        Bayesian mode: columns that share a prior precision. The default gives
+        each block (``M_ab`` or ``V`` in the Lagrangian structure; each
+        multiplier ``qdd_j``, ``qd_j qd_k`` or the gravity block ``h`` in the
+        paper's) one precision per set of joints its basis functions depend on
+        and per harmonic order: distal links are light, so terms in distal
+        joints are small, and second harmonics are smaller than first ones; a
+        prior shared by all terms cannot know that. ``"block+joints"`` drops
+        the order, ``"block"`` and ``"joints"`` keep one criterion,
+        ``"single"`` is scikit-learn's ``BayesianRidge``; an array gives one
+        integer label per parameter.
     max_iter : int, default=300
         Bayesian mode: most evidence-maximisation iterations.
-    tol : float, default=1e-6
+    tol : float, default=1e-4
         Bayesian mode: relative change of the log marginal likelihood at which
         the iterations stop.
     max_terms : int or None, default=None
@@ -193,9 +200,9 @@ class KBMInverseDynamics(KBMRegressorBase):
         rls_init=100.0,
         n_joints=None,
         estimation="ridge",
-        prior_groups="block+joints",
+        prior_groups="block+joints+order",
         max_iter=300,
-        tol=1e-6,
+        tol=1e-4,
         max_terms=None,
         criterion="bic",
     ):

@@ -47,7 +47,7 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
 
     Maps ``(m, n)`` joint angles ``theta`` to the ``(degree + 1) ** n`` KBM basis
     functions ``phi_i(theta) = prod_j phi_{i_j}(theta_j)`` of
-    ``kbm-math.md``, sections 1-2. With ``degree=2`` every position and
+    the user guide, :ref:`kbm-basis`. With ``degree=2`` every position and
     rotation entry of a serial revolute chain is a linear combination of these
     features (``G B(Theta) = X``, eq. (3) of the paper).
 
@@ -247,7 +247,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     r"""The paper's coefficient matrix ``B_(M,C,h)(theta, theta_d, theta_dd)``.
 
     For ``X = [q, qd, qdd]`` with ``n`` joints (paper, Sec. III.B;
-    ``kbm-math.md``, section 4) the columns are, in this order:
+    user guide, :ref:`paper-structure`) the columns are, in this order:
 
     * ``B_M`` (``"inertia"``): the degree-4 tensor basis over joints
       ``2..n`` (1-based; ``M`` does not depend on ``theta_1``) times each

@@ -21,7 +21,7 @@ class KBMForwardKinematics(KBMRegressorBase):
     Every position coordinate and rotation-matrix entry of any frame of a
     serial revolute chain with ``n`` joints is a linear combination of the
     ``3**n`` degree-2 tensor-product basis functions (paper, eq. (2)-(3);
-    ``kbm-math.md``, section 3). :meth:`fit` solves for the control points
+    user guide, :ref:`forward-kinematics`). :meth:`fit` solves for the control points
     ``G`` by least squares: exact for noise-free data with at least ``3**n``
     generic samples. :meth:`partial_fit` adapts them by normalised least mean
     squares (the paper's delta rule) or recursive least squares.
@@ -56,15 +56,16 @@ class KBMForwardKinematics(KBMRegressorBase):
         The Bayesian and sparse modes work in Fourier coordinates and map
         ``coef_`` to ``basis``: their predictions do not depend on ``basis``
         or ``gamma``.
-    prior_groups : {"block+joints", "block", "joints", "single"} or array-like, default="block+joints"
-        Bayesian mode: which columns share a prior precision. ``"joints"``
-        (here the same as ``"block+joints"``) groups the basis functions by
-        the set of joints they depend on; ``"single"`` is one precision for
-        all (scikit-learn's ``BayesianRidge``); an array gives one integer
+    prior_groups : {"block+joints+order", "block+joints", "block", "joints", "single"} or array-like, default="block+joints+order"
+        Bayesian mode: which columns share a prior precision.
+        ``"block+joints+order"`` groups the basis functions by the set of
+        joints they depend on and their harmonic order (``"block+joints"`` and
+        ``"joints"`` by the set of joints only); ``"single"`` is one precision
+        for all (scikit-learn's ``BayesianRidge``); an array gives one integer
         label per parameter.
     max_iter : int, default=300
         Bayesian mode: most evidence-maximisation iterations.
-    tol : float, default=1e-6
+    tol : float, default=1e-4
         Bayesian mode: stop when the log marginal likelihood changes by less
         than ``tol`` times its magnitude.
     max_terms : int or None, default=None
@@ -163,9 +164,9 @@ class KBMForwardKinematics(KBMRegressorBase):
         rls_init=100.0,
         solver="auto",
         estimation="ridge",
-        prior_groups="block+joints",
+        prior_groups="block+joints+order",
         max_iter=300,
-        tol=1e-6,
+        tol=1e-4,
         max_terms=None,
         criterion="bic",
     ):

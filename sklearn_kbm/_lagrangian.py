@@ -1,6 +1,6 @@
 """The Lagrangian regressor: inverse dynamics linear in one shared parameter vector.
 
-``kbm-math.md``, section 5. With the inertia matrix ``M`` and the potential
+User guide, :ref:`lagrangian-structure`. With the inertia matrix ``M`` and the potential
 ``V`` written in KBM bases,
 
     M_ab(q) = Psi_a(q_{a+1..n-1}) theta_ab         (a <= b, degree 4)

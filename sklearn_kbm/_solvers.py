@@ -7,7 +7,7 @@
   in chunks of rows, so that memory does not grow with the number of samples.
   The Gram matrix is formed in column blocks with general matrix products:
   numpy's bundled OpenBLAS crashes on ``Y.T @ Y`` (its symmetric rank-k path)
-  once ``Y`` has about 16,000 columns (``kbm-math.md``, section 7).
+  once ``Y`` has about 16,000 columns (user guide, "Limits").
 * :func:`nlms_update` and :func:`rls_update` - the incremental rules.
 """
 
@@ -30,6 +30,11 @@ __all__ = [
 #: Width of the column blocks in which Gram matrices are formed; far below the
 #: width at which the symmetric rank-k kernel of OpenBLAS crashes.
 GRAM_BLOCK = 2048
+
+#: Widest normal equations that ``alpha="auto"`` diagonalises (``eigh``);
+#: beyond, GCV runs on Cholesky factorisations (OpenBLAS's threaded symmetric
+#: kernels inside ``eigh`` crash from about 16,000 columns).
+EIGH_MAX = 12_000
 
 #: Relative ridge candidates of ``alpha="auto"``, in units of the largest
 #: eigenvalue of the (weighted) Gram matrix.
@@ -60,6 +65,18 @@ def gram(
     return out
 
 
+def upper_matmul(A: np.ndarray, W: np.ndarray, *, block: int = GRAM_BLOCK):
+    """``S @ W`` for the symmetric ``S`` whose upper triangle is stored in ``A``."""
+    p = A.shape[0]
+    out = np.zeros((p,) + W.shape[1:])
+    for a in range(0, p, block):
+        b = min(a + block, p)
+        out[a:b] += np.triu(A[a:b, a:b]) @ W[a:b] + A[a:b, b:] @ W[b:]
+        out[a:b] += np.triu(A[a:b, a:b], 1).T @ W[a:b]
+        out[b:] += A[a:b, b:].T @ W[a:b]
+    return out
+
+
 def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
     """Upper Cholesky factor ``U`` (``A = U^T U``) computed in place, from the
     upper triangle of ``A``, with small ``potrf`` calls on diagonal blocks and
@@ -67,7 +84,7 @@ def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
 
     LAPACK's ``potrf`` of OpenBLAS crashes on this machine from about 16,000
     columns (its trailing updates go through the symmetric rank-k kernel,
-    ``kbm-math.md`` section 7); blocks of ``GRAM_BLOCK`` never reach that width.
+    user guide, "Limits"); blocks of ``GRAM_BLOCK`` never reach that width.
     The strict lower triangle of the result is zero.
     """
     p = A.shape[0]
@@ -102,7 +119,7 @@ def _zero_lower(A, block=GRAM_BLOCK):
 def _single_thread_if_wide(p):
     """OpenBLAS's threaded symmetric kernels (``syrk``, inside ``potrf`` and the
     tridiagonal reduction of ``eigh``) crash here from about 16,000 columns
-    (``kbm-math.md`` section 7); one thread does not."""
+    (user guide, "Limits"); one thread does not."""
     if p < 12_000:
         return contextlib.nullcontext()
     from threadpoolctl import threadpool_limits
@@ -205,6 +222,82 @@ class NormalEquations:
         self.n_rows += Phi.shape[0]
         return self
 
+    def _y_scale(self):
+        v = self.yy - self.ysum**2 / max(self.n_rows, 1)
+        return np.where(v > 0, v, 1.0)
+
+    def _gcv_by_cholesky(self, alpha, n_probes=32):
+        """GCV on normal equations too wide to diagonalise (``p > EIGH_MAX``).
+
+        Each candidate costs one blocked Cholesky factorisation (never the
+        crash-prone wide BLAS kernels): the residual from the normal
+        equations, the degrees of freedom ``p - a tr((A + a I)^-1)`` by
+        Hutchinson's estimator with ``n_probes`` Rademacher probes. A coarse
+        grid of 7 candidates, then golden-section refinement of ``log a``
+        (6 more); with explicit candidates, each is evaluated.
+        """
+        A, B = self.A, self.B
+        p, m = A.shape[0], self.n_rows
+        y_scale = self._y_scale()
+        Z = np.random.default_rng(0).choice([-1.0, 1.0], size=(p, n_probes))
+        cache = {}
+
+        def gcv(log_a):
+            a = float(np.exp(log_a))
+            if a in cache:
+                return cache[a][0]
+            M = A.copy()
+            M.flat[:: p + 1] += a
+            U = blocked_cholesky(M)
+            W = linalg.solve_triangular(
+                U,
+                linalg.solve_triangular(U, B, trans="T", check_finite=False),
+                check_finite=False,
+            )
+            tr_inv = np.mean(
+                np.sum(
+                    linalg.solve_triangular(U, Z, trans="T", check_finite=False) ** 2,
+                    axis=0,
+                )
+            )
+            del U, M
+            df = p - a * tr_inv
+            rss = np.maximum(
+                self.yy
+                - 2 * np.sum(W * B, axis=0)
+                + np.sum(W * upper_matmul(A, W), axis=0),
+                0.0,
+            )
+            score = (
+                np.inf if df >= m else float(np.mean(rss / y_scale)) / (1 - df / m) ** 2
+            )
+            cache[a] = (score, W)
+            return score
+
+        if isinstance(alpha, str):
+            scale = float(np.max(np.diag(A))) * p  # above the largest eigenvalue
+            grid = np.log(scale) + np.log(10.0) * np.linspace(-15.0, 0.0, 7)
+            scores = [gcv(g) for g in grid]
+            i = int(np.argmin(scores))
+            lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+            phi = (np.sqrt(5.0) - 1.0) / 2.0
+            c, d = hi - phi * (hi - lo), lo + phi * (hi - lo)
+            fc, fd = gcv(c), gcv(d)
+            for _ in range(4):
+                if fc < fd:
+                    hi, d, fd = d, c, fc
+                    c = hi - phi * (hi - lo)
+                    fc = gcv(c)
+                else:
+                    lo, c, fc = c, d, fd
+                    d = lo + phi * (hi - lo)
+                    fd = gcv(d)
+        else:
+            for a in np.atleast_1d(alpha):
+                gcv(np.log(max(float(a), np.finfo(float).tiny)))
+        best = min(cache, key=lambda a: cache[a][0])
+        return cache[best][1], best
+
     def solve(self, alpha=0.0, *, overwrite=False):
         """Return ``(W, alpha)``; same contract as :func:`solve_least_squares`.
 
@@ -214,17 +307,12 @@ class NormalEquations:
         A, B = self.A, self.B
         p = A.shape[0]
         if isinstance(alpha, str) or np.ndim(alpha) > 0:
-            if p >= 12_000:
-                raise ValueError(
-                    f"alpha='auto' (or candidates) needs an eigendecomposition of the "
-                    f"{p} x {p} normal equations, which this machine's OpenBLAS cannot "
-                    f"do safely beyond 12,000 parameters; give a fixed alpha."
-                )
+            if p > EIGH_MAX:
+                return self._gcv_by_cholesky(alpha)
             lam, V = _eigh(A)
             lam = np.clip(lam, 0.0, None)
             C = V.T @ B
-            y_scale = self.yy - self.ysum**2 / max(self.n_rows, 1)
-            y_scale = np.where(y_scale > 0, y_scale, 1.0)
+            y_scale = self._y_scale()
             alpha, _ = _gcv_pick(
                 _candidate_alphas(alpha, lam[-1] if p else 1.0),
                 self.n_rows,

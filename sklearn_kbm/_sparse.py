@@ -40,6 +40,7 @@ class SparseResult:
     support: np.ndarray
     scores: np.ndarray
     n_iter: int
+    path: np.ndarray  # columns in the order of selection
 
 
 def omp_information_criterion(
@@ -51,6 +52,7 @@ def omp_information_criterion(
     max_terms: int | None = None,
     criterion: str = "bic",
     patience: int | None = None,
+    patience_factor: float = 0.5,
 ) -> SparseResult:
     """OMP path on ``(A, b)`` scored by an information criterion.
 
@@ -68,7 +70,8 @@ def omp_information_criterion(
     criterion : {"bic", "aic"}
     patience : int or None
         Stop after this many steps without a better score; default
-        ``max(25, k_best // 2)``.
+        ``max(25, patience_factor * k_best)``.
+    patience_factor : float, default=0.5
 
     Returns
     -------
@@ -90,7 +93,11 @@ def omp_information_criterion(
         return r * np.log(max(rss, floor) / max(r, 1)) + k * penalty
 
     S: list[int] = []
-    L = np.zeros((k_max, k_max))
+    # columns A[:, S] and the Cholesky factor of A[S, S], grown as S grows
+    # (never p x p: the path is short next to p on large designs)
+    cap = min(k_max, 64)
+    C = np.empty((p, cap))
+    L = np.zeros((cap, cap))
     w_S = np.zeros(0)
     scores = [score(yy, 0)]
     best_k, best_w = 0, w_S
@@ -104,35 +111,36 @@ def omp_information_criterion(
             break
         k = len(S)
         v = (
-            linalg.solve_triangular(L[:k, :k], A[S, j], lower=True, check_finite=False)
+            linalg.solve_triangular(L[:k, :k], C[j, :k], lower=True, check_finite=False)
             if k
             else np.zeros(0)
         )
         rest = d[j] - v @ v
+        usable[j] = False  # selected now, or dependent on the support
         if rest <= DEPENDENCE_TOL * d[j]:
-            usable[j] = False  # dependent on the support: skip it
             continue
+        if k == cap:
+            cap = min(2 * cap, k_max)
+            C = np.concatenate([C, np.empty((p, cap - k))], axis=1)
+            L = np.pad(L, ((0, cap - k), (0, cap - k)))
+        C[:, k] = A[:, j]
         L[k, :k] = v
         L[k, k] = np.sqrt(rest)
         S.append(j)
         n_iter += 1
-        z = linalg.solve_triangular(
-            L[: k + 1, : k + 1], b[S], lower=True, check_finite=False
-        )
-        w_S = linalg.solve_triangular(
-            L[: k + 1, : k + 1], z, lower=True, trans="T", check_finite=False
-        )
+        Lk = L[: k + 1, : k + 1]
+        z = linalg.solve_triangular(Lk, b[S], lower=True, check_finite=False)
+        w_S = linalg.solve_triangular(Lk, z, lower=True, trans="T", check_finite=False)
         rss = yy - z @ z
         scores.append(score(rss, k + 1))
         if scores[-1] < scores[best_k]:
             best_k, best_w = k + 1, w_S
-        corr = b - A[:, S] @ w_S
-        usable[j] = False
-        wait = max(25, best_k // 2) if patience is None else int(patience)
+        corr = b - C[:, : k + 1] @ w_S
+        wait = max(25, int(patience_factor * best_k)) if patience is None else patience
         if len(S) - best_k >= wait:
             break
     coef = np.zeros(p)
     coef[S[:best_k]] = best_w
     support = np.zeros(p, dtype=bool)
     support[S[:best_k]] = True
-    return SparseResult(coef, support, np.asarray(scores), n_iter)
+    return SparseResult(coef, support, np.asarray(scores), n_iter, np.asarray(S))

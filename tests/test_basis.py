@@ -1,4 +1,4 @@
-"""The per-joint bases against their closed forms (kbm-math.md, sections 1-2)."""
+"""The per-joint bases against their closed forms (user guide, the KBM basis)."""
 
 from math import comb
 

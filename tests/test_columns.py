@@ -48,12 +48,25 @@ def test_joint_masks_match_perturbation(structure, rng):
 
 def test_group_counts():
     # 4 joints: sum_a (n - a) 2^(n-1-a) blocks-and-joint-sets of M, plus 15 of V
-    assert LagrangianLayout(4).columns.groups().max() + 1 == 64
-    assert LagrangianLayout(4).columns.groups("block").max() + 1 == 11
-    assert LagrangianLayout(6).columns.groups().max() + 1 == 384
+    from math import comb
+
+    lag = LagrangianLayout(4).columns
+    assert lag.groups("block+joints").max() + 1 == 64
+    assert lag.groups("block").max() + 1 == 11
+    assert LagrangianLayout(6).columns.groups("block+joints").max() + 1 == 384
+
+    # with the order: a joint set of size s has orders s .. 2 s in the degree-4
+    # blocks (s + 1 groups), and order s only in the degree-2 potential
+    def with_order(k):
+        return sum(comb(k, s) * (s + 1) for s in range(k + 1))
+
+    n = 4
+    expected = sum((n - a) * with_order(n - 1 - a) for a in range(n)) + 2**n - 1
+    assert lag.groups().max() + 1 == expected == 126
     f = InverseDynamicsFeatures().fit(np.zeros((1, 12)))
     # 14 multipliers x 8 joint sets of (q1, q2, q3), and 16 sets for h
-    assert f.column_layout_.groups().max() + 1 == 14 * 8 + 16
+    assert f.column_layout_.groups("block+joints").max() + 1 == 14 * 8 + 16
+    assert f.column_layout_.groups().max() + 1 == 14 * with_order(3) + 16
     b = BezierFeatures(degree=4).fit(np.zeros((1, 2))).column_layout_
     assert b.order.tolist()[:5] == [0, 1, 1, 2, 2]
 

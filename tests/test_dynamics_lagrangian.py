@@ -14,7 +14,7 @@ def _lag(**kw):
 
 
 def test_parameter_counts():
-    # kbm-math.md section 5: 666, 3953, 23189 shared parameters for 4, 5, 6 joints
+    # user guide, the Lagrangian structure: 666, 3953, 23189 shared parameters for 4, 5, 6 joints
     assert [LagrangianLayout(n).n_params for n in (4, 5, 6)] == [666, 3953, 23189]
     # closed form: sum over a of (n - a) 5^(n-1-a), plus 3^n - 1
     for n in range(1, 7):

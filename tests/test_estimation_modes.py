@@ -133,9 +133,7 @@ def test_std_covers_noisy_torques_and_grows_outside(noisy_puma):
     assert np.allclose(g, model.gravity(Xi[:, :4]))
 
 
-@pytest.mark.parametrize(
-    "structure, n_samples", [("lagrangian", 300), ("paper", 2500)]
-)
+@pytest.mark.parametrize("structure, n_samples", [("lagrangian", 300), ("paper", 2500)])
 def test_bayesian_is_exact_without_noise(structure, n_samples):
     robot = load_robot("puma560", n_joints=4)
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
@@ -242,3 +240,68 @@ def test_unexcited_joint_is_named():
         warnings.simplefilter("error")
         X, y = make_inverse_dynamics(robot, 200, random_state=0)
         KBMInverseDynamics(structure="lagrangian").fit(X, y)
+
+
+# ------------------------------------------------------- wide designs (6 joints)
+def test_gcv_without_eigendecomposition_matches_eigh(noisy_puma, monkeypatch):
+    """Beyond EIGH_MAX parameters GCV runs on Cholesky factors (Hutchinson
+    traces); forced on a 666-parameter model it picks the alpha of the exact
+    eigendecomposition GCV to within one grid step, and predicts alike."""
+    import sklearn_kbm._solvers as solvers
+
+    _, X, y, _, (Xe, ye), _ = noisy_puma
+    kw = dict(structure="lagrangian", basis="fourier", alpha="auto", solver="normal")
+    ref = KBMInverseDynamics(**kw).fit(X, y)
+    monkeypatch.setattr(solvers, "EIGH_MAX", 100)
+    wide = KBMInverseDynamics(**kw).fit(X, y)
+    assert 0.5 < wide.alpha_ / ref.alpha_ < 2.0
+    assert 0.7 < _nmse(wide.predict(Xe), ye) / _nmse(ref.predict(Xe), ye) < 1.4
+
+
+def test_upper_matmul_is_the_symmetric_product(rng):
+    from sklearn_kbm._solvers import upper_matmul
+
+    S = rng.normal(size=(53, 53))
+    S = S + S.T
+    W = rng.normal(size=(53, 4))
+    assert np.abs(upper_matmul(np.triu(S), W, block=7) - S @ W).max() < 1e-12
+
+
+def test_bayesian_on_sparse_candidates(noisy_puma, monkeypatch):
+    """Beyond BAYES_DENSE_MAX columns the Bayesian mode estimates the columns
+    of the sparse path only; forced on the 4-joint model it stays exact
+    noise-free and below the noise in extrapolation."""
+    import sklearn_kbm._base as base
+
+    monkeypatch.setattr(base, "BAYES_DENSE_MAX", 100)
+    robot, X, y, _, (Xe, ye), sigma = noisy_puma
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    assert len(model._posterior[0].active) < model.n_params_
+    rmse = np.sqrt(np.mean((model.predict(Xe) - ye) ** 2, axis=0))
+    assert np.all(rmse < sigma)
+    _, std = model.predict(Xe[:10], return_std=True)
+    assert np.all(np.isfinite(std) & (std > 0))
+    X0, y0 = make_inverse_dynamics(robot, 150, random_state=0)
+    exact = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    exact.fit(X0, y0)
+    assert _nmse(exact.predict(Xe), ye) < 1e-20
+
+
+def test_warnings_point_at_the_callers_line():
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import FunctionTransformer
+
+    rng = np.random.default_rng(0)
+    Q = rng.uniform(-1, 1, size=(20, 4))  # 81 parameters, 20 samples
+    y = np.cos(Q).sum(axis=1)
+    calls = {
+        "fit": lambda: KBMForwardKinematics().fit(Q, y),
+        "fit_batches": lambda: KBMForwardKinematics().fit_batches([(Q, y)]),
+        "pipeline": lambda: make_pipeline(
+            FunctionTransformer(), KBMForwardKinematics()
+        ).fit(Q, y),
+    }
+    for name, call in calls.items():
+        with pytest.warns(UserWarning, match="at least 81 samples") as rec:
+            call()
+        assert rec[0].filename == __file__, name
