@@ -278,9 +278,17 @@ def test_figure_eight_derivatives_consistent():
     assert np.allclose(ddx, [0, 0, -0.1])
 
 
-def test_bad_arguments(tmp_path):
+def test_bad_arguments(tmp_path, capfd):
     with pytest.raises(ValueError, match="Unknown robot"):
         load_robot("r2d2")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_robot(str(tmp_path / "missing.urdf"))
+    bad = tmp_path / "bad.urdf"
+    bad.write_text('<robot name="x"><link name="a"/>')  # unterminated XML
+    capfd.readouterr()
+    with pytest.raises(ValueError, match="Could not read the URDF file .*parser"):
+        load_robot(str(bad))
+    assert capfd.readouterr().err == ""  # urdfdom's message is in the error
     with pytest.raises(ValueError, match="n_joints=7 is out of range"):
         load_robot("puma560", n_joints=7)
     with pytest.raises(ValueError, match="n_joints=0 is out of range"):

@@ -349,14 +349,16 @@ def load_robot(
             rel, locked_names, end_frame = _ERD_ARMS[name_or_urdf]
             path = example_robot_data_dir() / rel
             name = name_or_urdf
-        elif str(name_or_urdf).endswith(".urdf") and Path(name_or_urdf).is_file():
+        elif str(name_or_urdf).endswith(".urdf"):
             path, name, end_frame = Path(name_or_urdf), Path(name_or_urdf).stem, None
+            if not path.is_file():
+                raise FileNotFoundError(f"The URDF file {str(path)!r} does not exist.")
         else:
             raise ValueError(
                 f"Unknown robot {name_or_urdf!r}: expected one of {list_robots()} "
                 f"or the path of an existing .urdf file."
             )
-        full = pin.buildModelFromUrdf(str(path))
+        full = _build_from_urdf(pin, path)
         arm = np.array(full.armature, dtype=float)
         visc = np.array(full.damping, dtype=float)
         fr = np.array(full.friction, dtype=float)
@@ -406,6 +408,32 @@ def load_robot(
         viscous=visc if friction else None,
         coulomb=coul if friction else None,
     )
+
+
+def _build_from_urdf(pin, path):
+    """``pin.buildModelFromUrdf`` with urdfdom's C++ messages kept off stderr:
+    on failure they become part of the Python error."""
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as err:
+        os.dup2(err.fileno(), 2)
+        try:
+            return pin.buildModelFromUrdf(str(path))
+        except Exception as exc:
+            os.dup2(saved, 2)
+            err.seek(0)
+            detail = err.read().decode(errors="replace").strip()
+            raise ValueError(
+                f"Could not read the URDF file {str(path)!r}: {exc}"
+                + (f" (parser: {detail})" if detail else "")
+            ) from None
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 def last_link_frame(model) -> int:
