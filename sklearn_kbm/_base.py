@@ -294,69 +294,77 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             return W, {"alpha_": alpha, "n_iter_": 1}
         layout = self._column_layout()
         A = symmetrize_upper(ne.A)
-        k = ne.B.shape[1]
-        single = k == 1
         if self.estimation == "bayesian":
-            groups = layout.groups(self.prior_groups)
-            fits = [
-                evidence_maximisation(
-                    A,
-                    ne.B[:, j],
-                    ne.yy[j],
-                    ne.n_rows,
-                    groups,
-                    max_iter=self.max_iter,
-                    tol=self.tol,
-                    candidates=_bayes_candidates(A, ne.B[:, j], ne.yy[j], ne.n_rows),
-                )
-                for j in range(k)
-            ]
-            W_F = np.column_stack([f.coef for f in fits])
-            if not all(f.converged for f in fits):
-                warn_user(
-                    f"the evidence maximisation did not converge in max_iter="
-                    f"{self.max_iter} iterations; increase max_iter.",
-                    ConvergenceWarning,
-                )
-            info = {
-                "alpha_": _one(np.array([f.noise_precision for f in fits]), single),
-                "lambda_": _one(np.array([f.group_precision for f in fits]), single),
-                "scores_": fits[0].scores if single else [f.scores for f in fits],
-                "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
-                "groups_": groups,
-                "_posterior": [f.posterior for f in fits],
-            }
+            W_F, info = self._bayesian_solution(A, ne, layout.groups(self.prior_groups))
         else:
-            rows = ne.n_rows
-            if self.max_terms is not None and self.max_terms > rows:
-                raise ValueError(
-                    f"max_terms={self.max_terms} exceeds the {rows} equations of "
-                    f"the data ({m} samples x {self._rows_per_sample} rows each): "
-                    f"a sparse model cannot have more terms than equations."
-                )
-            fits = [
-                omp_information_criterion(
-                    A,
-                    ne.B[:, j],
-                    ne.yy[j],
-                    rows,
-                    max_terms=self.max_terms,
-                    criterion=self.criterion,
-                )
-                for j in range(k)
-            ]
-            W_F = np.column_stack([f.coef for f in fits])
-            info = {
-                "alpha_": 0.0,
-                "support_": _one(np.array([f.support for f in fits]), single),
-                "n_nonzero_coefs_": _one(
-                    np.array([int(f.support.sum()) for f in fits]), single
-                ),
-                "scores_": fits[0].scores if single else [f.scores for f in fits],
-                "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
-            }
+            W_F, info = self._sparse_solution(A, ne, m)
         W = layout.from_fourier(W_F, basis=self.basis, gamma=self._gamma_per_joint)
         return W, info
+
+    def _bayesian_solution(self, A, ne, groups):
+        """Evidence maximisation per output on symmetric normal equations."""
+        k = ne.B.shape[1]
+        fits = [
+            evidence_maximisation(
+                A,
+                ne.B[:, j],
+                ne.yy[j],
+                ne.n_rows,
+                groups,
+                max_iter=self.max_iter,
+                tol=self.tol,
+                candidates=_bayes_candidates(A, ne.B[:, j], ne.yy[j], ne.n_rows),
+            )
+            for j in range(k)
+        ]
+        if not all(f.converged for f in fits):
+            warn_user(
+                f"the evidence maximisation did not converge in max_iter="
+                f"{self.max_iter} iterations; increase max_iter.",
+                ConvergenceWarning,
+            )
+        single = k == 1
+        info = {
+            "alpha_": _one(np.array([f.noise_precision for f in fits]), single),
+            "lambda_": _one(np.array([f.group_precision for f in fits]), single),
+            "scores_": fits[0].scores if single else [f.scores for f in fits],
+            "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
+            "groups_": groups,
+            "_posterior": [f.posterior for f in fits],
+        }
+        return np.column_stack([f.coef for f in fits]), info
+
+    def _sparse_solution(self, A, ne, m):
+        """Matching pursuit per output on symmetric normal equations."""
+        rows = ne.n_rows
+        if self.max_terms is not None and self.max_terms > rows:
+            raise ValueError(
+                f"max_terms={self.max_terms} exceeds the {rows} equations of "
+                f"the data ({m} samples x {self._rows_per_sample} rows each): "
+                f"a sparse model cannot have more terms than equations."
+            )
+        k = ne.B.shape[1]
+        fits = [
+            omp_information_criterion(
+                A,
+                ne.B[:, j],
+                ne.yy[j],
+                rows,
+                max_terms=self.max_terms,
+                criterion=self.criterion,
+            )
+            for j in range(k)
+        ]
+        single = k == 1
+        support = np.array([f.support for f in fits])
+        info = {
+            "alpha_": 0.0,
+            "support_": _one(support, single),
+            "n_nonzero_coefs_": _one(support.sum(axis=1), single),
+            "scores_": fits[0].scores if single else [f.scores for f in fits],
+            "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
+        }
+        return np.column_stack([f.coef for f in fits]), info
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit_batches(self, batches):
