@@ -276,6 +276,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             )
             return W, {"alpha_": alpha, "n_iter_": 1}
         ne = NormalEquations(p, self._n_outputs_rows)
+        if solver == "lstsq" and self.estimation == "bayesian":
+            # the design fits in memory: its residuals are exact, where those
+            # of the normal equations cancel (noise-free data stay exact)
+            design = self._weighted_rows(X, Y, basis="fourier")
+            ne.add(*design)
+            return self._solve_normal(ne, X.shape[0], design=design)
         self._accumulate(ne, X, Y)
         return self._solve_normal(ne, X.shape[0])
 
@@ -286,7 +292,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             sl = slice(a, a + step)
             ne.add(*self._weighted_rows(X[sl], Y[sl], basis=self._solve_basis))
 
-    def _solve_normal(self, ne, m):
+    def _solve_normal(self, ne, m, design=None):
         """Solve accumulated normal equations by the rule of ``estimation``."""
         self._warn_if_underdetermined(m)
         if self.estimation == "ridge":
@@ -295,14 +301,16 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         layout = self._column_layout()
         A = symmetrize_upper(ne.A)
         if self.estimation == "bayesian":
-            W_F, info = self._bayesian_solution(A, ne, layout.groups(self.prior_groups))
+            groups = layout.groups(self.prior_groups)
+            W_F, info = self._bayesian_solution(A, ne, groups, design)
         else:
             W_F, info = self._sparse_solution(A, ne, m)
         W = layout.from_fourier(W_F, basis=self.basis, gamma=self._gamma_per_joint)
         return W, info
 
-    def _bayesian_solution(self, A, ne, groups):
-        """Evidence maximisation per output on symmetric normal equations."""
+    def _bayesian_solution(self, A, ne, groups, design=None):
+        """Evidence maximisation per output on symmetric normal equations
+        (with the design ``(Phi, T)`` for exact residuals, if given)."""
         k = ne.B.shape[1]
         fits = [
             evidence_maximisation(
@@ -314,6 +322,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 max_iter=self.max_iter,
                 tol=self.tol,
                 candidates=_bayes_candidates(A, ne.B[:, j], ne.yy[j], ne.n_rows),
+                design=None if design is None else (design[0], design[1][:, j]),
             )
             for j in range(k)
         ]

@@ -141,6 +141,7 @@ def evidence_maximisation(
     beta_init: float | None = None,
     lambda_init: float | None = None,
     candidates: np.ndarray | None = None,
+    design: tuple | None = None,
 ) -> EvidenceResult:
     """Type-II maximum likelihood of the group-prior linear model.
 
@@ -166,6 +167,11 @@ def evidence_maximisation(
     candidates : ndarray of int or None
         Estimate only these columns (the others are zero with zero variance);
         used on designs too wide to factor at every iteration.
+    design : (Phi, t) or None
+        The design and target themselves, when they are at hand: the residual
+        ``|t - Phi w|^2`` is then computed from them, not from
+        ``t^T t - 2 w^T b + w^T A w``, which cancels to about ``1e-16 t^T t``
+        and would cap the noise precision of noise-free data there.
 
     Returns
     -------
@@ -183,6 +189,7 @@ def evidence_maximisation(
             tol=tol,
             beta_init=beta_init,
             lambda_init=lambda_init,
+            design=None if design is None else (design[0][:, cand], design[1]),
         )
         coef = np.zeros(A.shape[0])
         coef[cand] = sub.coef
@@ -224,7 +231,10 @@ def evidence_maximisation(
             U, scale, logdet = _factor(A_act, beta, lam_act)
             w_act = beta * _solve(U, scale, b[act])
             w[act] = w_act
-            rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
+            if design is None:
+                rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
+            else:
+                rss = float(np.sum((design[1] - design[0][:, act] @ w_act) ** 2))
             rss = max(rss, NOISE_FLOOR * yy)
             sigma = _sigma_diag(U, scale)
             del U

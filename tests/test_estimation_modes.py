@@ -139,10 +139,7 @@ def test_bayesian_is_exact_without_noise(structure, n_samples):
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
     Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
     model = KBMInverseDynamics(structure=structure, estimation="bayesian").fit(X, y)
-    # the Lagrangian model reaches 1e-20; the paper's noise estimate stops at
-    # the rounding of its normal equations (measured 1e-19, see the user guide)
-    bound = 1e-20 if structure == "lagrangian" else 1e-18
-    assert _nmse(model.predict(Xt), yt) < bound
+    assert _nmse(model.predict(Xt), yt) < 1e-20
 
 
 def test_bases_agree_and_fit_batches_equals_fit(noisy_puma):
