@@ -3,8 +3,11 @@ The KBM basis functions
 =======================
 
 The rational Bézier basis of one joint (degree 2 and 4) for two values of
-gamma, and the partition of unity. The well-conditioned range is
-``|theta| <= a`` with ``gamma = cos(a)``.
+gamma, and its partition of unity (the black line: the functions sum to one
+everywhere). The well-conditioned range is ``|theta| <= a`` with
+``gamma = cos(a)`` (shaded): inside it every function lies in [0, 1]; outside
+it the functions stay finite (they are trigonometric polynomials) but grow,
+the more so the larger gamma.
 """
 
 import matplotlib.pyplot as plt
@@ -13,24 +16,23 @@ import numpy as np
 from sklearn_kbm._basis import univariate_basis
 
 theta = np.linspace(-np.pi, np.pi, 400)
-fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), sharey=True)
-for ax, degree in zip(axes, (2, 4)):
-    for gamma, ls in ((0.5, "-"), (0.9, "--")):
+fig, axes = plt.subplots(2, 2, figsize=(9, 5.5))
+for row, gamma in enumerate((0.5, 0.9)):
+    a = np.arccos(gamma)
+    for col, degree in enumerate((2, 4)):
+        ax = axes[row, col]
         B = univariate_basis(theta, degree=degree, gamma=gamma)
+        ax.axvspan(-a, a, color="0.92")
         for i in range(degree + 1):
-            ax.plot(
-                theta,
-                B[:, i],
-                ls=ls,
-                color=f"C{i}",
-                label=f"i={i}" if gamma == 0.5 else None,
-            )
-        ax.plot(theta, B.sum(1), ls=ls, color="k", lw=0.8)
-    ax.set_title(f"degree {degree} (solid gamma=0.5, dashed 0.9)")
-    ax.set_xlabel("theta [rad]")
-axes[0].legend(fontsize=7)
+            ax.plot(theta, B[:, i], color=f"C{i}", label=f"$\\phi_{i}$")
+        ax.plot(theta, B.sum(1), color="k", lw=2, label="sum = 1")
+        ax.set_title(f"degree {degree}, gamma = {gamma}", fontsize=9)
+        ax.set_xlabel("theta [rad]")
+        ax.set_ylabel("basis function value")
+        ax.legend(fontsize=7, loc="upper center", ncol=3)
 fig.tight_layout()
 print(
     "partition of unity:",
     np.abs(univariate_basis(theta, degree=4, gamma=0.5).sum(1) - 1).max(),
 )
+plt.show()

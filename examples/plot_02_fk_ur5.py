@@ -36,3 +36,4 @@ for m, label in (
 ax.set_xlabel("log10 position error [m]")
 ax.legend()
 fig.tight_layout()
+plt.show()
