@@ -191,6 +191,12 @@ class KBMInverseDynamics(KBMRegressorBase):
         center=0.0,
         basis="bezier",
         alpha=0.0,
+        estimation="ridge",
+        prior_groups="block+joints+order",
+        max_iter=300,
+        tol=1e-4,
+        max_terms=None,
+        criterion="bic",
         output_weights="auto",
         solver="auto",
         learning_rate=0.5,
@@ -199,12 +205,6 @@ class KBMInverseDynamics(KBMRegressorBase):
         forgetting_factor=1.0,
         rls_init=100.0,
         n_joints=None,
-        estimation="ridge",
-        prior_groups="block+joints+order",
-        max_iter=300,
-        tol=1e-4,
-        max_terms=None,
-        criterion="bic",
     ):
         self.structure = structure
         self.terms = terms
