@@ -1,0 +1,64 @@
+"""Safe model files: the skops round trip, and refusal of untrusted content."""
+
+import numpy as np
+import pytest
+
+skops_io = pytest.importorskip("skops.io")
+
+from sklearn.pipeline import make_pipeline  # noqa: E402
+
+from sklearn_kbm import (  # noqa: E402
+    BezierFeatures,
+    KBMForwardKinematics,
+    KBMInverseDynamics,
+)
+from sklearn_kbm.datasets import load_robot, make_inverse_dynamics  # noqa: E402
+from sklearn_kbm.io import dump, load  # noqa: E402
+
+
+class Payload:  # stands for any type a malicious file could carry
+    pass
+
+
+@pytest.mark.parametrize("structure", ["paper", "lagrangian"])
+@pytest.mark.parametrize("estimation", ["ridge", "bayesian", "sparse"])
+def test_round_trip_predicts_identically(structure, estimation, tmp_path):
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 120, noise=0.01, random_state=0)
+    model = KBMInverseDynamics(
+        structure=structure, estimation=estimation, friction=True
+    ).fit(X, y)
+    model._column_layout()  # the cached layout travels too
+    dump(model, tmp_path / "m.skops")
+    back = load(tmp_path / "m.skops")
+    assert np.array_equal(back.predict(X), model.predict(X))
+    if estimation == "bayesian":
+        assert np.array_equal(
+            back.predict(X, return_std=True)[1], model.predict(X, return_std=True)[1]
+        )
+
+
+def test_pipeline_and_fk(tmp_path):
+    Q = np.random.default_rng(0).uniform(-2, 2, size=(40, 2))
+    y = np.c_[np.cos(Q[:, 0]), np.sin(Q.sum(1))]
+    fk = KBMForwardKinematics(estimation="bayesian").fit(Q, y)
+    dump(fk, tmp_path / "fk.skops")
+    assert np.array_equal(load(tmp_path / "fk.skops").predict(Q), fk.predict(Q))
+    from sklearn.linear_model import Ridge
+
+    pipe = make_pipeline(BezierFeatures(), Ridge(alpha=1e-6)).fit(Q, y)
+    dump(pipe, tmp_path / "p.skops")
+    assert np.array_equal(load(tmp_path / "p.skops").predict(Q), pipe.predict(Q))
+
+
+def test_untrusted_content_is_refused(tmp_path):
+    model = KBMForwardKinematics().fit(np.array([[0.1], [0.5], [1.0]]), [1.0, 2, 3])
+    model.extra_ = Payload()
+    dump(model, tmp_path / "bad.skops")
+    with pytest.raises(skops_io.exceptions.UntrustedTypesFoundException):
+        load(tmp_path / "bad.skops")
+    # and skops itself refuses the package's types unless they are listed
+    good = KBMForwardKinematics().fit(np.array([[0.1], [0.5], [1.0]]), [1.0, 2, 3])
+    dump(good, tmp_path / "good.skops")
+    with pytest.raises(skops_io.exceptions.UntrustedTypesFoundException):
+        skops_io.load(tmp_path / "good.skops")
