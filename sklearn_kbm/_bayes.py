@@ -204,7 +204,9 @@ def evidence_maximisation(
     n_groups = int(groups.max()) + 1 if p else 0
     r = float(n_rows)
     yy = float(yy)
-    t_power = max(yy / max(r, 1.0), np.finfo(float).tiny)
+    # power of the target per row: the scale of the noise precision (a target
+    # that is all zero has none; unit scale then)
+    t_power = yy / max(r, 1.0) if yy > 0 else 1.0
     diagA = np.diag(A).copy()
     beta = 1.0 / t_power if beta_init is None else float(beta_init)
     if lambda_init is None:
@@ -222,7 +224,7 @@ def evidence_maximisation(
         act = np.flatnonzero(np.isfinite(lam[groups]))
         w = np.zeros(p)
         if act.size == 0:
-            rss = yy
+            rss = max(yy, NOISE_FLOOR * t_power * max(r, 1.0))
             gamma = np.zeros(0)
             score = 0.5 * (r * np.log(beta) - beta * rss - r * np.log(2 * np.pi))
         else:
@@ -235,7 +237,7 @@ def evidence_maximisation(
                 rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
             else:
                 rss = float(np.sum((design[1] - design[0][:, act] @ w_act) ** 2))
-            rss = max(rss, NOISE_FLOOR * yy)
+            rss = max(rss, NOISE_FLOOR * t_power * max(r, 1.0))
             sigma = _sigma_diag(U, scale)
             del U
             gamma = np.clip(1.0 - lam_act * sigma, 0.0, 1.0)
@@ -270,7 +272,7 @@ def evidence_maximisation(
                 new = np.where(wsum > 0, gsum / np.where(wsum > 0, wsum, 1.0), np.inf)
             lam = np.where(live, new, np.inf)
             lam[live & (lam <= 0)] = np.finfo(float).tiny  # gamma == 0 cannot happen
-            beta = (r - float(np.sum(gamma))) / rss
+            beta = max(r - float(np.sum(gamma)), 0.0) / rss
             beta = float(min(max(beta, 1e-300), beta_max))
             lam = np.minimum(lam, LAMBDA_CAP_RATIO * beta * np.maximum(dmax, 1e-300))
         else:

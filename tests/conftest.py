@@ -8,3 +8,9 @@ def rng():
 
 
 collect_ignore = ["data"]
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    report = getattr(config, "_kbm_property_report", None)
+    if report:
+        terminalreporter.write_line(report)
