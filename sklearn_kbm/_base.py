@@ -186,6 +186,27 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             return y
         return y, self._predict_std(X)
 
+    def score(self, X, y, sample_weight=None):
+        """R² of the predictions, averaged uniformly over the outputs.
+
+        As scikit-learn's regressors define it. For inverse dynamics read it
+        with care: the joints' torques differ by orders of magnitude, and the
+        uniform mean is decided by the joint with the largest relative error.
+        :func:`sklearn_kbm.metrics.normalized_mean_squared_error` (and its
+        scorers) gives the scale-free error of each joint.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, n_features)
+        y : array-like of shape (m,) or (m, n_outputs)
+        sample_weight : array-like of shape (m,), default=None
+
+        Returns
+        -------
+        score : float
+        """
+        return super().score(X, y, sample_weight=sample_weight)
+
     # ------------------------------------------------------------ internals
     def _check_X(self, X, *, reset):
         X = validate_data(self, X, reset=reset, dtype=np.float64)
