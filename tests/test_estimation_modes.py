@@ -285,6 +285,7 @@ def test_bayesian_on_sparse_candidates(noisy_puma, monkeypatch):
 
 
 def test_warnings_point_at_the_callers_line():
+    from sklearn.model_selection import GridSearchCV
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import FunctionTransformer
 
@@ -296,6 +297,9 @@ def test_warnings_point_at_the_callers_line():
         "fit_batches": lambda: KBMForwardKinematics().fit_batches([(Q, y)]),
         "pipeline": lambda: make_pipeline(
             FunctionTransformer(), KBMForwardKinematics()
+        ).fit(Q, y),
+        "grid search": lambda: GridSearchCV(
+            KBMForwardKinematics(), {"alpha": [0.0]}, cv=2
         ).fit(Q, y),
     }
     for name, call in calls.items():
