@@ -155,6 +155,13 @@ class KBMInverseDynamics(KBMRegressorBase):
     layout_ : LagrangianLayout
         Lagrangian structure only.
 
+    Notes
+    -----
+    Inputs of any float dtype are converted to float64, and predictions are
+    float64: the fits are exact to rounding, and float32 joint data would lose
+    those digits (scikit-learn's ``Ridge`` keeps float32; this package does
+    not, on purpose).
+
     Examples
     --------
     >>> from sklearn_kbm import KBMInverseDynamics

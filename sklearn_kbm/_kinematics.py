@@ -122,6 +122,13 @@ class KBMForwardKinematics(KBMRegressorBase):
     features_ : BezierFeatures
         The fitted feature map.
 
+    Notes
+    -----
+    Inputs of any float dtype are converted to float64, and predictions are
+    float64: the fits are exact to rounding, and float32 joint data would lose
+    those digits (scikit-learn's ``Ridge`` keeps float32; this package does
+    not, on purpose).
+
     Examples
     --------
     A planar two-link arm, ``x = l1 cos q0 + l2 cos(q0 + q1)``:

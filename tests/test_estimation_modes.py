@@ -306,3 +306,14 @@ def test_warnings_point_at_the_callers_line():
         with pytest.warns(UserWarning, match="at least 81 samples") as rec:
             call()
         assert rec[0].filename == __file__, name
+
+
+def test_float32_input_gives_float64_predictions():
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 100, random_state=0)
+    model = KBMInverseDynamics(structure="lagrangian").fit(X.astype(np.float32), y)
+    pred = model.predict(X.astype(np.float32))
+    assert pred.dtype == np.float64
+    # float32 inputs carry about 1e-7 relative error; the fit is exact on them
+    ref = robot.inverse_dynamics(X.astype(np.float32).astype(np.float64))
+    assert _rel(pred, ref) < 1e-5
