@@ -10,7 +10,8 @@ factorisation per alpha).
 Goal (issue 11): fit <= 20 min, <= 12 GiB on 2 cores; nMSE printed against
 the held-out ridge.
 
-Run: ``python benchmarks/bench_bayes_6dof.py [n_samples]`` (default 10,000).
+Run: ``python benchmarks/bench_bayes_6dof.py [n_samples] [--bayes-only]``
+(default 10,000 samples).
 """
 
 import os
@@ -33,7 +34,7 @@ def nmse(pred, y):
     return float(np.mean(np.mean((pred - y) ** 2, axis=0) / np.var(y, axis=0)))
 
 
-def main(n_samples=10_000):
+def main(n_samples=10_000, ridge=True):
     print(f"uptime: {os.popen('uptime').read().strip()}")
     robot = load_robot("puma560")
     train, test = paper_regions(6)
@@ -65,6 +66,8 @@ def main(n_samples=10_000):
         flush=True,
     )
     del bayes
+    if not ridge:
+        return
 
     # ridge, alpha on a held-out set: the same weighted Fourier design
     ridge = KBMInverseDynamics(structure="lagrangian", basis="fourier", solver="normal")
@@ -102,4 +105,5 @@ def main(n_samples=10_000):
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 10_000)
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    main(int(args[0]) if args else 10_000, ridge="--bayes-only" not in sys.argv)
