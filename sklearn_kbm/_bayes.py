@@ -97,7 +97,7 @@ def _factor(A_act, beta, lam_act):
     unseen and the prior is weak, rounding can make it indefinite; a jitter of
     at most 1e-8 (relative) then restores the factorisation.
     """
-    scale = 1.0 / np.sqrt(beta * np.diag(A_act) + lam_act)
+    scale = 1.0 / np.sqrt(np.maximum(beta * np.diag(A_act) + lam_act, 1e-300))
     for jitter in (0.0, 1e-12, 1e-10, 1e-8):
         P = A_act * beta  # a new p x p array, factored in place
         P.flat[:: P.shape[0] + 1] += lam_act
@@ -215,6 +215,8 @@ def evidence_maximisation(
     active_g = np.bincount(groups, weights=diagA, minlength=n_groups) > 0
     lam[~active_g] = np.inf
     beta_max = 1.0 / (NOISE_FLOOR * t_power)
+    # the noise variance stays below 1e12 times the target's power
+    beta_min = 1e-12 / t_power
     scores = []
     best = (-np.inf, lam, beta, 0)
     w = np.zeros(p)
@@ -273,10 +275,11 @@ def evidence_maximisation(
             lam = np.where(live, new, np.inf)
             lam[live & (lam <= 0)] = np.finfo(float).tiny  # gamma == 0 cannot happen
             beta = max(r - float(np.sum(gamma)), 0.0) / rss
-            beta = float(min(max(beta, 1e-300), beta_max))
-            lam = np.minimum(lam, LAMBDA_CAP_RATIO * beta * np.maximum(dmax, 1e-300))
+            beta = float(min(max(beta, beta_min), beta_max))
+            dpos = np.maximum(dmax, np.finfo(float).tiny)
+            lam = np.minimum(lam, LAMBDA_CAP_RATIO * beta * dpos)
         else:
-            beta = float(min(max(r / rss, 1e-300), beta_max))
+            beta = float(min(max(r / rss, beta_min), beta_max))
     # the posterior at the best hyper-parameters
     _, lam, beta, _ = best
     act = np.flatnonzero(np.isfinite(lam[groups]))
