@@ -433,7 +433,8 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         self._warn_if_unexcited(lo, hi)
         return self._store_batch(*self._solve_normal(ne, m), m)
 
-    def _predict_std(self, X):
+    def _require_posterior(self):
+        """The fitted posteriors (one per output row), or a clear error."""
         posterior = getattr(self, "_posterior", None)
         if not posterior:
             raise ValueError(
@@ -445,6 +446,10 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                     else "."
                 )
             )
+        return posterior
+
+    def _predict_std(self, X):
+        posterior = self._require_posterior()
         step = max(1, STD_CHUNK_ROWS // self._rows_per_sample)
         parts = []
         for a in range(0, X.shape[0], step):

@@ -517,9 +517,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         value = self._component_rows(q, qd, terms, self.basis)
         if not return_std:
             return value
-        posterior = getattr(self, "_posterior", None)
-        if not posterior:
-            self._predict_std(q[:0].repeat(3, axis=1))  # raises the clear error
+        posterior = self._require_posterior()
         rows = self._component_rows(q, qd, terms, "fourier", design=True)
         if self.structure == "lagrangian":
             var = posterior[0].parameter_variance(rows).reshape(-1, self.n_joints_)
