@@ -48,6 +48,21 @@ def make(name, robot, restarts):
     return RigidBodyRegressor(robot=robot)
 
 
+def _write(path, rows, keep_old):
+    """Write ``rows``; with ``keep_old`` keep the file's other (method, m) rows."""
+    if keep_old and os.path.exists(path):
+        with open(path) as fh:
+            old = json.load(fh)
+        new = {(r["method"], r["n_train"]) for r in rows}
+        rows = [r for r in old["rows"] if (r["method"], r["n_train"]) not in new] + rows
+        meta = old.get("meta", {})
+    else:
+        meta = {}
+    meta["last_uptime"] = os.popen("uptime").read().strip()
+    with open(path, "w") as fh:
+        json.dump(dict(rows=rows, meta=meta), fh, indent=1)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000])
@@ -116,14 +131,9 @@ def main():
                 f"{max(res['rmse_over_sigma_extrap']):16.2f} {cov_s:>20} {fit_s:7.1f}",
                 flush=True,
             )
-    if args.methods is not None and os.path.exists(args.out):
-        with open(args.out) as fh:
-            old = json.load(fh)["rows"]
-        rows = [r for r in old if r["method"] not in args.methods] + rows
-    with open(args.out, "w") as fh:
-        json.dump(
-            dict(rows=rows, uptime=os.popen("uptime").read().strip()), fh, indent=1
-        )
+            if args.methods is not None:
+                _write(args.out, rows, keep_old=True)
+    _write(args.out, rows, keep_old=args.methods is not None)
     print(f"wrote {args.out}")
 
 

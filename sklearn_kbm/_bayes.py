@@ -29,7 +29,12 @@ from scipy.linalg import lapack
 
 from ._solvers import GRAM_BLOCK, blocked_cholesky
 
-__all__ = ["GaussianPosterior", "evidence_maximisation", "symmetrize_upper"]
+__all__ = [
+    "DualPosterior",
+    "GaussianPosterior",
+    "evidence_maximisation",
+    "symmetrize_upper",
+]
 
 #: A group's precision is capped at this multiple of the largest data
 #: precision ``beta * A_kk`` of its columns: its coefficients are then zero to
@@ -77,6 +82,63 @@ class GaussianPosterior:
         Z = (Phi[:, self.active] * self.scale).T
         Z = linalg.solve_triangular(self.U, Z, trans="T", check_finite=False)
         return np.einsum("km,km->m", Z, Z)
+
+
+@dataclass
+class DualPosterior:
+    """``N(w, Sigma)`` in the dual (Woodbury) form, for designs with fewer rows
+    than active columns: ``Sigma = L^-1 - L^-1 Phi^T C^-1 Phi L^-1`` with
+    ``L = diag(lam)`` and ``C = I / beta + Phi L^-1 Phi^T = R^T R``.
+    """
+
+    active: np.ndarray
+    Phi: np.ndarray
+    lam: np.ndarray
+    R: np.ndarray
+    noise_precision: float
+
+    def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
+        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""
+        V = Phi[:, self.active] / self.lam
+        prior = np.einsum("mk,mk->m", Phi[:, self.active], V)
+        Z = linalg.solve_triangular(
+            self.R, self.Phi @ V.T, trans="T", check_finite=False
+        )
+        return np.maximum(prior - np.einsum("km,km->m", Z, Z), 0.0)
+
+
+#: The dual form is used when the design has fewer than this fraction of rows
+#: per active column (its cost per iteration is ``2 r^2 p`` against ``2 p^3 / 3``).
+DUAL_RATIO = 0.5
+
+
+def _dual(Phi, t, beta, lam):
+    """One evidence step in the dual form: (w, gamma, logdet P, R)."""
+    r = Phi.shape[0]
+    V = Phi / lam
+    C = V @ Phi.T
+    C.flat[:: r + 1] += 1.0 / beta
+    d = 1.0 / np.sqrt(np.diag(C))
+    for jitter in (0.0, 1e-12, 1e-10, 1e-8):
+        Cs = C * d[:, None] * d[None, :]
+        Cs.flat[:: r + 1] += jitter
+        try:
+            R = linalg.cholesky(Cs, lower=False, check_finite=False)
+            break
+        except linalg.LinAlgError:
+            if jitter == 1e-8:
+                raise
+    R = R / d[None, :]  # C = R^T R
+    u = linalg.solve_triangular(R, t, trans="T", check_finite=False)
+    w = V.T @ linalg.solve_triangular(R, u, check_finite=False)
+    Z = linalg.solve_triangular(R, Phi, trans="T", check_finite=False)
+    gamma = np.einsum("ij,ij->j", Z, Z) / lam
+    logdet = (
+        np.sum(np.log(lam))
+        + r * np.log(beta)
+        + 2.0 * np.sum(np.log(np.abs(np.diag(R))))
+    )
+    return w, gamma, logdet, R
 
 
 @dataclass
@@ -230,19 +292,27 @@ def evidence_maximisation(
             gamma = np.zeros(0)
             score = 0.5 * (r * np.log(beta) - beta * rss - r * np.log(2 * np.pi))
         else:
-            A_act = A if act.size == p else A[np.ix_(act, act)]
             lam_act = lam[groups[act]]
-            U, scale, logdet = _factor(A_act, beta, lam_act)
-            w_act = beta * _solve(U, scale, b[act])
-            w[act] = w_act
-            if design is None:
-                rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
-            else:
+            if _use_dual(design, act):
+                w_act, gamma, logdet, _ = _dual(
+                    design[0][:, act], design[1], beta, lam_act
+                )
+                gamma = np.clip(gamma, 0.0, 1.0)
+                w[act] = w_act
                 rss = float(np.sum((design[1] - design[0][:, act] @ w_act) ** 2))
+            else:
+                A_act = A if act.size == p else A[np.ix_(act, act)]
+                U, scale, logdet = _factor(A_act, beta, lam_act)
+                w_act = beta * _solve(U, scale, b[act])
+                w[act] = w_act
+                if design is None:
+                    rss = yy - 2.0 * w_act @ b[act] + w_act @ (A_act @ w_act)
+                else:
+                    rss = float(np.sum((design[1] - design[0][:, act] @ w_act) ** 2))
+                sigma = _sigma_diag(U, scale)
+                del U
+                gamma = np.clip(1.0 - lam_act * sigma, 0.0, 1.0)
             rss = max(rss, NOISE_FLOOR * t_power * max(r, 1.0))
-            sigma = _sigma_diag(U, scale)
-            del U
-            gamma = np.clip(1.0 - lam_act * sigma, 0.0, 1.0)
             score = 0.5 * (
                 np.sum(np.log(lam_act))
                 + r * np.log(beta)
@@ -284,18 +354,28 @@ def evidence_maximisation(
     _, lam, beta, _ = best
     act = np.flatnonzero(np.isfinite(lam[groups]))
     w = np.zeros(p)
-    if act.size:
-        A_act = A if act.size == p else A[np.ix_(act, act)]
-        U, scale, _ = _factor(A_act, beta, lam[groups[act]])
-        w[act] = beta * _solve(U, scale, b[act])
+    if act.size and _use_dual(design, act):
+        Phi_a, lam_act = design[0][:, act], lam[groups[act]]
+        w[act], _, _, R = _dual(Phi_a, design[1], beta, lam_act)
+        posterior = DualPosterior(act, np.array(Phi_a), lam_act, R, beta)
     else:
-        U, scale = np.zeros((0, 0)), np.zeros(0)
+        if act.size:
+            A_act = A if act.size == p else A[np.ix_(act, act)]
+            U, scale, _ = _factor(A_act, beta, lam[groups[act]])
+            w[act] = beta * _solve(U, scale, b[act])
+        else:
+            U, scale = np.zeros((0, 0)), np.zeros(0)
+        posterior = GaussianPosterior(act, U, scale, beta)
     return EvidenceResult(
         coef=w,
         noise_precision=beta,
         group_precision=lam,
         scores=np.asarray(scores),
         n_iter=it,
-        posterior=GaussianPosterior(act, U, scale, beta),
+        posterior=posterior,
         converged=converged,
     )
+
+
+def _use_dual(design, act):
+    return design is not None and design[0].shape[0] < DUAL_RATIO * act.size

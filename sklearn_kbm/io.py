@@ -15,6 +15,7 @@ __all__ = ["TRUSTED_TYPES", "dump", "load"]
 
 #: The package's types that a saved model may contain.
 TRUSTED_TYPES = [
+    "sklearn_kbm._bayes.DualPosterior",
     "sklearn_kbm._bayes.GaussianPosterior",
     "sklearn_kbm._columns.ColumnLayout",
     "sklearn_kbm._columns.Segment",

@@ -154,3 +154,30 @@ def test_rigid_body_oracle_recovers_the_tool():
     assert np.abs((b.coef_ - a.coef_) - expected).max() < 1e-8
     # the only parameters that changed are those the tool touches (link 4's)
     assert np.abs(b.predict(X) - a.predict(X) - (y1 - y0)).max() < 1e-9
+
+
+def test_per_output_gpr_learns_each_joints_kernel_and_beats_the_shared_one():
+    # two outputs of very different scale and smoothness: a slow, large one
+    # and a fast, small one; a shared kernel must compromise on both
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, size=(120, 2))
+    Xt = rng.uniform(-1, 1, size=(300, 2))
+
+    def f(X):
+        return np.c_[100 * np.sin(X[:, 0]), 0.01 * np.sin(8 * X[:, 1])]
+
+    y = f(X) + rng.normal(size=(120, 2)) * [1.0, 1e-4]
+    per = make_gpr(2, n_restarts_optimizer=1, per_output=True, random_state=0).fit(X, y)
+    shared = make_gpr(2, n_restarts_optimizer=1, random_state=0).fit(X, y)
+    ls = [e[-1].kernel_.k1.k2.length_scale for e in per.estimators_]
+    # joint 1 depends on x0 only (x1's length scale grows), joint 2 on x1 only
+    assert ls[0][1] > 5 * ls[0][0] and ls[1][0] > 5 * ls[1][1]
+    noise = [e[-1].kernel_.k2.noise_level for e in per.estimators_]
+    assert not np.isclose(noise[0], noise[1], rtol=0.5)
+    yt = f(Xt)
+    nmse = [
+        np.mean((m.predict(Xt) - yt) ** 2, 0) / np.var(yt, 0) for m in (per, shared)
+    ]
+    assert np.all(nmse[0] <= nmse[1]) and np.mean(nmse[0]) < 0.5 * np.mean(nmse[1])
+    pred, std = per.predict(Xt, return_std=True)
+    assert std.shape == (300, 2) and np.all(std[:, 1] < 1e-2 * std[:, 0])

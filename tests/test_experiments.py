@@ -1,12 +1,16 @@
-"""kbm-bench end to end on a tiny configuration: files and the JSON schema."""
+"""kbm-bench end to end on a tiny configuration: files, the JSON schema, the table."""
 
 import json
 
 import numpy as np
+import pytest
 
-from sklearn_kbm.experiments import METHODS, main
+from sklearn_kbm.experiments import DEFAULT_METHODS, METHODS, main, summary_table
+from sklearn_kbm.experiments._methods import has_std
+from sklearn_kbm.experiments._plots import _STYLE
 
 KEYS = {
+    "robot": str,
     "experiment": str,
     "method": str,
     "n_train": int,
@@ -18,9 +22,15 @@ KEYS = {
 }
 
 
-def test_kbm_bench_tiny(tmp_path, capsys):
-    assert main(["--tiny", "--out", str(tmp_path)]) == 0
-    results = json.loads((tmp_path / "results.json").read_text())
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    assert main(["--tiny", "--quiet", "--out", str(out)]) == 0
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_kbm_bench_tiny_rows(tiny):
+    out, results = tiny
     rows = results["rows"]
     assert {r["experiment"] for r in rows} == {"fig2", "fig3", "fig5", "table"}
     for r in rows:
@@ -29,16 +39,88 @@ def test_kbm_bench_tiny(tmp_path, capsys):
         assert r["region"] in ("interpolation", "extrapolation")
         assert r["method"] in METHODS
         assert len(r["rmse_per_joint"]) == 4
-        assert "predict_seconds_per_sample" in r
-    # every method appears in the comparison table, both regions, both noise levels
+    # every default method in the table, both regions, both noise levels
     table = [r for r in rows if r["experiment"] == "table"]
-    assert len(table) == len(METHODS) * 2 * 2
+    assert len(table) == len(DEFAULT_METHODS) * 2 * 2
+    for r in table:
+        # the per-joint view: the worst joint's nMSE is the largest of the joints
+        assert r["worst_joint_nmse"] == pytest.approx(max(r["nmse_per_joint"]))
+        assert r["nmse"] == pytest.approx(np.mean(r["nmse_per_joint"]))
+        noisy = r["noise"] > 0
+        # coverage of the 95 % intervals where a std is predicted (noisy data)
+        assert ("coverage95" in r) == (noisy and has_std(r["method"]))
+        if "coverage95" in r:
+            assert all(0.0 <= c <= 1.0 for c in r["coverage95"])
+        if noisy:
+            assert len(r["rmse_over_sigma"]) == 4
+    # capped methods report the samples they were given
+    caps = results["meta"]["robots"]["puma560"]["config"]["caps"]
+    assert all(r["n_train"] == caps["gpr"] for r in table if r["method"] == "gpr")
     # the oracle is exact on noise-free data, and nmse is a real measurement
     oracle = [r for r in table if r["method"] == "rigid-body" and r["noise"] == 0.0]
     assert all(r["nmse"] < 1e-18 for r in oracle)
     assert all(np.isfinite(r["nmse"]) for r in rows)
-    speed = results["meta"]["speed"]
-    assert speed["paper"]["nlms_updates_per_second"] > 0
-    for name in ("fig2", "fig3", "fig5", "table", "speed"):
-        assert (tmp_path / f"{name}.png").stat().st_size > 1000
-    assert "samples to reach" in capsys.readouterr().out
+
+
+def test_kbm_bench_tiny_meta_and_figures(tiny):
+    out, results = tiny
+    meta = results["meta"]["robots"]["puma560"]
+    assert meta["speed"]["paper"]["nlms_updates_per_second"] > 0
+    # expected warnings are counted, not printed
+    assert isinstance(meta["warnings"], dict)
+    assert sum(meta["warnings"].values()) > 0
+    path = meta["path"]
+    assert set(path["methods"]) == {m for m in DEFAULT_METHODS if has_std(m)}
+    for d in path["methods"].values():
+        assert np.shape(d["std"]) == (len(path["s"]), 4)
+        assert np.all(np.asarray(d["std"]) > 0)
+    for name in ("fig2", "fig3", "fig5", "table", "path", "speed"):
+        assert (out / "puma560" / f"{name}.png").stat().st_size > 1000
+
+
+def test_summary_table_says_what_dominates_and_what_was_capped(tiny):
+    _, results = tiny
+    text = summary_table(results)
+    assert "gpr stops at 60" in text
+    # the Lagrangian ridge's joint 4 (torques 1e4 smaller) dominates its mean
+    assert "holds" in text and "of the mean nMSE" in text
+    assert "samples to reach" in text
+
+
+def test_every_method_has_a_plot_style():
+    assert set(_STYLE) == set(METHODS)
+
+
+def test_kbm_bench_several_robots(tmp_path, capsys):
+    methods = "kbm-lagrangian-ridge,rigid-body"
+    assert (
+        main(
+            [
+                "--tiny",
+                "--quiet",
+                "--robot",
+                "puma560,ur5",
+                "--methods",
+                methods,
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert {r["robot"] for r in results["rows"]} == {"puma560", "ur5"}
+    assert set(results["meta"]["robots"]) == {"puma560", "ur5"}
+    printed = capsys.readouterr().out
+    assert "puma560 (4 joints)" in printed and "ur5 (4 joints)" in printed
+    # the oracle is exact on both robots' noise-free tests
+    exact = [
+        r for r in results["rows"] if r["method"] == "rigid-body" and r["noise"] == 0
+    ]
+    assert exact and all(r["nmse"] < 1e-18 for r in exact)
+
+
+def test_kbm_bench_rejects_unknown_methods(capsys):
+    with pytest.raises(SystemExit):
+        main(["--tiny", "--methods", "kbm-paper,nope"])
+    assert "unknown methods" in capsys.readouterr().err

@@ -5,42 +5,99 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-from ._methods import METHODS
+from ._methods import DEFAULT_METHODS, METHODS
 from ._suite import Config, run_suite
 
 __all__ = ["main", "summary_table"]
 
+#: A joint "dominates" a row's mean nMSE when it holds more than this share.
+DOMINANT_SHARE = 0.5
 
-def summary_table(results) -> str:
-    """The comparison table as text."""
+
+def _fmt_cov(r):
+    cov = r.get("coverage95")
+    return f"{min(cov):.2f}" if cov else "-"
+
+
+def summary_table(results, robot=None) -> str:
+    """The comparison table of one robot (the first by default) as text.
+
+    One line per method and training-set size: nMSE (mean over joints) at 0 %
+    and 5 % noise in both regions, the worst joint's nMSE and RMSE / sigma on
+    the 5 % extrapolation test, the lowest per-joint coverage of the 95 %
+    intervals (where the method predicts a std), and the fit time at 5 %.
+    """
     rows = [r for r in results["rows"] if r["experiment"] == "table"]
-    methods = list(dict.fromkeys(r["method"] for r in rows))
-    head = f"{'method':<16}{'n':>6}  {'nMSE 0% int':>12}{'0% ext':>10}{'5% int':>10}{'5% ext':>10}{'fit s':>9}{'pred s/sample':>15}"
-    lines = [head, "-" * len(head)]
+    robot = robot or rows[0]["robot"]
+    rows = [r for r in rows if r["robot"] == robot]
+    meta = results["meta"]["robots"][robot]
 
-    def get(m, noise, region):
+    def get(m, n, noise, region):
         return next(
             r
             for r in rows
-            if r["method"] == m and r["noise"] == noise and r["region"] == region
+            if r["method"] == m
+            and r["n_requested"] == n
+            and r["noise"] == noise
+            and r["region"] == region
         )
 
-    for m in methods:
-        a, b = get(m, 0.0, "interpolation"), get(m, 0.0, "extrapolation")
-        c, d = get(m, 0.05, "interpolation"), get(m, 0.05, "extrapolation")
-        lines.append(
-            f"{m:<16}{a['n_train']:>6}  {a['nmse']:>12.2e}{b['nmse']:>10.2e}{c['nmse']:>10.2e}"
-            f"{d['nmse']:>10.2e}{c['fit_seconds']:>9.2f}{c['predict_seconds_per_sample']:>15.2e}"
-        )
-    need = results["meta"]["table"]["samples_to_target"]
-    tgt = results["meta"]["table"]["target_nmse"]
-    lines.append("")
+    head = (
+        f"{'method':<24}{'n':>6}{'0% int':>10}{'0% ext':>10}{'5% int':>10}"
+        f"{'5% ext':>10}{'worst j':>9}{'RMSE/s':>8}{'cov int':>8}{'cov ext':>8}"
+        f"{'fit s':>8}"
+    )
+    lines = [f"{robot} ({meta['n_joints']} joints): nMSE on noise-free tests", head]
+    lines.append("-" * len(head))
+    notes = []
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    for n in dict.fromkeys(r["n_requested"] for r in rows):
+        for m in methods:
+            a, b = get(m, n, 0.0, "interpolation"), get(m, n, 0.0, "extrapolation")
+            c, d = get(m, n, 0.05, "interpolation"), get(m, n, 0.05, "extrapolation")
+            star = "*" if c["n_train"] < n else " "
+            lines.append(
+                f"{m:<24}{c['n_train']:>5}{star}{a['nmse']:>10.2e}{b['nmse']:>10.2e}"
+                f"{c['nmse']:>10.2e}{d['nmse']:>10.2e}"
+                f"{d['worst_joint'] + 1:>3}:{d['worst_joint_nmse']:>5.0e}"
+                f"{max(d['rmse_over_sigma']):>8.2f}{_fmt_cov(c):>8}{_fmt_cov(d):>8}"
+                f"{c['fit_seconds']:>8.1f}"
+            )
+            for r in (c, d):
+                share = r["worst_joint_nmse"] / (len(r["nmse_per_joint"]) * r["nmse"])
+                if share > DOMINANT_SHARE and r["nmse"] > 1e-6:
+                    notes.append(
+                        f"{m} at n={r['n_train']}, 5 % {r['region']}: joint "
+                        f"{r['worst_joint'] + 1} holds {100 * share:.0f} % of the mean nMSE"
+                    )
+        lines.append("")
+    capped = sorted(
+        {(r["method"], r["n_train"]) for r in rows if r["n_train"] < r["n_requested"]}
+    )
     lines.append(
-        f"samples to reach nMSE <= {tgt} at 5 % noise (Fig. 2 sizes): "
+        "worst j: joint with the largest nMSE (5 % extrapolation) and its nMSE; RMSE/s: "
+        "largest joint RMSE / noise std (5 % extrapolation); cov: lowest joint "
+        "coverage of the 95 % intervals on noisy tests (5 %)."
+    )
+    if capped:
+        caps = {}
+        for m, k in capped:
+            caps[m] = max(caps.get(m, 0), k)
+        lines.append(
+            "* fewer samples than the row's size: "
+            + ", ".join(f"{m} stops at {k}" for m, k in caps.items())
+            + " in this run."
+        )
+    lines += notes[:12]
+    need = meta["table"]["samples_to_target"]
+    lines.append(
+        f"samples to reach nMSE <= {meta['table']['target_nmse']} at 5 % noise "
+        "(learning curves): "
         + ", ".join(
             f"{m}: {v if v is not None else 'not reached'}" for m, v in need.items()
         )
@@ -50,33 +107,56 @@ def summary_table(results) -> str:
 
 def _jsonable(o):
     if isinstance(o, dict):
-        return {k: _jsonable(v) for k, v in o.items()}
+        return {str(k): _jsonable(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
         return [_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
     if isinstance(o, (np.floating, np.integer)):
-        return o.item()
+        return _jsonable(o.item())
     if isinstance(o, float) and not np.isfinite(o):
         return None
     return o
 
 
-def main(argv=None) -> int:
+def _parser():
     parser = argparse.ArgumentParser(
         prog="kbm-bench",
-        description="Reproduce the KBM paper's experiments (Sec. IV) on a robot and "
-        "compare KBM with GPR, LWPR and the rigid-body oracle.",
+        description="Reproduce the KBM paper's experiments (Sec. IV) on one or more "
+        "robots and compare KBM with GPR (one per joint), LWPR and the rigid-body "
+        "oracle at equal samples.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="reduced sizes (minutes)")
+    mode.add_argument(
+        "--quick", action="store_true", help="reduced sizes, GPR stops at 500 samples"
+    )
     mode.add_argument("--tiny", action="store_true", help="seconds; for tests")
     parser.add_argument("--out", default="bench-out", help="output folder")
-    parser.add_argument("--robot", default="puma560", help="a load_robot name")
+    parser.add_argument(
+        "--robot",
+        default="puma560",
+        help="comma-separated load_robot names, e.g. puma560,ur5,panda",
+    )
     parser.add_argument("--n-joints", type=int, default=4)
     parser.add_argument(
         "--methods",
-        default=",".join(METHODS),
+        default=",".join(DEFAULT_METHODS),
         help="comma-separated subset of " + ",".join(METHODS),
     )
+    parser.add_argument("--seed", type=int, default=0, help="seed of every data set")
+    parser.add_argument(
+        "--gpr-max",
+        type=int,
+        default=None,
+        help="largest GPR training set (overrides the mode's)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = _parser()
     args = parser.parse_args(argv)
 
     from sklearn_kbm.datasets import load_robot
@@ -91,18 +171,35 @@ def main(argv=None) -> int:
         else Config.full_config()
     )
     cfg.methods = tuple(m for m in args.methods.split(",") if m)
+    cfg.seed = args.seed
+    if args.gpr_max is not None:
+        cfg.caps["gpr"] = cfg.caps["gpr-shared"] = args.gpr_max
     bad = [m for m in cfg.methods if m not in METHODS]
     if bad:
-        parser.error(f"unknown methods {bad}; choose from {METHODS}")
-    robot = load_robot(args.robot, n_joints=args.n_joints)
-    results = run_suite(robot, cfg)
+        parser.error(f"unknown methods {bad}; choose from {', '.join(METHODS)}")
+    names = [r for r in args.robot.split(",") if r]
+    robots = [load_robot(r, n_joints=args.n_joints) for r in names]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    results = {"rows": [], "meta": {"robots": {}}}
+    for robot in robots:
+        progress = None
+        if args.quiet:
+            from tqdm.auto import tqdm
+
+            progress = tqdm(disable=True)
+        res = run_suite(robot, cfg, progress=progress)
+        results["rows"] += res["rows"]
+        results["meta"]["robots"][robot.name] = res["meta"]
+        plot_all(results, out / robot.name, robot=robot.name)
+    results["meta"]["total_seconds"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(_jsonable(results), indent=1))
-    plot_all(results, out)
-    print(summary_table(results))
+    for robot in robots:
+        print(summary_table(results, robot.name))
+        print()
     print(
-        f"\nwrote {out / 'results.json'} and 5 figures in {out}/ "
+        f"wrote {out / 'results.json'} and the figures in {out}/<robot>/ "
         f"({results['meta']['total_seconds']:.0f} s)"
     )
     return 0

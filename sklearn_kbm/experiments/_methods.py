@@ -1,36 +1,73 @@
-"""The compared methods, each configured as its authors would use it."""
+"""The compared methods, each configured as its authors would use it, and their scores."""
 
 from __future__ import annotations
 
 import time
+import warnings
+from collections import Counter
 
 import numpy as np
 
-__all__ = ["METHODS", "make_method", "nmse", "timed_fit_predict"]
+__all__ = [
+    "DEFAULT_METHODS",
+    "METHODS",
+    "evaluate",
+    "has_std",
+    "make_method",
+    "nmse",
+]
 
-METHODS = ("kbm-paper", "kbm-lagrangian", "gpr", "lwpr", "rigid-body")
+#: Every method ``kbm-bench`` knows. ``kbm-<structure>-<estimation>`` are the
+#: KBM models (Fourier basis); ``gpr`` is one ARD GPR per joint (the
+#: inverse-dynamics literature's set-up), ``gpr-shared`` scikit-learn's
+#: multi-output GPR whose joints share one kernel and noise level.
+METHODS = (
+    "kbm-paper-ridge",
+    "kbm-paper-bayesian",
+    "kbm-paper-sparse",
+    "kbm-lagrangian-ridge",
+    "kbm-lagrangian-bayesian",
+    "kbm-lagrangian-sparse",
+    "gpr",
+    "gpr-shared",
+    "lwpr",
+    "rigid-body",
+)
+
+#: What runs unless ``--methods`` says otherwise (the shared GPR is the
+#: handicapped variant: available, not run by default).
+DEFAULT_METHODS = tuple(m for m in METHODS if m != "gpr-shared")
+
+
+def has_std(name: str) -> bool:
+    """Whether ``name`` predicts a standard deviation (``return_std=True``)."""
+    return name.startswith("gpr") or name.endswith("-bayesian")
 
 
 def make_method(name, robot, *, noise, quick=False, random_state=0, lwpr_init_d=0.1):
     """An unfitted estimator for ``name``.
 
-    KBM models use the Fourier basis with GCV-chosen ridge on noisy data (the
-    setting measured best for noise; plain least squares when noise-free);
-    GPR has ARD length scales and learned noise; LWPR uses the reference
-    library's defaults except ``init_d`` (wide fields suit 3n-D inputs).
+    KBM models use the Fourier basis; the ridge mode chooses ``alpha`` by GCV
+    on noisy data (plain least squares when noise-free); the Bayesian and
+    sparse modes set themselves from the data. GPR has ARD length scales and
+    learned noise, per joint unless ``gpr-shared``, with one optimiser restart
+    (none in the quick run); LWPR uses the reference library's defaults except
+    ``init_d`` (wide fields suit 3n-D inputs).
     """
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor, make_gpr
 
-    alpha = "auto" if noise > 0 else 0.0
-    if name == "kbm-paper":
-        return KBMInverseDynamics(structure="paper", basis="fourier", alpha=alpha)
-    if name == "kbm-lagrangian":
-        return KBMInverseDynamics(structure="lagrangian", basis="fourier", alpha=alpha)
-    if name == "gpr":
+    if name.startswith("kbm-"):
+        _, structure, estimation = name.split("-")
+        kw = {"alpha": "auto" if noise > 0 else 0.0} if estimation == "ridge" else {}
+        return KBMInverseDynamics(
+            structure=structure, basis="fourier", estimation=estimation, **kw
+        )
+    if name in ("gpr", "gpr-shared"):
         return make_gpr(
             3 * robot.n_joints,
             n_restarts_optimizer=0 if quick else 1,
+            per_output=name == "gpr",
             random_state=random_state,
         )
     if name == "lwpr":
@@ -47,19 +84,71 @@ def nmse(pred, y):
     return float(np.mean(np.mean((pred - y) ** 2, axis=0) / np.var(y, axis=0)))
 
 
-def timed_fit_predict(model, X, y, tests):
-    """Fit, then predict every test set; returns fit seconds and per-test results."""
-    t0 = time.perf_counter()
-    model.fit(X, y)
-    fit_s = time.perf_counter() - t0
-    out = {}
-    for key, (Xt, yt) in tests.items():
+def _scores(pred, std, yt, noisy, sigma):
+    mse = np.mean((pred - yt) ** 2, axis=0)
+    per_joint = mse / np.var(yt, axis=0)
+    worst = int(np.argmax(per_joint))
+    out = dict(
+        nmse=float(np.mean(per_joint)),
+        nmse_per_joint=per_joint.tolist(),
+        worst_joint=worst,
+        worst_joint_nmse=float(per_joint[worst]),
+        rmse_per_joint=np.sqrt(mse).tolist(),
+    )
+    if sigma is not None:
+        out["rmse_over_sigma"] = (np.sqrt(mse) / sigma).tolist()
+    if std is not None:
+        out["mean_std_per_joint"] = np.mean(std, axis=0).tolist()
+        if noisy is not None:
+            out["coverage95"] = np.mean(
+                np.abs(noisy - pred) <= 1.959964 * std, axis=0
+            ).tolist()
+    return out
+
+
+def evaluate(name, model, X, y, tests, *, sigma=None, warning_counts=None):
+    """Fit ``model``, then score it on every test set.
+
+    Parameters
+    ----------
+    name : str
+        The method's name (decides whether a standard deviation is asked for).
+    model : estimator
+    X, y : arrays
+        Training data.
+    tests : dict
+        ``region -> (X_test, y_test)`` or ``(X_test, y_test, y_test_noisy)``;
+        the noise-free torques are scored, the noisy ones (where given) give
+        the coverage of the 95 % intervals.
+    sigma : ndarray of shape (n_joints,) or None
+        The training noise's standard deviation per joint (RMSE / sigma).
+    warning_counts : Counter or None
+        Warnings raised while fitting and predicting are caught and counted
+        here by category (they would break up the progress bar).
+
+    Returns
+    -------
+    fit_seconds : float
+    results : dict
+        ``region -> scores``.
+    """
+    counts = Counter() if warning_counts is None else warning_counts
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         t0 = time.perf_counter()
-        pred = model.predict(Xt)
-        dt = (time.perf_counter() - t0) / len(Xt)
-        out[key] = dict(
-            nmse=nmse(pred, yt),
-            rmse_per_joint=np.sqrt(np.mean((pred - yt) ** 2, axis=0)).tolist(),
-            predict_seconds_per_sample=dt,
-        )
+        model.fit(X, y)
+        fit_s = time.perf_counter() - t0
+        out = {}
+        for key, test in tests.items():
+            Xt, yt = test[0], test[1]
+            noisy = test[2] if len(test) > 2 else None
+            t0 = time.perf_counter()
+            if has_std(name):
+                pred, std = model.predict(Xt, return_std=True)
+            else:
+                pred, std = model.predict(Xt), None
+            dt = (time.perf_counter() - t0) / len(Xt)
+            out[key] = _scores(pred, std, yt, noisy, sigma)
+            out[key]["predict_seconds_per_sample"] = dt
+    counts.update(type(w.message).__name__ for w in caught)
     return fit_s, out

@@ -4,29 +4,58 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._methods import METHODS
+
 __all__ = ["plot_all"]
 
 _STYLE = {
-    "kbm-paper": dict(color="C0", marker="o"),
-    "kbm-lagrangian": dict(color="C3", marker="s"),
-    "gpr": dict(color="C2", marker="^"),
-    "lwpr": dict(color="C1", marker="v"),
-    "rigid-body": dict(color="k", marker="x"),
+    "kbm-paper-ridge": dict(color="C0", marker="o", ls=":"),
+    "kbm-paper-bayesian": dict(color="C0", marker="o", ls="-"),
+    "kbm-paper-sparse": dict(color="C9", marker="o", ls="--"),
+    "kbm-lagrangian-ridge": dict(color="C3", marker="s", ls=":"),
+    "kbm-lagrangian-bayesian": dict(color="C3", marker="s", ls="-"),
+    "kbm-lagrangian-sparse": dict(color="C6", marker="s", ls="--"),
+    "gpr": dict(color="C2", marker="^", ls="-"),
+    "gpr-shared": dict(color="C8", marker="^", ls=":"),
+    "lwpr": dict(color="C1", marker="v", ls="-"),
+    "rigid-body": dict(color="k", marker="x", ls="-"),
 }
 
 
-def _rows(results, experiment):
-    return [r for r in results["rows"] if r["experiment"] == experiment]
+def _rows(results, experiment, robot):
+    return [
+        r
+        for r in results["rows"]
+        if r["experiment"] == experiment and r.get("robot", robot) == robot
+    ]
 
 
-def plot_fig2(results, ax_arr):
-    from matplotlib.ticker import NullFormatter
+def _methods(rows):
+    return sorted({r["method"] for r in rows}, key=METHODS.index)
 
-    rows = _rows(results, "fig2")
-    sigma = results["meta"]["fig2"]["noise_std_per_joint"]
-    methods = sorted({r["method"] for r in rows}, key=list(_STYLE).index)
+
+def _legend_below(fig, ax, ncol=4):
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False
+    )
+
+
+def _sample_ticks(ax, sizes):
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+    ax.xaxis.set_major_locator(FixedLocator(sorted(sizes)))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticklabels([str(s) for s in sorted(sizes)], rotation=45, fontsize=7)
+
+
+def plot_fig2(results, robot, fig, ax_arr):
+    rows = _rows(results, "fig2", robot)
+    sigma = results["meta"]["robots"][robot]["fig2"]["noise_std_per_joint"]
+    sizes = {r["n_train"] for r in rows}
     for j, ax in enumerate(ax_arr):
-        for m in methods:
+        for m in _methods(rows):
             rr = sorted(
                 (r for r in rows if r["method"] == m), key=lambda r: r["n_train"]
             )
@@ -34,71 +63,78 @@ def plot_fig2(results, ax_arr):
                 [r["n_train"] for r in rr],
                 [r["rmse_per_joint"][j] for r in rr],
                 label=m,
+                ms=4,
                 **_STYLE[m],
             )
         ax.axhline(sigma[j], ls="--", color="gray", label="noise std")
         ax.set_title(f"joint {j + 1}")
         ax.set_xlabel("training samples")
-        ax.xaxis.set_minor_formatter(NullFormatter())
+        _sample_ticks(ax, sizes)
     ax_arr[0].set_ylabel("test RMSE [N m]")
-    ax_arr[0].legend(fontsize=7)
+    _legend_below(fig, ax_arr[0], ncol=6)
 
 
-def plot_all(results, out_dir):
-    """Write fig2.png, fig3.png, fig5.png, table.png and speed.png into ``out_dir``."""
+def _save(fig, path, bottom):
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.savefig(path, dpi=90)
+
+
+def plot_all(results, out_dir, robot=None):
+    """Write fig2, fig3, fig5, table, path and speed figures (PNG) into ``out_dir``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    out_dir.mkdir(parents=True, exist_ok=True)
+    robot = robot or next(iter(results["meta"]["robots"]))
+    meta = results["meta"]["robots"][robot]
     paths = []
-    n = results["meta"]["n_joints"]
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
-    plot_fig2(results, axes[0])
-    gpr_max = max(
-        (r["n_train"] for r in _rows(results, "fig2") if r["method"] == "gpr"),
-        default=0,
+    n = meta["n_joints"]
+
+    fig, axes = plt.subplots(1, n, figsize=(3.0 * n, 3.6), squeeze=False)
+    plot_fig2(results, robot, fig, axes[0])
+    caps = meta["config"]["caps"]
+    fig.suptitle(
+        f"{robot}: learning curves at 5 % noise (GPR up to {caps.get('gpr')} samples)"
     )
-    fig.suptitle(f"Fig. 2: learning curves at 5 % noise (GPR up to {gpr_max} samples)")
-    fig.tight_layout()
+    _save(fig, out_dir / "fig2.png", 0.14)
     paths.append(out_dir / "fig2.png")
-    fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
-    rows = _rows(results, "fig3")
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    for m in sorted({r["method"] for r in rows}, key=list(_STYLE).index):
+    rows = _rows(results, "fig3", robot)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for m in _methods(rows):
         for region, ls in (("interpolation", "-"), ("extrapolation", "--")):
             rr = sorted(
                 (r for r in rows if r["method"] == m and r["region"] == region),
                 key=lambda r: r["noise"],
             )
+            style = {**_STYLE[m], "ls": ls}
             ax.semilogy(
                 [100 * r["noise"] for r in rr],
                 [r["nmse"] for r in rr],
-                ls=ls,
-                label=f"{m} ({region[:6]}.)",
-                **_STYLE[m],
+                label=m if region == "interpolation" else None,
+                **style,
             )
     ax.set_xlabel("noise [% of torque range]")
     ax.set_ylabel("test nMSE")
     ax.set_title(
-        "Fig. 3: error vs noise\n(solid: interpolation, dashed: 16x region)",
+        f"{robot}: error vs noise (solid: interpolation, dashed: 16x region)",
         fontsize=10,
     )
-    ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    _save(fig, out_dir / "fig3.png", 0.0)
     paths.append(out_dir / "fig3.png")
-    fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
-    rows = _rows(results, "fig5")
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    rows = _rows(results, "fig5", robot)
+    fig, ax = plt.subplots(figsize=(7.5, 4))
     if not rows:
         ax.text(
             0.5,
             0.5,
-            results["meta"].get("fig5", {}).get("skipped", "no data"),
+            meta.get("fig5", {}).get("skipped", "no data"),
             ha="center",
             va="center",
             wrap=True,
@@ -118,17 +154,20 @@ def plot_all(results, out_dir):
         )
     ax.set_xlabel("training updates (21 samples x 3 passes)")
     ax.set_ylabel("test nMSE")
-    ax.set_title("Fig. 5: adaptation to the 2.5 kg tool")
+    ax.set_title(f"{robot}: adaptation to the 2.5 kg tool")
     if rows:
-        ax.legend(fontsize=6)
-    fig.tight_layout()
+        ax.legend(
+            fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False
+        )
+    _save(fig, out_dir / "fig5.png", 0.0)
     paths.append(out_dir / "fig5.png")
-    fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
-    rows = _rows(results, "table")
-    methods = sorted({r["method"] for r in rows}, key=list(_STYLE).index)
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    rows = _rows(results, "table", robot)
+    n_big = max(r["n_requested"] for r in rows)
+    rows = [r for r in rows if r["n_requested"] == n_big]
+    methods = _methods(rows)
+    fig, ax = plt.subplots(figsize=(8, 4.4))
     keys = [
         (0.0, "interpolation"),
         (0.0, "extrapolation"),
@@ -157,31 +196,73 @@ def plot_all(results, out_dir):
             label=f"noise {int(100 * noise)} %, {region}",
         )
     ax.set_yscale("log")
-    ax.set_xticks(np.arange(len(methods)) + 0.4 - width / 2, methods, fontsize=8)
-    ax.set_ylabel("test nMSE")
-    ax.set_title("Comparison at equal samples")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    labels = []
+    for m in methods:
+        k = next(r["n_train"] for r in rows if r["method"] == m)
+        labels.append(m.replace("kbm-", "kbm\n") + ("" if k == n_big else f"\n(n={k})"))
+    ax.set_xticks(np.arange(len(methods)) + 0.4 - width / 2, labels, fontsize=7)
+    ax.set_ylabel("test nMSE (noise-free tests)")
+    ax.set_title(f"{robot}: comparison at {n_big} samples", fontsize=10)
+    _legend_below(fig, ax)
+    _save(fig, out_dir / "table.png", 0.1)
     paths.append(out_dir / "table.png")
-    fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
-    sp = results["meta"]["speed"]
+    path = meta["path"]
+    fig, axes = plt.subplots(1, n, figsize=(3.0 * n, 3.4), squeeze=False)
+    s = np.asarray(path["s"])
+    for j, ax in enumerate(axes[0]):
+        for m, d in path["methods"].items():
+            st = _STYLE[m]
+            ax.semilogy(
+                s,
+                np.asarray(d["std"])[:, j],
+                color=st["color"],
+                ls="-",
+                label=f"{m} std (n={d['n_train']})",
+            )
+            ax.semilogy(
+                s,
+                np.asarray(d["abs_error"])[:, j],
+                color=st["color"],
+                ls="",
+                marker=".",
+                ms=2,
+                label=f"{m} |error|",
+            )
+        ax.axvline(1.0, color="gray", ls="--", lw=0.8)
+        ax.set_title(f"joint {j + 1}")
+        ax.set_xlabel("path s (1 = edge of training region)")
+    axes[0][0].set_ylabel("torque [N m]")
+    if path["methods"]:
+        _legend_below(fig, axes[0][0], ncol=3)
+    fig.suptitle(f"{robot}: predicted std and true error leaving the training region")
+    _save(fig, out_dir / "path.png", 0.18)
+    paths.append(out_dir / "path.png")
+    plt.close(fig)
+
+    sp = meta["speed"]
     labels, vals = [], []
-    for s in ("paper", "lagrangian"):
-        labels += [f"{s}\nfit / GPR fit", f"{s}\npredict 1 / RNEA"]
-        vals += [sp[s]["fit_vs_gpr_fit"], sp[s]["predict_one_vs_rnea"]]
-    labels.append("transform /\nmemcpy")
-    vals.append(sp["transform_vs_memcpy"])
-    fig, ax = plt.subplots(figsize=(6.5, 3.5))
-    ax.bar(range(len(vals)), vals, color="C0")
+    for st in ("paper", "lagrangian"):
+        labels += [
+            f"{st}: fit {sp[st]['n_train']} samples\n/ GPR fit {sp['gpr_fit_n']}",
+            f"{st}: predict\n1 sample / RNEA",
+        ]
+        vals += [sp[st]["fit_vs_gpr_fit"], sp[st]["predict_one_vs_rnea"]]
+    labels.append("feature transform\n/ copy of its output")
+    vals.append(sp["transform_vs_copy"])
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    bars = ax.bar(range(len(vals)), vals, color="C0")
+    ax.bar_label(bars, labels=[f"{v:.3g}x" for v in vals], fontsize=8)
     ax.set_yscale("log")
     ax.axhline(1.0, color="gray", ls="--")
     ax.set_xticks(range(len(vals)), labels, fontsize=7)
-    ax.set_ylabel("time ratio to the reference")
-    ax.set_title("Speed, relative to references measured in the same run")
-    fig.tight_layout()
+    ax.set_ylabel("time / reference time")
+    ax.set_title(
+        f"{robot}: speed relative to references measured in the same run", fontsize=10
+    )
+    ax.margins(y=0.2)
+    _save(fig, out_dir / "speed.png", 0.0)
     paths.append(out_dir / "speed.png")
-    fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
     return paths

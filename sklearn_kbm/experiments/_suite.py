@@ -4,33 +4,40 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass, field
+from collections import Counter
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ._methods import METHODS, make_method, nmse, timed_fit_predict
+from ._methods import DEFAULT_METHODS, evaluate, make_method, nmse
 
 __all__ = ["Config", "run_suite"]
 
 
 @dataclass
 class Config:
-    """Sizes of the suite. ``Config.quick()`` runs in minutes, ``Config.full()``
-    reproduces the paper's sample counts."""
+    """Sizes of the suite: ``quick_config()`` (minutes), ``full_config()``
+    (the paper's sample counts) and ``tiny_config()`` (seconds, for tests).
 
-    sizes: tuple = (200, 500, 1000, 2000, 4000)
-    noise_levels: tuple = (0.01, 0.03, 0.05)
-    fig3_n_train: int = 2000
-    table_n_train: int = 1000
-    gpr_max: int = 500
-    lwpr_max: int = 1000
+    ``caps`` bounds the training samples of the methods that cannot take many
+    (GPR is cubic in them): a capped method is fitted at its cap, and the
+    tables say so.
+    """
+
+    sizes: tuple = (250, 500, 1000, 2000)
+    noise_levels: tuple = (0.01, 0.05)
+    fig3_n_train: int = 1000
+    table_sizes: tuple = (500, 1000, 2000)
+    caps: dict = field(
+        default_factory=lambda: {"gpr": 500, "gpr-shared": 500, "lwpr": 1000}
+    )
     n_test: int = 500
+    path_points: int = 120
     mus: tuple = (0.1, 0.3, 0.6, 1.0)
     speed_repeats: int = 5
     quick: bool = True
-    methods: tuple = METHODS
+    methods: tuple = DEFAULT_METHODS
     seed: int = 0
-    extra: dict = field(default_factory=dict)
 
     @classmethod
     def quick_config(cls):
@@ -41,10 +48,9 @@ class Config:
         return cls(
             sizes=(250, 500, 1000, 1831, 2500, 3662, 5493, 8000),
             noise_levels=(0.01, 0.02, 0.03, 0.04, 0.05),
-            fig3_n_train=5493,
-            table_n_train=2000,
-            gpr_max=700,
-            lwpr_max=4000,
+            fig3_n_train=2000,
+            table_sizes=(500, 1000, 2000),
+            caps={"gpr": 2000, "gpr-shared": 2000, "lwpr": 4000},
             n_test=1000,
             speed_repeats=20,
             quick=False,
@@ -52,26 +58,80 @@ class Config:
 
     @classmethod
     def tiny_config(cls):
-        """Seconds: for the end-to-end test of the command line."""
         return cls(
             sizes=(60, 120),
             noise_levels=(0.05,),
             fig3_n_train=120,
-            table_n_train=120,
-            gpr_max=60,
-            lwpr_max=60,
+            table_sizes=(120,),
+            caps={"gpr": 60, "gpr-shared": 60, "lwpr": 60},
             n_test=50,
+            path_points=20,
             mus=(0.5,),
             speed_repeats=2,
         )
 
 
-def _limit(method, n, cfg):
-    if method == "gpr":
-        return n <= cfg.gpr_max
-    if method == "lwpr":
-        return n <= cfg.lwpr_max
-    return True
+class _Context:
+    """What the experiments of one robot share: test sets, fitted models, counts."""
+
+    def __init__(self, robot, cfg, progress):
+        from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
+
+        self.robot, self.cfg, self.progress = robot, cfg, progress
+        self.train, test = paper_regions(robot.n_joints)
+        self.tests0 = {
+            region: make_inverse_dynamics(
+                robot, cfg.n_test, q_range=r, random_state=cfg.seed + 2 + k
+            )
+            for k, (region, r) in enumerate(
+                (("interpolation", self.train), ("extrapolation", test))
+            )
+        }
+        self.warnings = Counter()
+        self.fits = {}
+
+    def n_for(self, method, n):
+        return min(n, self.cfg.caps.get(method, n))
+
+    def train_set(self, n, noise, q_range=None, seed=0):
+        """Training samples and the noise's standard deviation per joint."""
+        from sklearn_kbm.datasets import make_inverse_dynamics
+        from sklearn_kbm.datasets._samplers import add_paper_noise
+
+        q_range = self.train if q_range is None else q_range
+        X, y0 = make_inverse_dynamics(
+            self.robot, n, q_range=q_range, random_state=self.cfg.seed + seed + n
+        )
+        rng = np.random.default_rng(self.cfg.seed + seed + n + 1)
+        sigma = noise * (y0.max(0) - y0.min(0))
+        return X, add_paper_noise(y0, noise, rng), sigma
+
+    def region_fit(self, method, n, noise):
+        """Fit ``method`` on ``n`` samples of the training region (cached) and
+        score it on both regions; returns (n used, fit s, results, model)."""
+        m = self.n_for(method, n)
+        key = (method, m, noise)
+        if key not in self.fits:
+            X, y, sigma = self.train_set(m, noise, seed=40)
+            rng = np.random.default_rng(self.cfg.seed + 41)
+            tests = {
+                r: (Xt, yt, yt + rng.normal(size=yt.shape) * sigma)
+                if noise > 0
+                else (Xt, yt)
+                for r, (Xt, yt) in self.tests0.items()
+            }
+            model = make_method(method, self.robot, noise=noise, quick=self.cfg.quick)
+            fit_s, res = evaluate(
+                method,
+                model,
+                X,
+                y,
+                tests,
+                sigma=sigma if noise > 0 else None,
+                warning_counts=self.warnings,
+            )
+            self.fits[key] = (m, fit_s, res, model)
+        return self.fits[key]
 
 
 def _row(experiment, method, n_train, noise, region, res, fit_s, **extra):
@@ -81,99 +141,105 @@ def _row(experiment, method, n_train, noise, region, res, fit_s, **extra):
         n_train=int(n_train),
         noise=float(noise),
         region=region,
-        nmse=res["nmse"],
-        rmse_per_joint=res["rmse_per_joint"],
         fit_seconds=float(fit_s),
-        predict_seconds_per_sample=res["predict_seconds_per_sample"],
+        **res,
         **extra,
     )
 
 
-def _region_tests(robot, cfg, seed):
-    """The training range and noise-free test sets on the paper's interpolation
-    and extrapolation regions (seeds ``seed`` and ``seed + 1``)."""
-    from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
-
-    train, test = paper_regions(robot.n_joints)
-    tests = {
-        region: make_inverse_dynamics(
-            robot, cfg.n_test, q_range=r, random_state=seed + k
-        )
-        for k, (region, r) in enumerate(
-            (("interpolation", train), ("extrapolation", test))
-        )
-    }
-    return train, tests
-
-
-def fig2_learning_curves(robot, cfg, progress):
-    """Test error vs training samples at 5 % noise (full joint circle)."""
+def fig2_learning_curves(ctx):
+    """Test error vs training samples at 5 % noise (the full joint circle)."""
     from sklearn_kbm.datasets import make_inverse_dynamics
 
+    cfg, robot = ctx.cfg, ctx.robot
     rows = []
     Xt, yt = make_inverse_dynamics(robot, cfg.n_test, random_state=cfg.seed + 1)
-    _, y0 = make_inverse_dynamics(robot, max(cfg.sizes), random_state=cfg.seed)
+    sigma = None
     for n in cfg.sizes:
-        X, y = make_inverse_dynamics(
-            robot, n, noise=0.05, random_state=cfg.seed + 10 + n
-        )
+        X, y, sigma = ctx.train_set(n, 0.05, q_range=np.pi, seed=10)
         for method in cfg.methods:
-            if not _limit(method, n, cfg):
+            if ctx.n_for(method, n) < n:
                 continue
-            progress.set_description(f"fig2 {method} n={n}")
+            ctx.progress.set_description(f"{robot.name} fig2 {method} n={n}")
             model = make_method(method, robot, noise=0.05, quick=cfg.quick)
-            fit_s, res = timed_fit_predict(model, X, y, {"i": (Xt, yt)})
+            fit_s, res = evaluate(
+                method,
+                model,
+                X,
+                y,
+                {"i": (Xt, yt)},
+                sigma=sigma,
+                warning_counts=ctx.warnings,
+            )
             rows.append(_row("fig2", method, n, 0.05, "interpolation", res["i"], fit_s))
-            progress.update()
-    # the mean sensor noise, the dashed line of Fig. 2
-    sigma = 0.05 * (y0.max(0) - y0.min(0))
+            ctx.progress.update()
+    # the sensor noise per joint: the dashed lines of Fig. 2
     return rows, {"noise_std_per_joint": sigma.tolist()}
 
 
-def fig3_noise(robot, cfg, progress):
+def fig3_noise(ctx):
     """Error vs noise level, interpolation and extrapolation (16x region)."""
-    from sklearn_kbm.datasets import make_inverse_dynamics
-
     rows = []
-    train, tests = _region_tests(robot, cfg, cfg.seed + 2)
-    for noise in cfg.noise_levels:
-        for method in cfg.methods:
-            n = cfg.fig3_n_train
-            if method == "gpr":
-                n = min(n, cfg.gpr_max)
-            if method == "lwpr":
-                n = min(n, cfg.lwpr_max)
-            X, y = make_inverse_dynamics(
-                robot, n, q_range=train, noise=noise, random_state=cfg.seed + 20
+    for noise in ctx.cfg.noise_levels:
+        for method in ctx.cfg.methods:
+            ctx.progress.set_description(
+                f"{ctx.robot.name} fig3 {method} noise={noise}"
             )
-            progress.set_description(f"fig3 {method} noise={noise}")
-            model = make_method(method, robot, noise=noise, quick=cfg.quick)
-            fit_s, res = timed_fit_predict(model, X, y, tests)
+            m, fit_s, res, _ = ctx.region_fit(method, ctx.cfg.fig3_n_train, noise)
             for region, r in res.items():
-                rows.append(_row("fig3", method, n, noise, region, r, fit_s))
-            progress.update()
+                rows.append(_row("fig3", method, m, noise, region, r, fit_s))
+            ctx.progress.update()
     return rows, {}
 
 
-def fig5_adaptation(robot, cfg, progress):
+def comparison_table(ctx, fig2_rows):
+    """Equal samples (every table size a method can take), noise-free and 5 %
+    noise, interpolation and extrapolation; and the samples each method needs
+    to reach a target error on the learning curves."""
+    rows = []
+    for n in ctx.cfg.table_sizes:
+        for noise in (0.0, 0.05):
+            for method in ctx.cfg.methods:
+                ctx.progress.set_description(f"{ctx.robot.name} table {method} n={n}")
+                m, fit_s, res, _ = ctx.region_fit(method, n, noise)
+                for region, r in res.items():
+                    rows.append(
+                        _row("table", method, m, noise, region, r, fit_s, n_requested=n)
+                    )
+                ctx.progress.update()
+    target = 0.01
+    need = {}
+    for method in ctx.cfg.methods:
+        ok = sorted(
+            r["n_train"]
+            for r in fig2_rows
+            if r["method"] == method and r["nmse"] <= target
+        )
+        need[method] = ok[0] if ok else None
+    return rows, {"target_nmse": target, "samples_to_target": need}
+
+
+def fig5_adaptation(ctx):
     """Sec. IV.B: a batch model without the tool adapts on the figure-eight with
     the 2.5 kg tool; 42 samples alternately train/test; three passes."""
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.datasets import figure_eight, load_robot, make_inverse_dynamics
 
+    robot, cfg = ctx.robot, ctx.cfg
+    n_settings = 2 * len(cfg.mus) + 1
     tool = load_robot(
         robot.name, n_joints=robot.n_joints, payload=dict(mass=2.5, com=[0.2, 0.0, 0.0])
     )
     try:
         _, Xf, yf = figure_eight(tool)
     except (RuntimeError, ValueError) as exc:  # eq. (10) is placed for the PUMA 560
-        progress.update(2 * len(cfg.mus) + 1)
+        ctx.progress.update(n_settings)
         return [], {"skipped": f"figure-eight not traceable by {robot.name}: {exc}"}
     Xtr, ytr, Xte, yte = Xf[::2], yf[::2], Xf[1::2], yf[1::2]
     rows = []
-    settings = [("kbm-paper", "nlms", mu) for mu in cfg.mus]
-    settings += [("kbm-lagrangian", "nlms", mu) for mu in cfg.mus]
-    settings += [("kbm-lagrangian", "rls", None)]
+    settings = [("kbm-paper-ridge", "nlms", mu) for mu in cfg.mus]
+    settings += [("kbm-lagrangian-ridge", "nlms", mu) for mu in cfg.mus]
+    settings += [("kbm-lagrangian-ridge", "rls", None)]
     base = {}
     n = robot.n_joints
     p_paper = n * (n + 3) // 2 * 5 ** (n - 1) + 3**n
@@ -185,10 +251,7 @@ def fig5_adaptation(robot, cfg, progress):
             X, y
         )
     for method, rule, mu in settings:
-        structure = method.split("-")[1]
-        model = copy.deepcopy(
-            base[structure]
-        )  # every setting starts from the same model
+        model = copy.deepcopy(base[method.split("-")[1]])  # the same start for all
         model.set_params(incremental=rule, learning_rate=mu or 0.5, rls_init=10.0)
         curve = [nmse(model.predict(Xte), yte)]
         t0 = time.perf_counter()
@@ -200,9 +263,8 @@ def fig5_adaptation(robot, cfg, progress):
         res = dict(
             nmse=curve[-1],
             rmse_per_joint=np.sqrt(
-                np.mean((model.predict(Xte) - yte) ** 2, axis=0)
+                np.mean((model.predict(Xte) - yte) ** 2, 0)
             ).tolist(),
-            predict_seconds_per_sample=float("nan"),
         )
         rows.append(
             _row(
@@ -218,136 +280,76 @@ def fig5_adaptation(robot, cfg, progress):
                 curve=curve,
             )
         )
-        progress.update()
+        ctx.progress.update()
     return rows, {}
 
 
-def comparison_table(robot, cfg, progress, fig2_rows):
-    """Equal samples, noise-free and 5 % noise, interpolation and extrapolation;
-    and the samples each method needs to reach a target error (from Fig. 2)."""
-    from sklearn_kbm.datasets import make_inverse_dynamics
-
-    rows = []
-    train, tests = _region_tests(robot, cfg, cfg.seed + 4)
-    n = cfg.table_n_train
-    for noise in (0.0, 0.05):
-        X, y = make_inverse_dynamics(
-            robot, n, q_range=train, noise=noise, random_state=cfg.seed + 40
-        )
-        for method in cfg.methods:
-            m = (
-                n
-                if _limit(method, n, cfg)
-                else (cfg.gpr_max if method == "gpr" else cfg.lwpr_max)
-            )
-            progress.set_description(f"table {method} noise={noise}")
-            model = make_method(method, robot, noise=noise, quick=cfg.quick)
-            fit_s, res = timed_fit_predict(model, X[:m], y[:m], tests)
-            for region, r in res.items():
-                rows.append(_row("table", method, m, noise, region, r, fit_s))
-            progress.update()
-    target = 0.01
-    need = {}
-    for method in cfg.methods:
-        ok = sorted(
-            r["n_train"]
-            for r in fig2_rows
-            if r["method"] == method and r["nmse"] <= target
-        )
-        need[method] = ok[0] if ok else None
-    return rows, {"target_nmse": target, "samples_to_target": need}
-
-
-def speed(robot, cfg, progress):
-    """Throughput and latency, each as a ratio to a reference measured here."""
-    import pinocchio as pin
-
-    from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
-    from sklearn_kbm.baselines import make_gpr
-    from sklearn_kbm.datasets import make_inverse_dynamics
-
-    def best(fn, k, *args):
-        ts = []
-        for _ in range(k):
-            t0 = time.perf_counter()
-            fn(*args)
-            ts.append(time.perf_counter() - t0)
-        return min(ts)
-
+def uncertainty_path(ctx):
+    """Predicted std against the true error along a straight path in joint
+    space that starts at the centre of the training region and leaves it
+    (``s = 1`` is its edge, ``s = 2`` the edge of the 16x region)."""
+    cfg, robot = ctx.cfg, ctx.robot
     n = robot.n_joints
-    X, y = make_inverse_dynamics(robot, 2000, random_state=cfg.seed + 50)
-    f = InverseDynamicsFeatures().fit(X)
-    B = f.transform(X)
-    t_tr = best(lambda: f.transform(X), cfg.speed_repeats)
-    t_copy = best(lambda: B.copy(), cfg.speed_repeats)
-    out = {
-        "transform_samples_per_second": len(X) / t_tr,
-        "transform_vs_memcpy": t_tr / t_copy,
-    }
-    q = robot.config(X[0, :n])
-    v, a = X[0, n : 2 * n], X[0, 2 * n :]
-    t_rnea = best(lambda: pin.rnea(robot.model, robot.data, q, v, a), 200)
-    gpr_n = min(cfg.gpr_max, 500)
-    t_gpr = best(
-        lambda: make_gpr(3 * n, n_restarts_optimizer=0).fit(X[:gpr_n], y[:gpr_n]), 1
+    rng = np.random.default_rng(cfg.seed + 60)
+    half = 0.5 * (ctx.train[:, 1] - ctx.train[:, 0])
+    direction = rng.choice([-1.0, 1.0], n) * rng.uniform(0.6, 1.0, n)
+    direction /= np.max(np.abs(direction))
+    s = np.linspace(0.0, 2.0, cfg.path_points)
+    Q = ctx.train.mean(1) + s[:, None] * direction * half
+    Qd = np.broadcast_to(rng.uniform(-0.5, 0.5, n), Q.shape)
+    Qdd = np.broadcast_to(rng.uniform(-1.0, 1.0, n), Q.shape)
+    X = np.hstack([Q, Qd, Qdd])
+    tau = robot.inverse_dynamics(X)
+    out = {"s": s.tolist(), "n_train": {}, "methods": {}}
+    n_train = min(
+        (ctx.n_for(m, cfg.fig3_n_train) for m in cfg.methods if m.startswith("gpr")),
+        default=cfg.fig3_n_train,
     )
-    out["rnea_seconds"] = t_rnea
-    out["gpr_fit_seconds"] = t_gpr
-    out["gpr_fit_n"] = gpr_n
-    for structure in ("paper", "lagrangian"):
-        model = KBMInverseDynamics(structure=structure)
-        m = 2000 if structure == "paper" else 400
-        t_fit = best(model.fit, 1, X[:m], y[:m])
-        t_pred = best(model.predict, 50, X[:1])
-        t_nlms = best(model.partial_fit, 1, X[:200], y[:200]) / 200
-        out[structure] = dict(
-            n_train=m,
-            fit_seconds=t_fit,
-            fit_vs_gpr_fit=t_fit / t_gpr,
-            predict_one_seconds=t_pred,
-            predict_one_vs_rnea=t_pred / t_rnea,
-            nlms_updates_per_second=1.0 / t_nlms,
-            nlms_update_vs_rnea=t_nlms / t_rnea,
+    for method in cfg.methods:
+        if not (method.startswith("gpr") or method.endswith("-bayesian")):
+            continue
+        m, _, _, model = ctx.region_fit(method, n_train, 0.05)
+        pred, std = model.predict(X, return_std=True)
+        out["methods"][method] = dict(
+            n_train=m, abs_error=np.abs(pred - tau).tolist(), std=std.tolist()
         )
-        progress.update()
+    ctx.progress.update()
     return [], out
 
 
 def run_suite(robot, cfg: Config, *, progress=None):
-    """Run every experiment; returns ``{"rows": [...], "meta": {...}}``."""
-    from contextlib import nullcontext
+    """Run every experiment on ``robot``; returns ``{"rows": [...], "meta": {...}}``."""
+    from ._speed import speed
 
+    close = progress is None
     if progress is None:
         from tqdm.auto import tqdm
 
         n_fits = (
-            sum(len(cfg.methods) for _ in cfg.sizes)
+            len(cfg.sizes) * len(cfg.methods)
             + len(cfg.noise_levels) * len(cfg.methods)
             + 2 * len(cfg.mus)
             + 1
-            + 2 * len(cfg.methods)
+            + 2 * len(cfg.table_sizes) * len(cfg.methods)
+            + 1
             + 2
         )
         progress = tqdm(total=n_fits, unit="fit")
-    rows, meta = (
-        [],
-        {"robot": robot.name, "n_joints": robot.n_joints, "quick": cfg.quick},
-    )
+    ctx = _Context(robot, cfg, progress)
+    meta = {"robot": robot.name, "n_joints": robot.n_joints, "config": asdict(cfg)}
     t_start = time.perf_counter()
-    with nullcontext():
-        r2, m2 = fig2_learning_curves(robot, cfg, progress)
-        rows += r2
-        meta["fig2"] = m2
-        r3, _ = fig3_noise(robot, cfg, progress)
-        rows += r3
-        r5, m5 = fig5_adaptation(robot, cfg, progress)
-        rows += r5
-        meta["fig5"] = m5
-        rt, mt = comparison_table(robot, cfg, progress, r2)
-        rows += rt
-        meta["table"] = mt
-        _, ms = speed(robot, cfg, progress)
-        meta["speed"] = ms
-    progress.close()
+    rows, meta["fig2"] = fig2_learning_curves(ctx)
+    r3, _ = fig3_noise(ctx)
+    rt, meta["table"] = comparison_table(ctx, rows)
+    r5, meta["fig5"] = fig5_adaptation(ctx)
+    _, meta["path"] = uncertainty_path(ctx)
+    ctx.fits.clear()
+    _, meta["speed"] = speed(robot, cfg, progress)
+    rows = rows + r3 + rt + r5
+    for r in rows:
+        r["robot"] = robot.name
+    if close:
+        progress.close()
+    meta["warnings"] = dict(ctx.warnings)
     meta["total_seconds"] = time.perf_counter() - t_start
     return {"rows": rows, "meta": meta}
