@@ -1,14 +1,16 @@
 """The full 6-joint PUMA 560 with the Lagrangian structure (23,189 parameters).
 
-Goal (issue 5): exact from at most 5,000 noise-free samples, fit in at most
-15 minutes and 12 GiB on a 2-core machine. Prints samples, parameters, test
-error, fit seconds and peak resident memory.
+Goals: exact (relative error < 1e-9) from at most 5,000 noise-free samples
+over the whole joint circle, fit in at most 15 minutes and 12 GiB on a 2-core
+machine, in the package's default configuration (Bezier basis, gamma 0.5) as
+well as in the Fourier basis. Prints samples, parameters, test error, fit
+seconds and peak resident memory.
 
-Run: ``python benchmarks/bench_lagrangian_6dof.py [n_samples]``.
+Run: ``python benchmarks/bench_lagrangian_6dof.py [n_samples] [--basis default|fourier]``.
 """
 
+import argparse
 import resource
-import sys
 import time
 
 import numpy as np
@@ -21,12 +23,15 @@ def peak_rss_gib():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def main(n_samples=5000):
+def main(n_samples=5000, basis="default"):
     robot = load_robot("puma560")
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
     Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
     rss0 = peak_rss_gib()
-    model = KBMInverseDynamics(structure="lagrangian", basis="fourier", solver="normal")
+    if basis == "default":
+        model = KBMInverseDynamics(structure="lagrangian")
+    else:
+        model = KBMInverseDynamics(structure="lagrangian", basis=basis, solver="normal")
     t0 = time.perf_counter()
     model.fit(X, y)
     fit_s = time.perf_counter() - t0
@@ -38,6 +43,7 @@ def main(n_samples=5000):
     M_err = np.abs(
         model.inertia_matrix(Xt[:100, :6]) - robot.inertia_matrix(Xt[:100, :6])
     ).max()
+    print(f"configuration         {model.get_params()['basis']} basis ({basis})")
     print(f"samples               {n_samples}")
     print(f"parameters            {model.n_params_}")
     print(f"max torque error N m  {err:.3e}")
@@ -57,4 +63,10 @@ def main(n_samples=5000):
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5000)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("n_samples", type=int, nargs="?", default=5000)
+    ap.add_argument(
+        "--basis", default="default", choices=["default", "fourier", "bezier"]
+    )
+    args = ap.parse_args()
+    main(args.n_samples, args.basis)

@@ -6,6 +6,7 @@ problem (rational Bézier / Fourier tensor-product bases).
 """
 
 from ._dynamics import KBMInverseDynamics
+from ._fast import PositionEvaluator, TorqueEvaluator
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
 
@@ -16,5 +17,7 @@ __all__ = [
     "InverseDynamicsFeatures",
     "KBMForwardKinematics",
     "KBMInverseDynamics",
+    "PositionEvaluator",
+    "TorqueEvaluator",
     "__version__",
 ]

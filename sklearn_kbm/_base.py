@@ -38,6 +38,20 @@ BAYES_CANDIDATES_MAX = 5000
 #: Design rows evaluated at once for predictive standard deviations.
 STD_CHUNK_ROWS = 4096
 
+#: Feature blocks of predict and jacobian are at most this large: memory stays
+#: bounded whatever the number of samples.
+PREDICT_CHUNK_BYTES = 64 * 2**20
+
+
+def in_chunks(fn, X, row_bytes: int):
+    """``fn(X)`` computed on blocks of rows whose features take at most
+    ``PREDICT_CHUNK_BYTES`` (``row_bytes`` per sample), stacked."""
+    step = max(1, PREDICT_CHUNK_BYTES // max(int(row_bytes), 1))
+    if X.shape[0] <= step:
+        return fn(X)
+    return np.concatenate([fn(X[a : a + step]) for a in range(0, X.shape[0], step)])
+
+
 #: Fitted attributes that only some estimation modes set.
 _MODE_ATTRIBUTES = (
     "alpha_",
@@ -234,10 +248,32 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
 
     @property
     def _solve_basis(self):
-        """Basis of the batch solve: the Bayesian and sparse modes work in
-        Fourier coordinates (their groups and supports are defined there) and
-        map the coefficients back to ``basis``."""
-        return self.basis if self.estimation == "ridge" else "fourier"
+        """Basis of the batch solve. The Bayesian and sparse modes work in
+        Fourier coordinates (their groups and supports are defined there);
+        so does plain least squares (``alpha=0``), whose solution does not
+        depend on the basis but whose conditioning does: the Fourier design
+        is orthogonal on the full circle, while the Bezier one of 6 joints is
+        too ill-conditioned for a Cholesky factor. The coefficients are then
+        mapped exactly to ``basis``. A ridge penalty (``alpha > 0`` or
+        ``"auto"``) is a statement about the coefficients of ``basis`` itself,
+        so it is solved there; so is the minimum-norm solution of a ``fit``
+        on fewer equations than parameters."""
+        if self.estimation != "ridge":
+            return "fourier"
+        if getattr(self, "_minimum_norm_fit", False):
+            return self.basis
+        a = self.alpha
+        if not isinstance(a, str) and np.ndim(a) == 0 and float(a) == 0.0:
+            return "fourier"
+        return self.basis
+
+    def _to_basis(self, W):
+        """Coefficients solved in ``_solve_basis`` to those of ``basis``."""
+        if self._solve_basis == self.basis:
+            return W
+        return self._column_layout().from_fourier(
+            W, basis=self.basis, gamma=self._gamma_per_joint
+        )
 
     def _warn_if_underdetermined(self, m):
         p = self.n_params_
@@ -283,6 +319,13 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         ``lstsq`` of the whole design when it is small enough (or
         ``solver="lstsq"``), else normal equations accumulated over chunks of
         samples; the Bayesian and sparse modes always take the latter."""
+        self._minimum_norm_fit = X.shape[0] * self._rows_per_sample < self.n_params_
+        try:
+            return self._batch_solve_in(X, Y)
+        finally:
+            del self._minimum_norm_fit
+
+    def _batch_solve_in(self, X, Y):
         p = self.n_params_
         self._check_mode_parameters()
         self._check_normal_size()
@@ -293,9 +336,10 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         if solver == "lstsq" and self.estimation == "ridge":
             self._warn_if_underdetermined(X.shape[0])
             W, alpha = solve_least_squares(
-                *self._weighted_rows(X, Y), self._check_alpha()
+                *self._weighted_rows(X, Y, basis=self._solve_basis),
+                self._check_alpha(),
             )
-            return W, {"alpha_": alpha, "n_iter_": 1}
+            return self._to_basis(W), {"alpha_": alpha, "n_iter_": 1}
         ne = NormalEquations(p, self._n_outputs_rows)
         if solver == "lstsq" and self.estimation == "bayesian":
             # the design fits in memory: its residuals are exact, where those
@@ -318,7 +362,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         self._warn_if_underdetermined(m)
         if self.estimation == "ridge":
             W, alpha = ne.solve(self._check_alpha(), overwrite=True)
-            return W, {"alpha_": alpha, "n_iter_": 1}
+            return self._to_basis(W), {"alpha_": alpha, "n_iter_": 1}
         layout = self._column_layout()
         A = symmetrize_upper(ne.A)
         if self.estimation == "bayesian":
@@ -326,8 +370,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             W_F, info = self._bayesian_solution(A, ne, groups, design)
         else:
             W_F, info = self._sparse_solution(A, ne, m)
-        W = layout.from_fourier(W_F, basis=self.basis, gamma=self._gamma_per_joint)
-        return W, info
+        return self._to_basis(W_F), info
 
     def _bayesian_solution(self, A, ne, groups, design=None):
         """Evidence maximisation per output on symmetric normal equations

@@ -146,6 +146,14 @@ class ColumnLayout:
         return labels.astype(int)
 
     # ---------------------------------------------------- change of basis
+    def to_fourier(self, W, *, basis, gamma) -> np.ndarray:
+        """Fourier coefficients of the model with ``basis`` coefficients ``W``.
+
+        The inverse of :meth:`from_fourier` (exact up to rounding; for a
+        segment without its first function, up to a constant).
+        """
+        return self._map(W, basis=basis, gamma=gamma, inverse=False)
+
     def from_fourier(self, W, *, basis, gamma) -> np.ndarray:
         """Coefficients in ``basis`` of the model with Fourier coefficients ``W``.
 
@@ -154,6 +162,9 @@ class ColumnLayout:
         segment without its first function (the potential ``V``) the two
         results differ by a constant, which the model does not see.
         """
+        return self._map(W, basis=basis, gamma=gamma, inverse=True)
+
+    def _map(self, W, *, basis, gamma, inverse):
         if basis == "fourier":
             return W
         W = np.asarray(W, dtype=float)
@@ -171,13 +182,16 @@ class ColumnLayout:
             for axis, j in enumerate(seg.joints, start=1):
                 key = (seg.degree, float(gamma[j]))
                 if key not in inv:
-                    inv[key] = np.linalg.inv(fourier_to_bezier(seg.degree, gamma[j]))
+                    T = fourier_to_bezier(seg.degree, gamma[j])
+                    inv[key] = np.linalg.inv(T) if inverse else T
                 w = np.moveaxis(np.tensordot(inv[key], w, axes=([1], [axis])), 0, axis)
             w = w.reshape(seg.n_mult * seg.n_basis, -1)
-            if seg.drop_first:
+            if seg.drop_first and inverse:
                 # the Bézier tensor basis sums to one: shifting every coefficient
                 # by the first one changes the function by a constant only
                 w = (w - w[:1])[1:]
+            elif seg.drop_first:
+                w = w[1:]  # the first Fourier function is the constant 1
             out[col : col + seg.n_columns] = w
             col += seg.n_columns
         return out[:, 0] if squeeze else out

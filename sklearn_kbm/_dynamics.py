@@ -9,7 +9,8 @@ from sklearn.base import clone
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
-from ._base import KBMRegressorBase
+from ._base import KBMRegressorBase, in_chunks
+from ._fast import TorqueEvaluator, project_to_paper
 from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
 from ._features import (
     _CENTER,
@@ -388,7 +389,11 @@ class KBMInverseDynamics(KBMRegressorBase):
 
     def _predict_validated(self, X):
         if self.structure == "paper":
-            out = self.features_._transform(X) @ self.coef_.T
+            out = in_chunks(
+                lambda x: self.features_._transform(x) @ self.coef_.T,
+                X,
+                8 * self.n_params_,
+            )
         else:
             n, p = self.n_joints_, self.n_params_
             step = max(1, 2**25 // (n * p))
@@ -413,6 +418,57 @@ class KBMInverseDynamics(KBMRegressorBase):
     def _require(self, term):
         if term not in self.terms_:
             raise ValueError(f"the model was fitted without the {term!r} term.")
+
+    def fast_predictor(self) -> TorqueEvaluator:
+        """A control-rate evaluator of the fitted torques: one sample in microseconds.
+
+        The model is converted once into explicit Fourier coefficients of the
+        paper's structure ``B_(M,C,h)`` (mapped exactly from any ``basis``;
+        the Lagrangian structure's torques lie in the same span and are
+        projected onto it, exact to rounding). The evaluator does no input
+        validation and is a snapshot of the model (see
+        :class:`~sklearn_kbm.TorqueEvaluator`); :meth:`predict` keeps its
+        checks.
+
+        Returns
+        -------
+        evaluator : TorqueEvaluator
+            ``evaluator(q, qd, qdd)`` for one sample, ``evaluator.predict_rows(X)``
+            for a small batch.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sklearn_kbm import KBMInverseDynamics
+        >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+        >>> robot = load_robot("puma560", n_joints=3)
+        >>> X, y = make_inverse_dynamics(robot, 400, random_state=0)
+        >>> model = KBMInverseDynamics(basis="fourier").fit(X, y)
+        >>> tau = model.fast_predictor()(X[0, :3], X[0, 3:6], X[0, 6:])
+        >>> bool(np.allclose(tau, model.predict(X[:1])[0], rtol=1e-10, atol=1e-10))
+        True
+        """
+        check_is_fitted(self)
+        n = self.n_joints_
+        if self.structure == "paper":
+            W = self._column_layout().to_fourier(
+                self.coef_.T, basis=self.basis, gamma=self._gamma_per_joint
+            )
+            return TorqueEvaluator(
+                W.T, n_joints=n, terms=self.terms_, center=self.center_
+            )
+        coef, resid = project_to_paper(
+            lambda X: self._predict_validated(X).reshape(len(X), n),
+            n,
+            self.terms_,
+            self.center_,
+        )
+        if not resid < 1e-8:
+            raise RuntimeError(
+                f"the Lagrangian model's torques did not project onto the paper's "
+                f"structure (relative residual {resid:.1e}); use predict."
+            )
+        return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
 
     def inertia_matrix(self, q) -> np.ndarray:
         """Learned joint-space inertia matrix ``M(q)``.

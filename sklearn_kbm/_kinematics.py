@@ -8,7 +8,8 @@ import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import KBMRegressorBase
+from ._base import KBMRegressorBase, in_chunks
+from ._fast import PositionEvaluator
 from ._basis import check_n_columns, tensor_basis
 from ._features import _CENTER, _GAMMA, BezierFeatures
 
@@ -254,8 +255,36 @@ class KBMForwardKinematics(KBMRegressorBase):
         return self.coef_.T
 
     def _predict_validated(self, X):
-        out = self._design(X) @ self.coef_.T
+        out = in_chunks(lambda x: self._design(x) @ self.coef_.T, X, 8 * self.n_params_)
         return out[:, 0] if self._y_1d else out
+
+    def fast_predictor(self) -> PositionEvaluator:
+        """A control-rate evaluator of the fitted map and its Jacobian.
+
+        The coefficients are mapped once, exactly, to the Fourier basis; the
+        evaluator does no input validation and is a snapshot of the model
+        (see :class:`~sklearn_kbm.PositionEvaluator`).
+
+        Returns
+        -------
+        evaluator : PositionEvaluator
+            ``evaluator(q)`` and ``evaluator.jacobian(q)`` for one sample.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sklearn_kbm import KBMForwardKinematics
+        >>> from sklearn_kbm.datasets import load_robot, make_forward_kinematics
+        >>> Q, P = make_forward_kinematics(load_robot("ur5", n_joints=3), 60, random_state=0)
+        >>> fk = KBMForwardKinematics().fit(Q, P).fast_predictor()
+        >>> bool(np.allclose(fk(Q[0]), P[0], atol=1e-9))
+        True
+        """
+        check_is_fitted(self)
+        W = self._column_layout().to_fourier(
+            self.coef_.T, basis=self.basis, gamma=self._gamma_per_joint
+        )
+        return PositionEvaluator(W.T, center=self.features_.center_)
 
     def jacobian(self, X):
         """Exact Jacobian of the learned map from the basis derivatives.
@@ -272,16 +301,22 @@ class KBMForwardKinematics(KBMRegressorBase):
         check_is_fitted(self)
         X = self._check_X(X, reset=False)
         m, n = X.shape
-        check_n_columns(self.n_params_ * (n + 1), m, "KBMForwardKinematics.jacobian")
-        _, dPhi = tensor_basis(
-            X,
-            degree=self.degree,
-            gamma=self.features_.gamma_,
-            center=self.features_.center_,
-            basis=self.basis,
-            derivative=True,
+        check_n_columns(
+            self.n_params_ * (n + 1), min(m, 1), "KBMForwardKinematics.jacobian"
         )
-        return np.einsum("spj,kp->skj", dPhi, self.coef_)
+
+        def block(x):
+            _, dPhi = tensor_basis(
+                x,
+                degree=self.degree,
+                gamma=self.features_.gamma_,
+                center=self.features_.center_,
+                basis=self.basis,
+                derivative=True,
+            )
+            return np.einsum("spj,kp->skj", dPhi, self.coef_)
+
+        return in_chunks(block, X, 8 * self.n_params_ * (n + 1))
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

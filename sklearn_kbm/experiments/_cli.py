@@ -149,7 +149,7 @@ def _parser():
         "--gpr-max",
         type=int,
         default=None,
-        help="largest GPR training set (overrides the mode's)",
+        help="largest GPR training set in every experiment (overrides the mode's caps)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -173,7 +173,8 @@ def main(argv=None) -> int:
     cfg.methods = tuple(m for m in args.methods.split(",") if m)
     cfg.seed = args.seed
     if args.gpr_max is not None:
-        cfg.caps["gpr"] = cfg.caps["gpr-shared"] = args.gpr_max
+        for caps in (cfg.caps, cfg.table_caps):
+            caps["gpr"] = caps["gpr-shared"] = args.gpr_max
     bad = [m for m in cfg.methods if m not in METHODS]
     if bad:
         parser.error(f"unknown methods {bad}; choose from {', '.join(METHODS)}")

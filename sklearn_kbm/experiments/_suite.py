@@ -21,7 +21,8 @@ class Config:
 
     ``caps`` bounds the training samples of the methods that cannot take many
     (GPR is cubic in them): a capped method is fitted at its cap, and the
-    tables say so.
+    tables say so. ``table_caps`` overrides them in the comparison table (the
+    full run takes GPR to 2000 samples there, to 1000 elsewhere).
     """
 
     sizes: tuple = (250, 500, 1000, 2000)
@@ -31,6 +32,7 @@ class Config:
     caps: dict = field(
         default_factory=lambda: {"gpr": 500, "gpr-shared": 500, "lwpr": 1000}
     )
+    table_caps: dict = field(default_factory=dict)
     n_test: int = 500
     path_points: int = 120
     mus: tuple = (0.1, 0.3, 0.6, 1.0)
@@ -50,7 +52,8 @@ class Config:
             noise_levels=(0.01, 0.02, 0.03, 0.04, 0.05),
             fig3_n_train=2000,
             table_sizes=(500, 1000, 2000),
-            caps={"gpr": 2000, "gpr-shared": 2000, "lwpr": 4000},
+            caps={"gpr": 1000, "gpr-shared": 1000, "lwpr": 4000},
+            table_caps={"gpr": 2000, "gpr-shared": 2000},
             n_test=1000,
             speed_repeats=20,
             quick=False,
@@ -90,8 +93,9 @@ class _Context:
         self.warnings = Counter()
         self.fits = {}
 
-    def n_for(self, method, n):
-        return min(n, self.cfg.caps.get(method, n))
+    def n_for(self, method, n, *, table=False):
+        caps = {**self.cfg.caps, **self.cfg.table_caps} if table else self.cfg.caps
+        return min(n, caps.get(method, n))
 
     def train_set(self, n, noise, q_range=None, seed=0):
         """Training samples and the noise's standard deviation per joint."""
@@ -106,10 +110,10 @@ class _Context:
         sigma = noise * (y0.max(0) - y0.min(0))
         return X, add_paper_noise(y0, noise, rng), sigma
 
-    def region_fit(self, method, n, noise):
+    def region_fit(self, method, n, noise, *, table=False):
         """Fit ``method`` on ``n`` samples of the training region (cached) and
         score it on both regions; returns (n used, fit s, results, model)."""
-        m = self.n_for(method, n)
+        m = self.n_for(method, n, table=table)
         key = (method, m, noise)
         if key not in self.fits:
             X, y, sigma = self.train_set(m, noise, seed=40)
@@ -201,7 +205,7 @@ def comparison_table(ctx, fig2_rows):
         for noise in (0.0, 0.05):
             for method in ctx.cfg.methods:
                 ctx.progress.set_description(f"{ctx.robot.name} table {method} n={n}")
-                m, fit_s, res, _ = ctx.region_fit(method, n, noise)
+                m, fit_s, res, _ = ctx.region_fit(method, n, noise, table=True)
                 for region, r in res.items():
                     rows.append(
                         _row("table", method, m, noise, region, r, fit_s, n_requested=n)

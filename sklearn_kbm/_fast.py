@@ -1,0 +1,298 @@
+"""Control-rate evaluators: a fitted model as explicit coefficient arrays.
+
+``predict`` validates its input and builds the whole design; a controller
+calls the model once per step with one sample, where that overhead is most of
+the cost. These evaluators are built once from a fitted model and then do
+only arithmetic, in the Fourier basis (any fitted basis is mapped to it
+exactly): the torque of the paper's structure is
+
+    tau = W [u (x) b4(q_2..q_n), b2(q), qd, [qd > 0], [qd < 0]]
+
+with ``u = [qdd, qd_j qd_k (j <= k)]``, ``b4`` and ``b2`` the tensor-product
+trigonometric bases of degree 4 and 2. The Lagrangian structure's torques lie
+in the same span (its ``M``, ``C`` and ``g`` are trigonometric polynomials of
+those degrees), so its evaluator is the paper's with coefficients obtained by
+an exact projection.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import linalg
+
+__all__ = ["PositionEvaluator", "TorqueEvaluator"]
+
+
+def _fourier_factors(theta, degree, out):
+    """``out[j] = [1, cos, sin(, cos 2, sin 2)](theta_j)`` in place."""
+    c, s = np.cos(theta), np.sin(theta)
+    out[:, 1] = c
+    out[:, 2] = s
+    if degree == 4:
+        out[:, 3] = c * c - s * s
+        out[:, 4] = 2.0 * s * c
+    return out
+
+
+def _tensor(V):
+    """Tensor product of the rows of ``V`` (joint 0 most significant)."""
+    t = V[0]
+    for j in range(1, V.shape[0]):
+        t = np.multiply.outer(t, V[j]).ravel()
+    return t
+
+
+def _tensor_rows(V):
+    """Row-wise tensor product of ``V`` of shape (m, k, d + 1)."""
+    m = V.shape[0]
+    t = V[:, 0]
+    for j in range(1, V.shape[1]):
+        t = (t[:, :, None] * V[:, j, None, :]).reshape(m, -1)
+    return t
+
+
+#: Order of one joint's degree-4 factors inside the evaluators: cosines
+#: first, so that ``cos([theta, 2 theta])`` and ``sin(...)`` fill them in two
+#: calls; ``_PERM[e]`` is the standard index ``[1, c, s, c2, s2]`` of slot ``e``.
+_PERM = np.array([0, 1, 3, 2, 4])
+
+
+class TorqueEvaluator:
+    """One-sample (and small-batch) inverse dynamics of a fitted model.
+
+    Built by :meth:`KBMInverseDynamics.fast_predictor`. Every term (inertia,
+    Coriolis, gravity, friction) is folded into one coefficient array ``G``
+    so that a call is: the factors ``cos``/``sin`` of ``theta`` and
+    ``2 theta``, their tensor product over joints 2..n, a vector ``u`` of
+    ``[qdd, qd qd^T, 1, cos theta_1, sin theta_1, qd, [qd > 0], [qd < 0]]``,
+    and ``tau = (G b4) u``.
+
+    Calls do no input validation: ``q``, ``qd``, ``qdd`` must be float64
+    arrays of ``n_joints`` values each (``predict_rows``: an array of shape
+    ``(m, 3 n_joints)``), in the model's units and column order. The
+    evaluator is a snapshot: later ``fit`` or ``partial_fit`` calls on the
+    model do not change it.
+
+    Parameters
+    ----------
+    coef : ndarray of shape (n_joints, p)
+        Fourier coefficients of the paper's structure ``B_(M,C,h)`` with
+        ``terms``.
+    n_joints : int
+    terms : tuple of str
+    center : float or ndarray of shape (n_joints,)
+
+    Attributes
+    ----------
+    coef : ndarray of shape (n_joints, p)
+    """
+
+    def __init__(self, coef, *, n_joints, terms, center):
+        n = int(n_joints)
+        self.n_joints = n
+        self.terms = tuple(terms)
+        self.coef = np.ascontiguousarray(coef, dtype=float)
+        self.center = np.broadcast_to(np.asarray(center, dtype=float), (n,)).copy()
+        K4 = 5 ** (n - 1)
+        sizes = {
+            "inertia": n * K4,
+            "coriolis": n * (n + 1) // 2 * K4,
+            "gravity": 3**n,
+            "viscous": n,
+            "coulomb": 2 * n,
+        }
+        blocks, col = {}, 0
+        for t in self.terms:
+            blocks[t] = self.coef[:, col : col + sizes[t]]
+            col += sizes[t]
+        if col != self.coef.shape[1]:
+            raise ValueError(
+                f"coef has {self.coef.shape[1]} columns; terms {self.terms} of "
+                f"{n} joints need {col}."
+            )
+        # slots of u: qdd (n), qd qd^T (n^2), joint 1's factors (3), qd (n),
+        # [qd > 0] (n), [qd < 0] (n)
+        sl = {}
+        k = 0
+        for name, size in (
+            ("inertia", n),
+            ("coriolis", n * n),
+            ("gravity", 3),
+            ("viscous", n),
+            ("coulomb", 2 * n),
+        ):
+            if name in blocks:
+                sl[name] = slice(k, k + size)
+                k += size
+        self._slots = sl
+        G = np.zeros((n, k, K4))
+        if "inertia" in blocks:
+            G[:, sl["inertia"]] = blocks["inertia"].reshape(n, n, K4)
+        if "coriolis" in blocks:
+            j, i2 = np.triu_indices(n)
+            C = blocks["coriolis"].reshape(n, -1, K4)
+            G[:, sl["coriolis"].start + j * n + i2] = C
+        if "gravity" in blocks:
+            # b2 over joints 2..n is the part of b4 with every digit < 3
+            g = blocks["gravity"].reshape(n, 3, *([3] * (n - 1)))
+            Gg = np.zeros((n, 3, *([5] * (n - 1))))
+            Gg[(slice(None), slice(None), *([slice(0, 3)] * (n - 1)))] = g
+            G[:, sl["gravity"]] = Gg.reshape(n, 3, K4)
+        for name in ("viscous", "coulomb"):
+            if name in blocks:
+                G[:, sl[name], 0] = blocks[name]  # times the constant b4[0] = 1
+        # the factors of joints 2..n in the evaluator's slot order
+        Gt = G.reshape(n, k, *([5] * (n - 1)))
+        for axis in range(2, n + 1):
+            Gt = np.take(Gt, _PERM, axis=axis)
+        self._H = np.ascontiguousarray(Gt.reshape(n * k, K4))
+        self._k = k
+        self._A = np.empty((2, n))
+        self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
+        self._u = np.empty(k)
+
+    def __call__(self, q, qd, qdd):
+        """Joint torques for one sample.
+
+        Parameters
+        ----------
+        q, qd, qdd : ndarray of shape (n_joints,)
+
+        Returns
+        -------
+        tau : ndarray of shape (n_joints,)
+        """
+        A, F, u, sl = self._A, self._F, self._u, self._slots
+        np.subtract(q, self.center, out=A[0])
+        np.multiply(A[0], 2.0, out=A[1])
+        np.cos(A, out=F[1:3])
+        np.sin(A, out=F[3:5])
+        n = self.n_joints
+        if n == 1:
+            b = F[:1, 0]
+        else:
+            b = F[:, 1]
+            for j in range(2, n):
+                b = np.multiply.outer(b, F[:, j]).ravel()
+        if "inertia" in sl:
+            u[sl["inertia"]] = qdd
+        if "coriolis" in sl:
+            np.multiply.outer(qd, qd, out=u[sl["coriolis"]].reshape(n, n))
+        if "gravity" in sl:
+            g = sl["gravity"].start
+            u[g] = 1.0
+            u[g + 1] = F[1, 0]
+            u[g + 2] = F[3, 0]
+        if "viscous" in sl:
+            u[sl["viscous"]] = qd
+        if "coulomb" in sl:
+            c = sl["coulomb"].start
+            np.greater(qd, 0.0, out=u[c : c + n])
+            np.less(qd, 0.0, out=u[c + n : c + 2 * n])
+        return (self._H @ b).reshape(n, self._k) @ u
+
+    def predict_rows(self, X):
+        """Joint torques of the rows ``[q, qd, qdd]`` of ``X`` (shape (m, 3 n))."""
+        n, sl = self.n_joints, self._slots
+        q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+        m = X.shape[0]
+        th = q - self.center
+        F = np.ones((m, 5, n))
+        F[:, 1], F[:, 2] = np.cos(th), np.cos(2.0 * th)
+        F[:, 3], F[:, 4] = np.sin(th), np.sin(2.0 * th)
+        b = np.ones((m, 1))
+        for j in range(1, n):
+            b = (b[:, :, None] * F[:, None, :, j]).reshape(m, -1)
+        U = np.empty((m, self._k))
+        if "inertia" in sl:
+            U[:, sl["inertia"]] = qdd
+        if "coriolis" in sl:
+            U[:, sl["coriolis"]] = (qd[:, :, None] * qd[:, None, :]).reshape(m, -1)
+        if "gravity" in sl:
+            g = sl["gravity"].start
+            U[:, g], U[:, g + 1], U[:, g + 2] = 1.0, F[:, 1, 0], F[:, 3, 0]
+        if "viscous" in sl:
+            U[:, sl["viscous"]] = qd
+        if "coulomb" in sl:
+            c = sl["coulomb"].start
+            U[:, c : c + n], U[:, c + n : c + 2 * n] = qd > 0, qd < 0
+        Z = (b @ self._H.T).reshape(m, n, self._k)
+        return np.einsum("mik,mk->mi", Z, U)
+
+
+class PositionEvaluator:
+    """One-sample forward kinematics (and its Jacobian) of a fitted model.
+
+    Built by :meth:`KBMForwardKinematics.fast_predictor`; no input validation
+    (``q``: a float64 array of ``n_joints`` angles). A snapshot of the model.
+
+    Attributes
+    ----------
+    coef : ndarray of shape (n_outputs, 3 ** n_joints)
+        Fourier coefficients.
+    """
+
+    def __init__(self, coef, *, center):
+        self.coef = np.ascontiguousarray(coef, dtype=float)
+        self.center = np.asarray(center, dtype=float).copy()
+        n = self.center.shape[0]
+        self.n_joints = n
+        self._V = np.ones((n, 3))
+        self._dV = np.zeros((n, 3))
+        # coef as an (n_outputs, 3, ..., 3) tensor for the Jacobian
+        self._T = self.coef.reshape(self.coef.shape[0], *([3] * n))
+
+    def __call__(self, q):
+        """Predicted outputs (e.g. the position) at ``q``, shape (n_outputs,)."""
+        V = _fourier_factors(q - self.center, 2, self._V)
+        return self.coef @ _tensor(V)
+
+    def jacobian(self, q):
+        """``d outputs / d q`` at ``q``, shape (n_outputs, n_joints)."""
+        th = q - self.center
+        c, s = np.cos(th), np.sin(th)
+        V = self._V
+        V[:, 1], V[:, 2] = c, s
+        dV = self._dV
+        dV[:, 1], dV[:, 2] = -s, c
+        n = self.n_joints
+        J = np.empty((self.coef.shape[0], n))
+        for j in range(n):
+            rows = [dV[k] if k == j else V[k] for k in range(n)]
+            J[:, j] = self.coef @ _tensor(np.asarray(rows))
+        return J
+
+
+def project_to_paper(predict, n_joints, terms, center, *, n_samples=None, seed=0):
+    """Paper-structure Fourier coefficients of a torque model, by exact projection.
+
+    ``predict`` maps rows ``[q, qd, qdd]`` to torques. Returns the coefficients
+    and the largest relative residual of the projection on fresh samples
+    (rounding when the model lies in the span).
+    """
+    from ._features import InverseDynamicsFeatures
+
+    n = n_joints
+    f = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center)
+    rng = np.random.default_rng(seed)
+
+    def sample(m):
+        X = np.hstack(
+            [rng.uniform(-np.pi, np.pi, (m, n)), rng.uniform(-1, 1, (m, 2 * n))]
+        )
+        # some joints at rest: [qd > 0] + [qd < 0] is otherwise always 1, and
+        # the Coulomb terms could not be told from a constant
+        X[:, n : 2 * n][rng.random((m, n)) < 0.25] = 0.0
+        return X
+
+    X = sample(1)
+    p = f.fit(X).n_output_features_
+    m = n_samples or int(1.5 * p) + 50
+    X = sample(m)
+    B = f.transform(X)
+    T = predict(X)
+    W, *_ = linalg.lstsq(B, T, cond=None, check_finite=False, lapack_driver="gelsy")
+    Xc = sample(200)
+    Tc = predict(Xc)
+    resid = np.abs(f.transform(Xc) @ W - Tc).max() / max(np.abs(Tc).max(), 1e-300)
+    return W.T, float(resid)

@@ -1,0 +1,100 @@
+"""Control-rate evaluators: equal to predict on random inputs, every setting."""
+
+import numpy as np
+import pytest
+
+from sklearn_kbm import (
+    KBMForwardKinematics,
+    KBMInverseDynamics,
+    PositionEvaluator,
+    TorqueEvaluator,
+)
+from sklearn_kbm.datasets import (
+    load_robot,
+    make_forward_kinematics,
+    make_inverse_dynamics,
+)
+
+
+@pytest.fixture(scope="module")
+def data():
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    X, y = make_inverse_dynamics(robot, 800, random_state=0)
+    rng = np.random.default_rng(5)
+    # random inputs, also outside the training ranges, and qd = 0 (Coulomb sign)
+    Xt = np.hstack([rng.uniform(-4, 4, (60, 3)), rng.uniform(-3, 3, (60, 6))])
+    Xt[:5, 3:6] = 0.0
+    return X, y, Xt
+
+
+SETTINGS = [
+    dict(structure=s, basis=b, friction=f)
+    for s in ("paper", "lagrangian")
+    for b in ("bezier", "fourier")
+    for f in (False, True, "viscous")
+]
+
+
+@pytest.mark.parametrize("kw", SETTINGS, ids=lambda kw: "-".join(map(str, kw.values())))
+def test_torque_evaluator_equals_predict(data, kw):
+    X, y, Xt = data
+    model = KBMInverseDynamics(gamma=0.6, center=0.2, **kw).fit(X, y)
+    ev = model.fast_predictor()
+    assert isinstance(ev, TorqueEvaluator)
+    ref = model.predict(Xt)
+    scale = np.abs(ref).max()
+    one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt])
+    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ev.predict_rows(Xt), ref, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("structure", ["paper", "lagrangian"])
+def test_torque_evaluator_of_a_sparse_and_a_partial_model(data, structure):
+    X, y, Xt = data
+    model = KBMInverseDynamics(
+        structure=structure, terms=("inertia", "gravity"), estimation="sparse"
+    ).fit(X[:300], y[:300])
+    ev = model.fast_predictor()
+    ref = model.predict(Xt)
+    one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt])
+    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_torque_evaluator_is_a_snapshot_and_rejects_wrong_coefficients(data):
+    X, y, Xt = data
+    model = KBMInverseDynamics(basis="fourier").fit(X, y)
+    ev = model.fast_predictor()
+    before = ev(Xt[0, :3], Xt[0, 3:6], Xt[0, 6:]).copy()
+    model.partial_fit(X[:5], y[:5] + 1.0)
+    np.testing.assert_array_equal(ev(Xt[0, :3], Xt[0, 3:6], Xt[0, 6:]), before)
+    with pytest.raises(ValueError, match="columns"):
+        TorqueEvaluator(np.zeros((3, 10)), n_joints=3, terms=("gravity",), center=0.0)
+
+
+def test_torque_evaluator_against_the_robot():
+    robot = load_robot("ur5", n_joints=4)
+    X, y = make_inverse_dynamics(robot, 400, random_state=0)
+    Xt, yt = make_inverse_dynamics(robot, 50, q_range=np.pi, random_state=1)
+    ev = KBMInverseDynamics(structure="lagrangian").fit(X, y).fast_predictor()
+    one = np.array([ev(x[:4], x[4:8], x[8:]) for x in Xt])
+    np.testing.assert_allclose(one, yt, atol=1e-8 * np.abs(yt).max())
+
+
+@pytest.mark.parametrize("basis", ["bezier", "fourier"])
+def test_position_evaluator_equals_predict_and_jacobian(basis):
+    robot = load_robot("ur5", n_joints=4)
+    Q, P = make_forward_kinematics(robot, 200, random_state=0)
+    model = KBMForwardKinematics(basis=basis, gamma=0.7, center=-0.3).fit(Q, P)
+    ev = model.fast_predictor()
+    assert isinstance(ev, PositionEvaluator)
+    Qt = np.random.default_rng(1).uniform(-4, 4, (40, 4))
+    np.testing.assert_allclose(
+        np.array([ev(q) for q in Qt]), model.predict(Qt), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        np.array([ev.jacobian(q) for q in Qt]), model.jacobian(Qt), atol=1e-11
+    )
+    # and against Pinocchio's frame Jacobian
+    np.testing.assert_allclose(
+        ev.jacobian(Qt[0]), robot.frame_jacobian(Qt[:1])[0, :3], atol=1e-8
+    )
