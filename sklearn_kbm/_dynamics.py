@@ -10,8 +10,8 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
 from ._base import KBMRegressorBase, in_chunks
-from ._fast import TorqueEvaluator, project_to_paper
 from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
+from ._fast import TorqueEvaluator, project_to_paper
 from ._features import (
     _CENTER,
     _GAMMA,

@@ -9,8 +9,8 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import KBMRegressorBase, in_chunks
-from ._fast import PositionEvaluator
 from ._basis import check_n_columns, tensor_basis
+from ._fast import PositionEvaluator
 from ._features import _CENTER, _GAMMA, BezierFeatures
 
 __all__ = ["KBMForwardKinematics"]
