@@ -14,7 +14,13 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._bayes import evidence_maximisation, symmetrize_upper
 from ._columns import GROUPINGS
-from ._solvers import NormalEquations, nlms_update, rls_update, solve_least_squares
+from ._solvers import (
+    NormalEquations,
+    nlms_update,
+    rls_init_matrix,
+    rls_update,
+    solve_least_squares,
+)
 from ._sparse import omp_information_criterion
 from ._warnings import warn_user
 
@@ -534,7 +540,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         else:  # rls
             P = getattr(self, "_P", None)
             if P is None:
-                P = self.rls_init * np.eye(Phi.shape[1])
+                P = rls_init_matrix(Phi.shape[1], self.rls_init)
             W, self._P = rls_update(
                 W,
                 P,

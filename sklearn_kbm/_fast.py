@@ -85,6 +85,8 @@ class TorqueEvaluator:
     Attributes
     ----------
     coef : ndarray of shape (n_joints, p)
+        The coefficients it was built from (:meth:`nlms_step` adapts an
+        internal copy).
     """
 
     def __init__(self, coef, *, n_joints, terms, center):
@@ -141,11 +143,28 @@ class TorqueEvaluator:
         for name in ("viscous", "coulomb"):
             if name in blocks:
                 G[:, sl[name], 0] = blocks[name]  # times the constant b4[0] = 1
+        # which entries of G are the model's functions (the others stay 0)
+        mask = np.zeros((1, k, K4))
+        if "inertia" in sl:
+            mask[:, sl["inertia"]] = 1.0
+        if "coriolis" in sl:
+            j, i2 = np.triu_indices(n)
+            mask[:, sl["coriolis"].start + j * n + i2] = 1.0
+        if "gravity" in sl:
+            Mg = np.zeros((1, 3, *([5] * (n - 1))))
+            Mg[(slice(None), slice(None), *([slice(0, 3)] * (n - 1)))] = 1.0
+            mask[:, sl["gravity"]] = Mg.reshape(1, 3, K4)
+        for name in ("viscous", "coulomb"):
+            if name in sl:
+                mask[:, sl[name], 0] = 1.0
         # the factors of joints 2..n in the evaluator's slot order
         Gt = G.reshape(n, k, *([5] * (n - 1)))
+        Mt = mask.reshape(1, k, *([5] * (n - 1)))
         for axis in range(2, n + 1):
             Gt = np.take(Gt, _PERM, axis=axis)
+            Mt = np.take(Mt, _PERM, axis=axis)
         self._H = np.ascontiguousarray(Gt.reshape(n * k, K4))
+        self._mask = np.ascontiguousarray(Mt.reshape(k, K4))
         self._k = k
         self._A = np.empty((2, n))
         self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
@@ -162,6 +181,41 @@ class TorqueEvaluator:
         -------
         tau : ndarray of shape (n_joints,)
         """
+        b, u = self._factors(q, qd, qdd)
+        return (self._H @ b).reshape(self.n_joints, self._k) @ u
+
+    def nlms_step(self, q, qd, qdd, tau, *, learning_rate=1.0, epsilon=1e-8):
+        """One normalised LMS step towards the measured torques ``tau``.
+
+        ``coef += mu e phi^T / (epsilon + |phi|^2)`` on the evaluator's own
+        Fourier coefficients (``phi``: the model's features at this sample,
+        ``e``: the prediction error), so that it adapts inside a control loop.
+        In Fourier coordinates the step is better conditioned than in the
+        Bezier ones (the features are orthogonal over the circle); it is not
+        the model's ``partial_fit``, whose steps are in its own basis.
+
+        Parameters
+        ----------
+        q, qd, qdd, tau : ndarray of shape (n_joints,)
+        learning_rate : float, default=1.0
+            ``mu`` in (0, 2); 1 fits this sample exactly.
+        epsilon : float, default=1e-8
+
+        Returns
+        -------
+        tau_pred : ndarray of shape (n_joints,)
+            The prediction before the step.
+        """
+        b, u = self._factors(q, qd, qdd)
+        n = self.n_joints
+        pred = (self._H @ b).reshape(n, self._k) @ u
+        phi = np.multiply.outer(u, b)
+        phi *= self._mask
+        step = (learning_rate / (epsilon + np.vdot(phi, phi))) * (tau - pred)
+        self._H.reshape(n, -1)[...] += np.multiply.outer(step, phi.ravel())
+        return pred
+
+    def _factors(self, q, qd, qdd):
         A, F, u, sl = self._A, self._F, self._u, self._slots
         np.subtract(q, self.center, out=A[0])
         np.multiply(A[0], 2.0, out=A[1])
@@ -189,7 +243,7 @@ class TorqueEvaluator:
             c = sl["coulomb"].start
             np.greater(qd, 0.0, out=u[c : c + n])
             np.less(qd, 0.0, out=u[c + n : c + 2 * n])
-        return (self._H @ b).reshape(n, self._k) @ u
+        return b, u
 
     def predict_rows(self, X):
         """Joint torques of the rows ``[q, qd, qdd]`` of ``X`` (shape (m, 3 n))."""

@@ -17,12 +17,14 @@ import contextlib
 
 import numpy as np
 from scipy import linalg
+from scipy.linalg import blas
 
 __all__ = [
     "GRAM_BLOCK",
     "NormalEquations",
     "gram",
     "nlms_update",
+    "rls_init_matrix",
     "rls_update",
     "solve_least_squares",
 ]
@@ -375,20 +377,72 @@ def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_ste
 def rls_update(W, P, Phi, Y, *, forgetting_factor: float, rows_per_step=1):
     """Recursive least squares with exponential forgetting, in place.
 
-    ``P`` is the (scaled) inverse information matrix. For each sample ``phi``
-    (``rows_per_step`` rows): ``K = P phi^T (lambda I + phi P phi^T)^-1``,
-    ``W += K (y - phi W)``, ``P = (P - K phi P) / lambda``.
+    ``P`` is the (scaled) inverse information matrix, symmetric, of which only
+    the upper triangle is read and written; it is updated in its own memory
+    when Fortran-ordered (the order of :func:`rls_init_matrix`), so a step
+    allocates nothing of size ``p x p``. For each sample ``phi``
+    (``rows_per_step`` rows), with ``S = lambda I + phi P phi^T = R^T R``:
+    ``K = P phi^T S^-1``, ``W += K (y - phi W)``,
+    ``P = (P - (P phi^T R^-1)(P phi^T R^-1)^T) / lambda``.
     """
-    lam = forgetting_factor
+    lam = float(forgetting_factor)
     r = rows_per_step
+    if not P.flags.f_contiguous:
+        P = np.asfortranarray(P)
+    # each step is a few matrix-vector products: threads only add latency
+    with single_threaded_blas():
+        return _rls_steps(W, P, Phi, Y, lam, r)
+
+
+def _rls_steps(W, P, Phi, Y, lam, r):
+    # OpenBLAS's symmetric kernels are not called beyond EIGH_MAX columns (the
+    # hazard of the module docstring): general products on both triangles then
+    symmetric = P.shape[0] <= EIGH_MAX
     for start in range(0, Phi.shape[0], r):
         phi = Phi[start : start + r]
-        Pphi = P @ phi.T
-        S = lam * np.eye(phi.shape[0]) + phi @ Pphi
-        K = linalg.solve(S, Pphi.T, assume_a="pos", check_finite=False).T
+        if symmetric:
+            Pphi = blas.dsymm(1.0, P, np.asfortranarray(phi.T), side=0, lower=0)
+        else:
+            Pphi = blas.dgemm(1.0, P, np.asfortranarray(phi.T))
+        S = phi @ Pphi
+        S.flat[:: S.shape[0] + 1] += lam
+        R = linalg.cholesky(S, lower=False, check_finite=False)
+        Lt = linalg.solve_triangular(R, Pphi.T, trans="T", check_finite=False)
+        K = linalg.solve_triangular(R, Lt, check_finite=False).T
         W += K @ (Y[start : start + r] - phi @ W)
-        P -= K @ Pphi.T
-        P /= lam
-        P += P.T
-        P *= 0.5
+        if not symmetric:
+            Ltf = np.asfortranarray(Lt)
+            P = blas.dgemm(
+                -1.0 / lam, Ltf, Ltf, beta=1.0 / lam, c=P, trans_a=1, overwrite_c=1
+            )
+            continue
+        P = blas.dsyrk(
+            -1.0 / lam,
+            np.asfortranarray(Lt),
+            beta=1.0 / lam,
+            c=P,
+            trans=1,
+            lower=0,
+            overwrite_c=1,
+        )
     return W, P
+
+
+_CONTROLLER = None
+
+
+def single_threaded_blas():
+    """A context with BLAS on one thread (for many small products in a row)."""
+    global _CONTROLLER
+    if _CONTROLLER is None:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
+def rls_init_matrix(p: int, value: float) -> np.ndarray:
+    """``value * I`` of size ``p``, Fortran-ordered for :func:`rls_update`."""
+    P = np.zeros((p, p), order="F")
+    P.flat[:: p + 1] = value
+    return P

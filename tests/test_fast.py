@@ -98,3 +98,66 @@ def test_position_evaluator_equals_predict_and_jacobian(basis):
     np.testing.assert_allclose(
         ev.jacobian(Qt[0]), robot.frame_jacobian(Qt[:1])[0, :3], atol=1e-8
     )
+
+
+def test_nlms_step_is_nlms_on_the_paper_fourier_features(data):
+    from sklearn_kbm import InverseDynamicsFeatures
+
+    X, y, Xt = data
+    for friction in (False, True):
+        model = KBMInverseDynamics(friction=friction).fit(X, y)
+        ev = model.fast_predictor()
+        f = InverseDynamicsFeatures(basis="fourier", terms=model.terms_).fit(X)
+        W = ev.coef.copy()
+        rng = np.random.default_rng(0)
+        for i in range(15):
+            x, tau = Xt[i], y[i] + rng.normal(size=3)
+            phi = f.transform(x[None])[0]
+            e = tau - W @ phi
+            pred = ev.nlms_step(x[:3], x[3:6], x[6:], tau, learning_rate=0.7)
+            np.testing.assert_allclose(pred, W @ phi, atol=1e-10 * np.abs(tau).max())
+            W += 0.7 * np.outer(e, phi) / (1e-8 + phi @ phi)
+        ref = TorqueEvaluator(W, n_joints=3, terms=model.terms_, center=0.0)
+        np.testing.assert_allclose(
+            ev.predict_rows(Xt), ref.predict_rows(Xt), atol=1e-10
+        )
+
+
+def test_rls_equals_the_ridge_closed_form():
+    # RLS from P0 = c I over all samples is ridge with alpha = 1 / c (no forgetting)
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 200, noise=0.01, random_state=0)
+    c = 1e3
+    model = KBMInverseDynamics(
+        structure="lagrangian",
+        basis="fourier",
+        incremental="rls",
+        rls_init=c,
+        output_weights=None,
+    )
+    for a in range(0, 200, 7):  # batches of 7, then one at a time
+        model.partial_fit(X[a : a + 7], y[a : a + 7])
+    Phi = model._design(X, basis="fourier")
+    T = y.reshape(-1)
+    w = np.linalg.solve(Phi.T @ Phi + np.eye(Phi.shape[1]) / c, Phi.T @ T)
+    np.testing.assert_allclose(model.coef_, w, atol=1e-8 * np.abs(w).max())
+    assert model._P.flags.f_contiguous  # updated in its own memory
+
+
+def test_rls_without_symmetric_kernels_is_the_same_update(monkeypatch):
+    # beyond EIGH_MAX columns RLS avoids OpenBLAS's symmetric kernels
+    from sklearn_kbm import _solvers
+
+    rng = np.random.default_rng(0)
+    Phi, Y = rng.normal(size=(300, 200)), rng.normal(size=(300, 2))
+    out = []
+    for limit in (_solvers.EIGH_MAX, 10):
+        monkeypatch.setattr(_solvers, "EIGH_MAX", limit)
+        P = _solvers.rls_init_matrix(200, 5.0)
+        W, P2 = _solvers.rls_update(
+            np.zeros((200, 2)), P, Phi, Y, forgetting_factor=0.99, rows_per_step=3
+        )
+        assert np.shares_memory(P, P2)
+        out.append((W, np.triu(P2)))
+    np.testing.assert_allclose(out[0][0], out[1][0], atol=1e-12)
+    np.testing.assert_allclose(out[0][1], out[1][1], atol=1e-12)

@@ -1,0 +1,160 @@
+"""Control-rate inference: one sample through the fast evaluators, against Pinocchio.
+
+Every time is the median of many calls, and every ratio is to a reference
+measured in the same run (Pinocchio's RNEA for torques, forwardKinematics +
+updateFramePlacement for positions). Goals: one-sample torques <= 20x RNEA
+(4 joints, both structures) and <= 40x (6 joints); FK position <= 10x
+Pinocchio's; NLMS >= 50,000 updates/s (paper structure, 4 joints); RLS >=
+1,000 updates/s (Lagrangian structure, 4 joints).
+
+The 6-joint evaluator is built from random coefficients of the right shape
+(its cost does not depend on their values; fitting the 6-joint model takes
+minutes, see bench_lagrangian_6dof.py).
+
+Run: ``python benchmarks/bench_control.py``.
+"""
+
+import os
+import time
+
+import numpy as np
+
+
+def median_seconds(fn, *args, n=3000):
+    for _ in range(50):
+        fn(*args)
+    ts = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        fn(*args)
+        ts[i] = time.perf_counter() - t0
+    return float(np.median(ts))
+
+
+def main():
+    import pinocchio as pin
+
+    from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, TorqueEvaluator
+    from sklearn_kbm._solvers import rls_init_matrix, rls_update
+    from sklearn_kbm.datasets import (
+        load_robot,
+        make_forward_kinematics,
+        make_inverse_dynamics,
+    )
+
+    print(f"uptime: {os.popen('uptime').read().strip()}")
+    rows = []
+
+    def report(name, seconds, ref=None, ref_name=""):
+        ratio = f"{seconds / ref:8.1f}x {ref_name}" if ref else ""
+        print(f"{name:<52} {seconds * 1e6:10.2f} us  {ratio}")
+        rows.append((name, seconds, ref))
+
+    for n in (4, 6):
+        robot = load_robot("puma560", n_joints=n)
+        X, y = make_inverse_dynamics(robot, 3000 if n == 4 else 10, random_state=0)
+        x = X[0]
+        q, qd, qdd = x[:n].copy(), x[n : 2 * n].copy(), x[2 * n :].copy()
+        qp = robot.config(q)
+        t_rnea = median_seconds(pin.rnea, robot.model, robot.data, qp, qd, qdd)
+        report(f"pinocchio.rnea, {n} joints", t_rnea)
+        if n == 4:
+            for kw in (
+                dict(structure="paper"),
+                dict(structure="paper", friction=True),
+                dict(structure="lagrangian"),
+                dict(structure="lagrangian", friction=True),
+            ):
+                m = 2500 if kw["structure"] == "paper" else 400
+                model = KBMInverseDynamics(**kw).fit(X[:m], y[:m])
+                ev = model.fast_predictor()
+                label = ", ".join(f"{k}={v}" for k, v in kw.items())
+                report(
+                    f"  fast_predictor()(q, qd, qdd) [{label}]",
+                    median_seconds(ev, q, qd, qdd),
+                    t_rnea,
+                    "RNEA",
+                )
+                report(
+                    f"  predict(X[:1]) [{label}]",
+                    median_seconds(model.predict, X[:1], n=300),
+                    t_rnea,
+                    "RNEA",
+                )
+                if kw == dict(structure="paper"):
+                    t_nlms = median_seconds(
+                        lambda: ev.nlms_step(q, qd, qdd, y[0], learning_rate=0.5)
+                    )
+                    report("  evaluator.nlms_step (paper, 4 joints)", t_nlms)
+                    print(f"{'':<52} {1 / t_nlms:10.0f} updates/s (goal >= 50,000)")
+                    model.set_params(incremental="nlms")
+                    t_pf = median_seconds(model.partial_fit, X[:1], y[:1], n=300)
+                    report("  partial_fit(1 sample), NLMS, paper", t_pf)
+                if kw == dict(structure="lagrangian"):
+                    model.set_params(incremental="rls")
+                    t_pf = median_seconds(model.partial_fit, X[:1], y[:1], n=200)
+                    report("  partial_fit(1 sample), RLS, Lagrangian", t_pf)
+                    print(f"{'':<52} {1 / t_pf:10.0f} updates/s (goal >= 1,000)")
+                    p = model.n_params_
+                    Phi = model._design(X[:1])
+                    P, W = rls_init_matrix(p, 10.0), np.zeros((p, 1))
+                    T = y[:1].reshape(-1, 1)
+                    t_rls = median_seconds(
+                        lambda: rls_update(
+                            W, P, Phi, T, forgetting_factor=0.999, rows_per_step=n
+                        ),
+                        n=500,
+                    )
+                    report(f"  rls_update step alone ({p} parameters)", t_rls)
+        else:
+            n_cols = n * 5 ** (n - 1) + n * (n + 1) // 2 * 5 ** (n - 1) + 3**n
+            ev = TorqueEvaluator(
+                np.random.default_rng(0).normal(size=(n, n_cols)),
+                n_joints=n,
+                terms=("inertia", "coriolis", "gravity"),
+                center=0.0,
+            )
+            report(
+                "  TorqueEvaluator(q, qd, qdd), 6 joints",
+                median_seconds(ev, q, qd, qdd),
+                t_rnea,
+                "RNEA",
+            )
+
+    robot = load_robot("ur5", n_joints=4)
+    Q, P = make_forward_kinematics(robot, 200, random_state=0)
+    fk = KBMForwardKinematics().fit(Q, P)
+    ev = fk.fast_predictor()
+    q = Q[0].copy()
+    qp = robot.config(q)
+    fid = robot.frame_id()
+
+    def pin_fk():
+        pin.forwardKinematics(robot.model, robot.data, qp)
+        pin.updateFramePlacement(robot.model, robot.data, fid)
+
+    t_fk = median_seconds(pin_fk)
+    report("pinocchio FK + frame placement, UR5 4 joints", t_fk)
+    report(
+        "  fast_predictor()(q) [FK position]",
+        median_seconds(ev, q),
+        t_fk,
+        "Pinocchio FK",
+    )
+    report(
+        "  fast_predictor().jacobian(q)",
+        median_seconds(ev.jacobian, q),
+        t_fk,
+        "Pinocchio FK",
+    )
+    report(
+        "  predict(Q[:1])",
+        median_seconds(fk.predict, Q[:1], n=300),
+        t_fk,
+        "Pinocchio FK",
+    )
+    print(f"uptime: {os.popen('uptime').read().strip()}")
+
+
+if __name__ == "__main__":
+    main()
