@@ -31,11 +31,17 @@ def median_seconds(fn, *args, n=3000):
     return float(np.median(ts))
 
 
+def rls_step(W, P, Phi, T, n):
+    from sklearn_kbm._solvers import rls_update
+
+    rls_update(W, P, Phi, T, forgetting_factor=0.999, rows_per_step=n)
+
+
 def main():
     import pinocchio as pin
 
     from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, TorqueEvaluator
-    from sklearn_kbm._solvers import rls_init_matrix, rls_update
+    from sklearn_kbm._solvers import rls_init_matrix
     from sklearn_kbm.datasets import (
         load_robot,
         make_forward_kinematics,
@@ -82,9 +88,7 @@ def main():
                     "RNEA",
                 )
                 if kw == dict(structure="paper"):
-                    t_nlms = median_seconds(
-                        lambda: ev.nlms_step(q, qd, qdd, y[0], learning_rate=0.5)
-                    )
+                    t_nlms = median_seconds(ev.nlms_step, q, qd, qdd, y[0])
                     report("  evaluator.nlms_step (paper, 4 joints)", t_nlms)
                     print(f"{'':<52} {1 / t_nlms:10.0f} updates/s (goal >= 50,000)")
                     model.set_params(incremental="nlms")
@@ -99,12 +103,7 @@ def main():
                     Phi = model._design(X[:1])
                     P, W = rls_init_matrix(p, 10.0), np.zeros((p, 1))
                     T = y[:1].reshape(-1, 1)
-                    t_rls = median_seconds(
-                        lambda: rls_update(
-                            W, P, Phi, T, forgetting_factor=0.999, rows_per_step=n
-                        ),
-                        n=500,
-                    )
+                    t_rls = median_seconds(rls_step, W, P, Phi, T, n, n=500)
                     report(f"  rls_update step alone ({p} parameters)", t_rls)
         else:
             n_cols = n * 5 ** (n - 1) + n * (n + 1) // 2 * 5 ** (n - 1) + 3**n
