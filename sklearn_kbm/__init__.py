@@ -6,6 +6,7 @@ problem (rational Bézier / Fourier tensor-product bases).
 """
 
 from ._dynamics import KBMInverseDynamics
+from ._adaptive import RLSTorqueEvaluator
 from ._fast import PositionEvaluator, TorqueEvaluator
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
@@ -18,6 +19,7 @@ __all__ = [
     "KBMForwardKinematics",
     "KBMInverseDynamics",
     "PositionEvaluator",
+    "RLSTorqueEvaluator",
     "TorqueEvaluator",
     "__version__",
 ]

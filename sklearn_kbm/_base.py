@@ -44,6 +44,15 @@ BAYES_CANDIDATES_MAX = 5000
 #: Design rows evaluated at once for predictive standard deviations.
 STD_CHUNK_ROWS = 4096
 
+#: ``incremental="auto"`` uses RLS up to this many parameters (its ``P`` then
+#: takes at most 128 MiB), NLMS beyond.
+RLS_AUTO_MAX = 4096
+
+#: ``rls_init="auto"``: ``P = RLS_AUTO_SCALE / s * I`` with ``s`` the mean
+#: squared feature value of the first batch; RLS then equals ridge with an
+#: ``alpha`` of ``1e-6`` times the per-sample scale (a negligible bias).
+RLS_AUTO_SCALE = 1e6
+
 #: Feature blocks of predict and jacobian are at most this large: memory stays
 #: bounded whatever the number of samples.
 PREDICT_CHUNK_BYTES = 64 * 2**20
@@ -103,9 +112,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         ],
         "learning_rate": [Interval(Real, 0, 2, closed="neither")],
         "epsilon": [Interval(Real, 0, None, closed="left")],
-        "incremental": [StrOptions({"nlms", "rls"})],
+        "incremental": [StrOptions({"auto", "nlms", "rls"})],
         "forgetting_factor": [Interval(Real, 0, 1, closed="right")],
-        "rls_init": [Interval(Real, 0, None, closed="neither")],
+        "rls_init": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
         "solver": [StrOptions({"auto", "lstsq", "normal"})],
         "estimation": [StrOptions({"ridge", "bayesian", "sparse"})],
         "prior_groups": [StrOptions(set(GROUPINGS)), "array-like"],
@@ -530,17 +539,29 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         if method == "batch":
             self._warn_if_unexcited(X.min(axis=0), X.max(axis=0))
             return self._store_batch(*self._batch_solve(X, Y), X.shape[0])
-        Phi, T = self._weighted_rows(X, Y)
         W = self._get_W().copy()
+        if method == "auto":
+            method = "rls" if self.n_params_ <= RLS_AUTO_MAX else "nlms"
         if method == "nlms":
-            # one normalised step per equation (row): invariant to row weights
+            # one normalised step per equation (row): invariant to row weights;
+            # in Fourier coordinates, where the features are orthogonal over
+            # the circle and the steps converge (in Bezier ones they crawl)
+            Phi, T = self._weighted_rows(X, Y, basis="fourier")
+            layout, g = self._column_layout(), self._gamma_per_joint
+            W = layout.to_fourier(W, basis=self.basis, gamma=g)
             nlms_update(
                 W, Phi, T, learning_rate=self.learning_rate, epsilon=self.epsilon
             )
+            W = layout.from_fourier(W, basis=self.basis, gamma=g)
         else:  # rls
+            Phi, T = self._weighted_rows(X, Y)
             P = getattr(self, "_P", None)
             if P is None:
-                P = rls_init_matrix(Phi.shape[1], self.rls_init)
+                init = self.rls_init
+                if isinstance(init, str):  # "auto": scale-aware
+                    s = float(np.mean(np.sum(Phi * Phi, axis=1))) / Phi.shape[1]
+                    init = RLS_AUTO_SCALE / s if s > 0 else RLS_AUTO_SCALE
+                P = rls_init_matrix(Phi.shape[1], init)
             W, self._P = rls_update(
                 W,
                 P,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from numbers import Integral
+from typing import TYPE_CHECKING
 
 import numpy as np
 from sklearn.base import clone
@@ -19,6 +20,9 @@ from ._features import (
     check_terms,
     split_joint_columns,
 )
+
+if TYPE_CHECKING:
+    from ._adaptive import RLSTorqueEvaluator
 from ._lagrangian import LagrangianLayout, inertia_from_params, lagrangian_regressor
 
 __all__ = ["KBMInverseDynamics"]
@@ -209,9 +213,9 @@ class KBMInverseDynamics(KBMRegressorBase):
         solver="auto",
         learning_rate=0.5,
         epsilon=1e-8,
-        incremental="nlms",
+        incremental="auto",
         forgetting_factor=1.0,
-        rls_init=100.0,
+        rls_init="auto",
         n_joints=None,
     ):
         self.structure = structure
@@ -469,6 +473,45 @@ class KBMInverseDynamics(KBMRegressorBase):
                 f"structure (relative residual {resid:.1e}); use predict."
             )
         return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
+
+    def adaptive_predictor(
+        self, *, forgetting_factor: float = 1.0, rls_init: float = 1.0
+    ) -> RLSTorqueEvaluator:
+        """A control-rate evaluator that adapts by RLS (Lagrangian structure).
+
+        As :meth:`fast_predictor`, plus ``rls_step(q, qd, qdd, tau)``: one
+        recursive-least-squares step on the model's Lagrangian parameters from
+        a measured sample, with the rows weighted by ``output_weights_``. The
+        Lagrangian columns are mapped once, exactly, to a sparse map into the
+        evaluator's coefficients, so a step costs two passes over the
+        ``p x p`` matrix ``P`` and no Lagrangian design.
+
+        Parameters
+        ----------
+        forgetting_factor : float, default=1.0
+            RLS's ``lambda`` in (0, 1]; below 1 old samples fade (tracking a
+            changing load).
+        rls_init : float, default=1.0
+            ``P = rls_init * I`` at the start: the prior variance of the
+            parameters' change from the batch fit (in Fourier coordinates,
+            with torques scaled by ``output_weights_``).
+
+        Returns
+        -------
+        evaluator : RLSTorqueEvaluator
+        """
+        check_is_fitted(self)
+        if self.structure != "lagrangian":
+            raise ValueError(
+                "adaptive_predictor needs structure='lagrangian' (its RLS runs on "
+                f"its {self.n_params_} shared parameters); the paper structure's "
+                "evaluator adapts by fast_predictor().nlms_step."
+            )
+        from ._adaptive import build_rls_evaluator
+
+        return build_rls_evaluator(
+            self, forgetting_factor=forgetting_factor, rls_init=rls_init
+        )
 
     def inertia_matrix(self, q) -> np.ndarray:
         """Learned joint-space inertia matrix ``M(q)``.

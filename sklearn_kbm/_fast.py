@@ -103,10 +103,8 @@ class TorqueEvaluator:
             "viscous": n,
             "coulomb": 2 * n,
         }
-        blocks, col = {}, 0
-        for t in self.terms:
-            blocks[t] = self.coef[:, col : col + sizes[t]]
-            col += sizes[t]
+        self._sizes = sizes
+        col = sum(sizes[t] for t in self.terms)
         if col != self.coef.shape[1]:
             raise ValueError(
                 f"coef has {self.coef.shape[1]} columns; terms {self.terms} of "
@@ -123,52 +121,49 @@ class TorqueEvaluator:
             ("viscous", n),
             ("coulomb", 2 * n),
         ):
-            if name in blocks:
+            if name in self.terms:
                 sl[name] = slice(k, k + size)
                 k += size
-        self._slots = sl
-        G = np.zeros((n, k, K4))
-        if "inertia" in blocks:
-            G[:, sl["inertia"]] = blocks["inertia"].reshape(n, n, K4)
-        if "coriolis" in blocks:
-            j, i2 = np.triu_indices(n)
-            C = blocks["coriolis"].reshape(n, -1, K4)
-            G[:, sl["coriolis"].start + j * n + i2] = C
-        if "gravity" in blocks:
-            # b2 over joints 2..n is the part of b4 with every digit < 3
-            g = blocks["gravity"].reshape(n, 3, *([3] * (n - 1)))
-            Gg = np.zeros((n, 3, *([5] * (n - 1))))
-            Gg[(slice(None), slice(None), *([slice(0, 3)] * (n - 1)))] = g
-            G[:, sl["gravity"]] = Gg.reshape(n, 3, K4)
-        for name in ("viscous", "coulomb"):
-            if name in blocks:
-                G[:, sl[name], 0] = blocks[name]  # times the constant b4[0] = 1
+        self._slots, self._k, self._K4 = sl, k, K4
         # which entries of G are the model's functions (the others stay 0)
-        mask = np.zeros((1, k, K4))
-        if "inertia" in sl:
-            mask[:, sl["inertia"]] = 1.0
-        if "coriolis" in sl:
-            j, i2 = np.triu_indices(n)
-            mask[:, sl["coriolis"].start + j * n + i2] = 1.0
-        if "gravity" in sl:
-            Mg = np.zeros((1, 3, *([5] * (n - 1))))
-            Mg[(slice(None), slice(None), *([slice(0, 3)] * (n - 1)))] = 1.0
-            mask[:, sl["gravity"]] = Mg.reshape(1, 3, K4)
-        for name in ("viscous", "coulomb"):
-            if name in sl:
-                mask[:, sl[name], 0] = 1.0
-        # the factors of joints 2..n in the evaluator's slot order
-        Gt = G.reshape(n, k, *([5] * (n - 1)))
-        Mt = mask.reshape(1, k, *([5] * (n - 1)))
-        for axis in range(2, n + 1):
-            Gt = np.take(Gt, _PERM, axis=axis)
-            Mt = np.take(Mt, _PERM, axis=axis)
-        self._H = np.ascontiguousarray(Gt.reshape(n * k, K4))
-        self._mask = np.ascontiguousarray(Mt.reshape(k, K4))
-        self._k = k
+        self._mask = np.ascontiguousarray(
+            self._fold(np.ones((1, col)), n_out=1).reshape(k, K4) != 0
+        ).astype(float)
+        self._H = self._fold(self.coef)
         self._A = np.empty((2, n))
         self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
         self._u = np.empty(k)
+
+    def _fold(self, coef, n_out=None):
+        """Coefficients of the paper's columns to ``H`` (``n_out * k``, ``K4``)."""
+        n, k, K4, sl = self.n_joints, self._k, self._K4, self._slots
+        n_out = n if n_out is None else n_out
+        blocks, col = {}, 0
+        for t in self.terms:
+            blocks[t] = coef[:, col : col + self._sizes[t]]
+            col += self._sizes[t]
+        G = np.zeros((n_out, k, K4))
+        if "inertia" in blocks:
+            G[:, sl["inertia"]] = blocks["inertia"].reshape(n_out, n, K4)
+        if "coriolis" in blocks:
+            j, i2 = np.triu_indices(n)
+            G[:, sl["coriolis"].start + j * n + i2] = blocks["coriolis"].reshape(
+                n_out, -1, K4
+            )
+        if "gravity" in blocks:
+            # b2 over joints 2..n is the part of b4 with every digit < 3
+            g = blocks["gravity"].reshape(n_out, 3, *([3] * (n - 1)))
+            Gg = np.zeros((n_out, 3, *([5] * (n - 1))))
+            Gg[(slice(None), slice(None), *([slice(0, 3)] * (n - 1)))] = g
+            G[:, sl["gravity"]] = Gg.reshape(n_out, 3, K4)
+        for name in ("viscous", "coulomb"):
+            if name in blocks:
+                G[:, sl[name], 0] = blocks[name]  # times the constant b4[0] = 1
+        # the factors of joints 2..n in the evaluator's slot order
+        Gt = G.reshape(n_out, k, *([5] * (n - 1)))
+        for axis in range(2, n + 1):
+            Gt = np.take(Gt, _PERM, axis=axis)
+        return np.ascontiguousarray(Gt.reshape(n_out * k, K4))
 
     def __call__(self, q, qd, qdd):
         """Joint torques for one sample.

@@ -76,16 +76,26 @@ class KBMForwardKinematics(KBMRegressorBase):
         Sparse mode: information criterion that picks the number of terms.
     learning_rate : float, default=0.5
         NLMS step ``mu`` in ``w += mu * e * phi / (epsilon + |phi|^2)``,
-        ``0 < mu < 2``.
+        ``0 < mu < 2``. The steps are taken in Fourier coordinates (whatever
+        ``basis``), where the features are orthogonal over the circle. ``mu``
+        trades speed for noise: 1 fits each sample exactly (fastest from
+        scratch on noise-free data), smaller values average noise out.
     epsilon : float, default=1e-8
         Regulariser of the NLMS normalisation.
-    incremental : {"nlms", "rls"}, default="nlms"
-        Rule used by :meth:`partial_fit`.
+    incremental : {"auto", "nlms", "rls"}, default="auto"
+        Rule used by :meth:`partial_fit`. ``"auto"``: RLS up to 4096
+        parameters (its ``p x p`` matrix then takes at most 128 MiB; it is
+        least squares solved recursively, so a stream converges as a batch
+        fit does), NLMS beyond (``p`` per step instead of ``p^2``).
     forgetting_factor : float, default=1.0
         RLS forgetting factor ``lambda`` in (0, 1].
-    rls_init : float, default=100.0
-        RLS starts from ``P = rls_init * I`` (a weak prior around the current
-        coefficients).
+    rls_init : float or "auto", default="auto"
+        RLS starts from ``P = rls_init * I``: RLS is then ridge regression with
+        ``alpha = 1 / rls_init`` around the current coefficients. ``"auto"``
+        scales it to the data: ``1e6 / s`` with ``s`` the mean squared feature
+        value of the first batch (a negligible ridge, so that a stream from
+        scratch converges to the least-squares fit); a smaller value keeps an
+        adapted model closer to its batch fit.
     solver : {"auto", "lstsq", "normal"}, default="auto"
         Batch solver: one LAPACK least squares of the whole design matrix, or
         normal equations accumulated over chunks of samples (memory independent
@@ -173,9 +183,9 @@ class KBMForwardKinematics(KBMRegressorBase):
         criterion="bic",
         learning_rate=0.5,
         epsilon=1e-8,
-        incremental="nlms",
+        incremental="auto",
         forgetting_factor=1.0,
-        rls_init=100.0,
+        rls_init="auto",
         solver="auto",
     ):
         self.degree = degree

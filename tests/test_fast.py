@@ -161,3 +161,28 @@ def test_rls_without_symmetric_kernels_is_the_same_update(monkeypatch):
         out.append((W, np.triu(P2)))
     np.testing.assert_allclose(out[0][0], out[1][0], atol=1e-12)
     np.testing.assert_allclose(out[0][1], out[1][1], atol=1e-12)
+
+
+def test_default_stream_converges_on_ur5_fk():
+    # a newcomer's stream: partial_fit from scratch in batches of 100
+    robot = load_robot("ur5", n_joints=4)
+    Q, P = make_forward_kinematics(robot, 5000, random_state=0)
+    Qt, Pt = make_forward_kinematics(robot, 500, random_state=1)
+    model = KBMForwardKinematics()
+    for a in range(0, 5000, 100):
+        model.partial_fit(Q[a : a + 100], P[a : a + 100])
+    assert np.abs(model.predict(Qt) - Pt).max() < 1e-6
+
+
+def test_nlms_steps_do_not_depend_on_the_basis():
+    # NLMS runs in Fourier coordinates for every basis: same predictions
+    robot = load_robot("ur5", n_joints=3)
+    Q, P = make_forward_kinematics(robot, 300, random_state=0)
+    Qt, _ = make_forward_kinematics(robot, 100, random_state=1)
+    preds = []
+    for basis in ("bezier", "fourier"):
+        m = KBMForwardKinematics(basis=basis, incremental="nlms", learning_rate=0.8)
+        for a in range(0, 300, 50):
+            m.partial_fit(Q[a : a + 50], P[a : a + 50])
+        preds.append(m.predict(Qt))
+    np.testing.assert_allclose(preds[0], preds[1], atol=1e-12)

@@ -25,6 +25,9 @@ def test_public_names():
         "InverseDynamicsFeatures",
         "KBMForwardKinematics",
         "KBMInverseDynamics",
+        "PositionEvaluator",
+        "RLSTorqueEvaluator",
+        "TorqueEvaluator",
         "__version__",
     }
     for name in sklearn_kbm.__all__:

@@ -1,0 +1,133 @@
+"""RLS inside a control loop: the Lagrangian parameters behind a fast evaluator.
+
+The Lagrangian structure has few parameters (666 for 4 joints) but its
+regressor is costly to build per sample; the paper structure's evaluator is
+fast but has thousands of coefficients. Here the Lagrangian parameters
+``theta`` (in Fourier coordinates) drive the evaluator's coefficient array
+through a sparse linear map ``H = S theta`` (exact: every Lagrangian column
+is a combination of the paper's columns), so that the regressor of a sample
+is one sparse product ``Y = S^T (u (x) b4)`` and an RLS step updates ``theta``,
+its ``P`` and ``H`` without building the Lagrangian design.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from ._fast import TorqueEvaluator, project_to_paper
+from ._solvers import rls_init_matrix, rls_update, single_threaded_blas
+
+__all__ = ["RLSTorqueEvaluator"]
+
+
+class RLSTorqueEvaluator(TorqueEvaluator):
+    """A :class:`TorqueEvaluator` that adapts by recursive least squares.
+
+    Built by :meth:`KBMInverseDynamics.adaptive_predictor` (Lagrangian
+    structure). ``rls_step(q, qd, qdd, tau)`` takes one RLS step on the
+    model's Lagrangian parameters from a measured sample and returns the
+    prediction before it; ``__call__`` and ``predict_rows`` use the adapted
+    parameters. No input validation, as for :class:`TorqueEvaluator`.
+
+    Attributes
+    ----------
+    theta : ndarray of shape (p,)
+        The adapted Lagrangian parameters, in Fourier coordinates.
+    P : ndarray of shape (p, p)
+        RLS's inverse information matrix (upper triangle; Fortran order).
+    """
+
+    def __init__(
+        self,
+        coef,
+        S,
+        theta,
+        row_weights,
+        *,
+        n_joints,
+        terms,
+        center,
+        forgetting_factor,
+        rls_init,
+    ):
+        super().__init__(coef, n_joints=n_joints, terms=terms, center=center)
+        self._S = S.tocsr()  # (n * k * K4, p)
+        kK = self._k * self._K4
+        # per output i, the transposed block of its rows: Y[i] = St_i z
+        self._St = [S[i * kK : (i + 1) * kK].T.tocsr() for i in range(self.n_joints)]
+        self._Y = np.empty((self.n_joints, S.shape[1]))
+        self.theta = np.array(theta, dtype=float)
+        self._w = np.asarray(row_weights, dtype=float)
+        self.forgetting_factor = float(forgetting_factor)
+        self.P = rls_init_matrix(self.theta.size, float(rls_init))
+        self._W = self.theta[:, None].copy()
+
+    def regressor(self, q, qd, qdd):
+        """``d tau / d theta`` at one sample, shape (n_joints, p)."""
+        b, u = self._factors(q, qd, qdd)
+        z = np.multiply.outer(u, b).ravel()
+        for i, St in enumerate(self._St):
+            self._Y[i] = St @ z
+        return self._Y
+
+    def rls_step(self, q, qd, qdd, tau):
+        """One RLS step towards the measured torques ``tau``; returns the
+        prediction before the step."""
+        Y = self.regressor(q, qd, qdd)
+        pred = Y @ self._W[:, 0]
+        w = self._w
+        before = self._W[:, 0].copy()
+        with single_threaded_blas():
+            self._W, self.P = rls_update(
+                self._W,
+                self.P,
+                Y * w[:, None],
+                (tau * w)[:, None],
+                forgetting_factor=self.forgetting_factor,
+                rows_per_step=self.n_joints,
+            )
+        self.theta = self._W[:, 0]
+        self._H.ravel()[...] += self._S @ (self.theta - before)
+        return pred
+
+
+def build_rls_evaluator(model, *, forgetting_factor, rls_init):
+    """The :class:`RLSTorqueEvaluator` of a fitted Lagrangian ``model``."""
+    n = model.n_joints_
+    layout = model.layout_.columns
+    theta = layout.to_fourier(model.coef_, basis=model.basis, gamma=model.gamma_)
+    p = theta.size
+
+    # the paper-structure coefficients of every Lagrangian column, by projection
+    def design(X):
+        D = model._design(X, basis="fourier").reshape(len(X), n, p)
+        return D.reshape(len(X), n * p)
+
+    C, resid = project_to_paper(design, n, model.terms_, model.center_)
+    if not resid < 1e-8:
+        raise RuntimeError(
+            f"the Lagrangian columns did not project onto the paper's structure "
+            f"(relative residual {resid:.1e})."
+        )
+    # C: (n * p, p_paper) -> per column l, its (n, p_paper) coefficients
+    Cl = C.reshape(n, p, -1).transpose(1, 0, 2)  # (p, n, p_paper)
+    coef = np.einsum("lip,l->ip", Cl, theta)
+    ev = TorqueEvaluator(coef, n_joints=n, terms=model.terms_, center=model.center_)
+    cols = [ev._fold(Cl[l]).ravel() for l in range(p)]
+    F = np.column_stack(cols)
+    F[np.abs(F) < 1e-11 * np.abs(F).max()] = 0.0
+    S = sparse.csc_matrix(F)
+    if rls_init == "auto":
+        rls_init = 1.0
+    return RLSTorqueEvaluator(
+        coef,
+        S,
+        theta,
+        model.output_weights_,
+        n_joints=n,
+        terms=model.terms_,
+        center=model.center_,
+        forgetting_factor=forgetting_factor,
+        rls_init=rls_init,
+    )
