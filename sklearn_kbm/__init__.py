@@ -5,8 +5,8 @@ inverse dynamics of serial revolute robots exactly, from the structure of the
 problem (rational Bézier / Fourier tensor-product bases).
 """
 
-from ._dynamics import KBMInverseDynamics
 from ._adaptive import RLSTorqueEvaluator
+from ._dynamics import KBMInverseDynamics
 from ._fast import PositionEvaluator, TorqueEvaluator
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
