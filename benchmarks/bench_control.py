@@ -152,7 +152,59 @@ def main():
         t_fk,
         "Pinocchio FK",
     )
+    closed_loop_table()
     print(f"uptime: {os.popen('uptime').read().strip()}")
+
+
+def closed_loop_table():
+    """The gallery's 1 kHz loop: tracking error before / after the tool, work per step."""
+    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
+    from sklearn_kbm.experiments import closed_loop
+
+    robot = load_robot("puma560", n_joints=4)
+    tool = load_robot("puma560", n_joints=4, payload=dict(mass=2.5, com=[0.2, 0, 0]))
+    train, _ = paper_regions(4)
+    X, y = make_inverse_dynamics(
+        robot,
+        1000,
+        q_range=train,
+        qd_range=1.5,
+        qdd_range=3.0,
+        noise=0.05,
+        random_state=0,
+    )
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    runs = {
+        "PD only": dict(),
+        "PD + learned": dict(evaluator=model.fast_predictor()),
+        "PD + learned, NLMS mu=1": dict(
+            evaluator=model.fast_predictor(), adapt="nlms", learning_rate=1.0
+        ),
+        "PD + learned, RLS P0=0.01": dict(
+            evaluator=model.adaptive_predictor(rls_init=0.01), adapt="rls"
+        ),
+        "PD + true model": dict(true_model=True),
+    }
+    print("closed loop, 1 kHz, tool attached at 3 s (RMS tracking error, rad):")
+    print(
+        f"{'controller':<28}{'1-3 s':>10}{'3-4 s':>10}{'5-6 s':>10}{'work median':>13}{'p99':>9}"
+    )
+    ref = None
+    for label, kw in runs.items():
+        r = closed_loop(robot, tool, bandwidth=30, **kw)
+        t, e = r["t"], r["error"]
+        rms = [
+            np.sqrt(np.mean(e[(t > a) & (t < b)] ** 2))
+            for a, b in ((1, 3), (3, 4), (5, 6.1))
+        ]
+        print(
+            f"{label:<28}{rms[0]:10.2e}{rms[1]:10.2e}{rms[2]:10.2e}"
+            f"{1e6 * r['work_median_s']:10.0f} us{1e6 * r['work_p99_s']:6.0f} us"
+        )
+        if label == "PD + true model":
+            ref = rms[2]
+    print(f"(true-model controller 5-6 s: {ref:.2e} rad)")
 
 
 if __name__ == "__main__":

@@ -35,9 +35,10 @@ def closed_loop(
 ):
     """Simulate a PD + feed-forward controller on ``robot``, ``tool`` from ``attach_at``.
 
-    The PD gains of joint ``j`` are ``M_jj w^2`` and ``2 M_jj w`` (``M`` the
-    inertia matrix without tool at ``q = 0``, ``w = bandwidth`` in rad/s), a
-    critically damped loop on every joint whatever its inertia. The plant is
+    The PD gains of joint ``j`` are ``M_jj w^2`` and ``2 M_jj w`` (``M_jj``
+    the geometric mean of the diagonal inertias with and without tool at
+    ``q = 0``, ``w = bandwidth`` in rad/s): one fixed gain for both loads (the
+    tool multiplies the wrist's inertia by 60), stable at 1 kHz for both. The plant is
     Pinocchio's ABA (semi-implicit Euler at ``dt``); the
     feed-forward is ``evaluator(q_ref, qd_ref, qdd_ref)`` (a
     :class:`~sklearn_kbm.TorqueEvaluator`), the true inverse dynamics of the
@@ -57,7 +58,10 @@ def closed_loop(
     import pinocchio as pin
 
     n = robot.n_joints
-    Mjj = np.diag(robot.inertia_matrix(np.zeros((1, n)))[0])
+    Mjj = np.sqrt(
+        np.diag(robot.inertia_matrix(np.zeros((1, n)))[0])
+        * np.diag(tool.inertia_matrix(np.zeros((1, n)))[0])
+    )
     kp, kd = Mjj * bandwidth**2, 2.0 * Mjj * bandwidth
     steps = int(round(duration / dt))
     q, qd = _reference(0.0, n)[:2]
