@@ -30,6 +30,32 @@ class RLSTorqueEvaluator(TorqueEvaluator):
     prediction before it; ``__call__`` and ``predict_rows`` use the adapted
     parameters. No input validation, as for :class:`TorqueEvaluator`.
 
+    Parameters
+    ----------
+    coef : ndarray of shape (n_joints, p_paper)
+        Fourier coefficients of the paper's structure ``B_(M,C,h)`` with
+        ``terms`` that ``theta`` maps to (as for :class:`TorqueEvaluator`).
+    S : scipy.sparse matrix of shape (n_joints * k * K4, p)
+        The exact linear map ``H = S theta`` from the Lagrangian parameters
+        to the evaluator's internal (folded) coefficient array.
+    theta : array-like of shape (p,)
+        The model's Lagrangian parameters, in Fourier coordinates (copied).
+    row_weights : array-like of shape (n_joints,)
+        Weight of each joint's torque in the RLS steps (the model's
+        ``output_weights_``).
+    n_joints : int
+        Number of joints.
+    terms : tuple of str
+        The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
+        "viscous", "coulomb")``.
+    center : float or ndarray of shape (n_joints,)
+        The angle (radians) that each joint's Fourier factors are centred on.
+    forgetting_factor : float
+        RLS's ``lambda`` in (0, 1]; below 1 old samples fade.
+    rls_init : float
+        ``P = rls_init * I`` at the start: the prior variance of the
+        parameters' change.
+
     Attributes
     ----------
     theta : ndarray of shape (p,)
@@ -64,7 +90,23 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         self._W = self.theta[:, None].copy()
 
     def regressor(self, q, qd, qdd):
-        """``d tau / d theta`` at one sample, shape (n_joints, p)."""
+        """The regressor ``d tau / d theta`` at one sample.
+
+        Parameters
+        ----------
+        q : ndarray of shape (n_joints,)
+            Float64 joint angles (radians). Not validated.
+        qd : ndarray of shape (n_joints,)
+            Joint velocities (radians per second).
+        qdd : ndarray of shape (n_joints,)
+            Joint accelerations (radians per second squared).
+
+        Returns
+        -------
+        Y : ndarray of shape (n_joints, p)
+            ``tau = Y @ theta``. An internal buffer, overwritten by the next
+            call (copy it to keep it).
+        """
         b, u = self._factors(q, qd, qdd)
         z = np.multiply.outer(u, b).ravel()
         for i, St in enumerate(self._St):
@@ -72,8 +114,27 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         return self._Y
 
     def rls_step(self, q, qd, qdd, tau):
-        """One RLS step towards the measured torques ``tau``; returns the
-        prediction before the step."""
+        """One RLS step towards the measured torques ``tau``.
+
+        Updates ``theta``, ``P`` and the evaluator's coefficients in place,
+        with the joints' rows weighted by ``row_weights``.
+
+        Parameters
+        ----------
+        q : ndarray of shape (n_joints,)
+            Float64 joint angles (radians). Not validated.
+        qd : ndarray of shape (n_joints,)
+            Joint velocities (radians per second).
+        qdd : ndarray of shape (n_joints,)
+            Joint accelerations (radians per second squared).
+        tau : ndarray of shape (n_joints,)
+            The measured joint torques (N m).
+
+        Returns
+        -------
+        tau_pred : ndarray of shape (n_joints,)
+            The prediction before the step.
+        """
         Y = self.regressor(q, qd, qdd)
         pred = Y @ self._W[:, 0]
         w = self._w

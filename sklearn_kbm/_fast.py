@@ -79,8 +79,12 @@ class TorqueEvaluator:
         Fourier coefficients of the paper's structure ``B_(M,C,h)`` with
         ``terms``.
     n_joints : int
+        Number of joints.
     terms : tuple of str
+        The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
+        "viscous", "coulomb")`` in the order of ``coef``'s column blocks.
     center : float or ndarray of shape (n_joints,)
+        The angle (radians) that each joint's Fourier factors are centred on.
 
     Attributes
     ----------
@@ -241,7 +245,21 @@ class TorqueEvaluator:
         return b, u
 
     def predict_rows(self, X):
-        """Joint torques of the rows ``[q, qd, qdd]`` of ``X`` (shape (m, 3 n))."""
+        """Joint torques of the rows ``[q, qd, qdd]`` of ``X`` (a small batch).
+
+        Parameters
+        ----------
+        X : ndarray of shape (m, 3 * n_joints)
+            Float64 rows ``[q, qd, qdd]``: joint angles (radians), velocities
+            and accelerations, in the model's units and column order. Not
+            validated.
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+            The predicted joint torques of each row (the model's torque units,
+            e.g. N m).
+        """
         n, sl = self.n_joints, self._slots
         q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
         m = X.shape[0]
@@ -275,6 +293,16 @@ class PositionEvaluator:
     Built by :meth:`KBMForwardKinematics.fast_predictor`; no input validation
     (``q``: a float64 array of ``n_joints`` angles). A snapshot of the model.
 
+    Parameters
+    ----------
+    coef : array-like of shape (n_outputs, 3 ** n_joints)
+        Fourier coefficients of the map: output ``i`` is ``coef[i]`` times
+        the tensor product over the joints of ``[1, cos, sin](q_j - center_j)``
+        (joint 0 most significant). Copied.
+    center : array-like of shape (n_joints,)
+        The angle (radians) that each joint's factors are centred on; its
+        length sets ``n_joints``. Copied.
+
     Attributes
     ----------
     coef : ndarray of shape (n_outputs, 3 ** n_joints)
@@ -292,12 +320,35 @@ class PositionEvaluator:
         self._T = self.coef.reshape(self.coef.shape[0], *([3] * n))
 
     def __call__(self, q):
-        """Predicted outputs (e.g. the position) at ``q``, shape (n_outputs,)."""
+        """Predicted outputs (e.g. the position) at ``q``.
+
+        Parameters
+        ----------
+        q : ndarray of shape (n_joints,)
+            Float64 joint angles (radians). Not validated.
+
+        Returns
+        -------
+        y : ndarray of shape (n_outputs,)
+            The predicted outputs (e.g. the position, in metres).
+        """
         V = _fourier_factors(q - self.center, 2, self._V)
         return self.coef @ _tensor(V)
 
     def jacobian(self, q):
-        """``d outputs / d q`` at ``q``, shape (n_outputs, n_joints)."""
+        """Jacobian ``d outputs / d q`` of the fitted map at ``q``.
+
+        Parameters
+        ----------
+        q : ndarray of shape (n_joints,)
+            Float64 joint angles (radians). Not validated.
+
+        Returns
+        -------
+        J : ndarray of shape (n_outputs, n_joints)
+            ``J[i, j]`` is the derivative of output ``i`` with respect to
+            ``q_j`` (output units per radian, e.g. metres per radian).
+        """
         th = q - self.center
         c, s = np.cos(th), np.sin(th)
         V = self._V

@@ -268,6 +268,11 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
 
     @property
     def n_receptive_fields_(self):
+        """Number of receptive fields of the fitted model.
+
+        An int when the model was fitted on a 1-D ``y``, else a list of one
+        count per output (each output has its own submodel).
+        """
         check_is_fitted(self)
         counts = [len(s.rfs) for s in self.submodels_]
         return counts[0] if self._y_1d else counts

@@ -30,7 +30,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
     robot : Robot
         From :func:`sklearn_kbm.datasets.load_robot` (its inertias are not used).
     friction : bool, default=False
+        Also identify joint friction: a viscous coefficient and a Coulomb
+        level for each direction of motion per joint.
     armature : bool, default=False
+        Also identify an armature (rotor inertia) per joint, a term
+        ``a_i qdd_i``.
     rcond : float, default=1e-10
         Relative singular-value threshold of the identifiable subspace.
     output_weights : "auto" or None, default="auto"
@@ -117,9 +121,19 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
     def fit(self, X, y):
         """Identify the parameters from ``X = [q, qd, qdd]`` and torques ``y``.
 
+        Parameters
+        ----------
+        X : array-like of shape (m, 3 * n_joints)
+            Rows ``[q, qd, qdd]``: joint angles (radians), velocities
+            (radians per second) and accelerations (radians per second
+            squared) of ``robot``'s joints.
+        y : array-like of shape (m, n_joints)
+            Measured joint torques (N m); 1-D for a one-joint robot.
+
         Returns
         -------
         self : RigidBodyRegressor
+            The fitted estimator.
         """
         if self.robot is None:
             raise ValueError("RigidBodyRegressor needs robot=load_robot(...).")
@@ -150,7 +164,20 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         return self
 
     def predict(self, X):
-        """Torques ``Y(q, qd, qdd) coef_``, shape (m, n_joints)."""
+        """Torques ``Y(q, qd, qdd) coef_`` of the identified parameters.
+
+        Parameters
+        ----------
+        X : array-like of shape (m, 3 * n_joints)
+            Rows ``[q, qd, qdd]`` (radians, radians per second, radians per
+            second squared).
+
+        Returns
+        -------
+        y : ndarray of shape (m, n_joints) or (m,)
+            Predicted joint torques (N m); 1-D when the model was fitted on a
+            1-D ``y``.
+        """
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, dtype=np.float64)
         out = self._regressor(X) @ self.coef_

@@ -44,14 +44,35 @@ _REVOLUTE = ("JointModelR", "JointModelRevoluteUnaligned")
 
 
 def list_robots() -> list[str]:
-    """Names accepted by :func:`load_robot`: ``"puma560"`` and the serial
-    arms of example-robot-data."""
+    """Names accepted by :func:`load_robot`.
+
+    Returns
+    -------
+    names : list of str
+        ``"puma560"`` first, then the serial arms of example-robot-data in
+        alphabetical order.
+    """
     return ["puma560", *sorted(_ERD_ARMS)]
 
 
 def example_robot_data_dir() -> Path:
-    """Folder ``.../cmeel.prefix/share/example-robot-data/robots`` of the
-    installed example-robot-data (its 6.x releases ship URDFs only)."""
+    """Folder of the URDFs of the installed example-robot-data.
+
+    The folder ``.../cmeel.prefix/share/example-robot-data/robots`` (or
+    ``.../share/example-robot-data/robots``) next to the installed Pinocchio;
+    the environment variable ``EXAMPLE_ROBOT_DATA_MODEL_DIR``, when set to an
+    existing folder, takes precedence. Its 6.x releases ship URDFs only.
+
+    Returns
+    -------
+    path : pathlib.Path
+        The ``robots`` folder.
+
+    Raises
+    ------
+    FileNotFoundError
+        If no such folder exists.
+    """
     import pinocchio
 
     candidates = []
@@ -77,6 +98,24 @@ class Robot:
 
     Use :func:`load_robot` to build one. All methods take many samples at once
     (rows) and return arrays with one row per sample.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        A serial chain of revolute joints (payload and armature already
+        included); its joint limits give ``lower`` and ``upper``.
+    name : str
+        Name of the robot (used in messages and ``repr``).
+    end_frame : str
+        Name of the frame that :meth:`forward_kinematics` and
+        :meth:`frame_jacobian` use by default.
+    viscous : array-like of shape (n_joints,), optional
+        Joint-side viscous friction coefficients (N m s / rad); ``None``
+        means zero.
+    coulomb : array-like of shape (n_joints, 2), optional
+        Joint-side Coulomb friction torques (N m) for positive and negative
+        velocity, as signed values (typically ``[c, -c]``); ``None`` means
+        zero.
 
     Attributes
     ----------
@@ -137,8 +176,19 @@ class Robot:
 
     # ------------------------------------------------------------ helpers
     def config(self, q) -> np.ndarray:
-        """Pinocchio configuration vector of joint angles ``q`` (continuous
-        joints are stored as ``(cos, sin)``)."""
+        """Pinocchio configuration vector of the joint angles ``q``.
+
+        Parameters
+        ----------
+        q : array-like of shape (n_joints,)
+            Joint angles (radians) of one sample.
+
+        Returns
+        -------
+        config : ndarray of shape (model.nq,)
+            The configuration: a joint with limits stores its angle, a
+            continuous joint ``(cos, sin)`` of it.
+        """
         q = np.asarray(q, dtype=float)
         out = np.empty(self.model.nq)
         for j, (iq, nq) in enumerate(zip(self._idx_q, self._nq)):
@@ -168,7 +218,20 @@ class Robot:
         return Q
 
     def friction(self, Qd) -> np.ndarray:
-        """Joint-side friction torques ``viscous * qd + coulomb(sign(qd))``."""
+        """Joint-side friction torques ``viscous * qd + coulomb(sign(qd))``.
+
+        Parameters
+        ----------
+        Qd : array-like of shape (m, n_joints) or (n_joints,)
+            Joint velocities (radians per second), one row per sample.
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+            Friction torques (N m): ``coulomb[:, 0]`` where ``qd > 0``,
+            ``coulomb[:, 1]`` where ``qd < 0`` and none at rest, plus the
+            viscous part.
+        """
         Qd = self._check_Q(Qd)
         coul = np.where(
             Qd > 0, self.coulomb[:, 0], np.where(Qd < 0, self.coulomb[:, 1], 0.0)
@@ -182,10 +245,14 @@ class Robot:
         Parameters
         ----------
         X : array-like of shape (m, 3 * n_joints)
+            Rows ``[q, qd, qdd]``: joint angles (radians), velocities
+            (radians per second) and accelerations (radians per second
+            squared).
 
         Returns
         -------
         tau : ndarray of shape (m, n_joints)
+            Joint torques (N m).
         """
         pin = self._pin
         Q, Qd, Qdd = self._split(X)
@@ -197,9 +264,15 @@ class Robot:
     def inertia_matrix(self, Q) -> np.ndarray:
         """Joint-space inertia matrices ``M(q)`` (CRBA, armature included).
 
+        Parameters
+        ----------
+        Q : array-like of shape (m, n_joints) or (n_joints,)
+            Joint angles (radians), one row per sample.
+
         Returns
         -------
         M : ndarray of shape (m, n_joints, n_joints)
+            The symmetric inertia matrix of each sample (kg m^2).
         """
         pin = self._pin
         Q = self._check_Q(Q)
@@ -210,7 +283,18 @@ class Robot:
         return out
 
     def gravity(self, Q) -> np.ndarray:
-        """Generalised gravity torques ``h(q)``, shape (m, n_joints)."""
+        """Generalised gravity torques ``h(q)``.
+
+        Parameters
+        ----------
+        Q : array-like of shape (m, n_joints) or (n_joints,)
+            Joint angles (radians), one row per sample.
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+            Gravity torques (N m).
+        """
         pin = self._pin
         Q = self._check_Q(Q)
         return np.array(
@@ -221,7 +305,20 @@ class Robot:
         ).reshape(Q.shape)
 
     def coriolis(self, Q, Qd) -> np.ndarray:
-        """Centripetal and Coriolis torques ``C(q, qd) qd``, shape (m, n_joints)."""
+        """Centripetal and Coriolis torques ``C(q, qd) qd``.
+
+        Parameters
+        ----------
+        Q : array-like of shape (m, n_joints) or (n_joints,)
+            Joint angles (radians), one row per sample.
+        Qd : array-like of the shape of ``Q``
+            Joint velocities (radians per second).
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+            Centripetal and Coriolis torques (N m).
+        """
         pin = self._pin
         Q, Qd = self._check_Q(Q), self._check_Q(Qd)
         nle = np.array(
@@ -234,6 +331,24 @@ class Robot:
 
     # ------------------------------------------------------------ kinematics
     def frame_id(self, frame=None) -> int:
+        """Index in ``model.frames`` of the frame named ``frame``.
+
+        Parameters
+        ----------
+        frame : str, optional
+            Frame name; default ``end_frame``.
+
+        Returns
+        -------
+        frame_id : int
+            The index of the frame of that name (its BODY frame when there
+            are several).
+
+        Raises
+        ------
+        ValueError
+            If the model has no frame of that name.
+        """
         frame = self.end_frame if frame is None else frame
         ids = [i for i, f in enumerate(self.model.frames) if f.name == frame]
         if not ids:
@@ -245,11 +360,22 @@ class Robot:
     def forward_kinematics(self, Q, frame=None, *, rotation=False):
         """World position (and rotation) of ``frame`` (default the end frame).
 
+        Parameters
+        ----------
+        Q : array-like of shape (m, n_joints) or (n_joints,)
+            Joint angles (radians), one row per sample.
+        frame : str, optional
+            Frame name; default ``end_frame``.
+        rotation : bool, default=False
+            Also return the frame's rotation matrices.
+
         Returns
         -------
         P : ndarray of shape (m, 3)
+            Position of the frame's origin in the world frame (metres).
         R : ndarray of shape (m, 3, 3)
-            Only with ``rotation=True``.
+            Rotation of the frame in the world frame. Only with
+            ``rotation=True``.
         """
         pin = self._pin
         Q = self._check_Q(Q)
@@ -263,8 +389,22 @@ class Robot:
         return (P, R) if rotation else P
 
     def frame_jacobian(self, Q, frame=None) -> np.ndarray:
-        """Jacobian of ``frame`` in the world-aligned frame, shape (m, 6, n_joints)
-        (linear rows first)."""
+        """Jacobian of ``frame`` in the world-aligned frame.
+
+        Parameters
+        ----------
+        Q : array-like of shape (m, n_joints) or (n_joints,)
+            Joint angles (radians), one row per sample.
+        frame : str, optional
+            Frame name; default ``end_frame``.
+
+        Returns
+        -------
+        J : ndarray of shape (m, 6, n_joints)
+            The frame's Jacobian at its origin, in axes aligned with the world
+            frame: the three linear-velocity rows first (metres per radian),
+            then the three angular-velocity rows.
+        """
         pin = self._pin
         Q = self._check_Q(Q)
         fid = self.frame_id(frame)

@@ -17,9 +17,30 @@ __all__ = [
 def sample_ranges(spec, n_joints: int, *, robot=None, what="range") -> np.ndarray:
     """Normalise a range specification to an ``(n_joints, 2)`` array of ``[low, high]``.
 
-    ``spec`` is a scalar half-width ``h`` (``[-h, h]`` for every joint), a
-    ``(low, high)`` pair for every joint, one pair per joint, or ``"limits"``
-    (the robot's joint limits).
+    Parameters
+    ----------
+    spec : float, (low, high), array-like of shape (n_joints, 2) or "limits"
+        A scalar half-width ``h > 0`` (``[-h, h]`` for every joint), a
+        ``(low, high)`` pair for every joint, one pair per joint, or
+        ``"limits"`` (the robot's joint limits, ``[-pi, pi]`` for a joint
+        without limits).
+    n_joints : int
+        Number of joints (rows of the result).
+    robot : Robot, optional
+        The robot whose limits ``"limits"`` means; required for it.
+    what : str, default="range"
+        Name of the range in error messages (e.g. ``"q_range"``).
+
+    Returns
+    -------
+    ranges : ndarray of shape (n_joints, 2)
+        ``[low, high]`` of each joint, finite with ``low <= high``.
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` is not one of these forms, a half-width is not positive,
+        or a range is not finite with ``low <= high``.
     """
     if isinstance(spec, str):
         if spec != "limits" or robot is None:
@@ -85,7 +106,8 @@ def make_inverse_dynamics(
     noise : float, default=0.0
         Relative noise on the torques only: standard deviation ``noise`` times
         the value range of each torque over the generated set.
-    random_state : int, Generator or None
+    random_state : int, RandomState instance or None, default=None
+        Seed of the samples and the noise.
 
     Returns
     -------
@@ -126,11 +148,33 @@ def make_forward_kinematics(
 ):
     """Uniform random joint angles and the position of a frame.
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot whose forward kinematics labels the samples.
+    n_samples : int
+        Number of samples, at least 1.
+    q_range : float, (low, high), (n, 2) array or "limits", default=pi
+        Sampling range of the joint angles (radians); a scalar is a
+        half-width, ``"limits"`` the robot's joint limits (see
+        :func:`sample_ranges`).
+    frame : str, optional
+        Frame whose position is returned; default the robot's end frame.
+    rotation : bool, default=False
+        Also return the frame's rotation matrix (9 more columns).
+    noise : float, default=0.0
+        Relative noise on the outputs only: standard deviation ``noise``
+        times the value range of each output column over the generated set.
+    random_state : int, RandomState instance or None, default=None
+        Seed of the samples and the noise.
+
     Returns
     -------
     Q : ndarray of shape (n_samples, n)
+        Joint angles (radians).
     P : ndarray of shape (n_samples, 3) or (n_samples, 12)
-        Position, followed by the 9 rotation entries (row-major) if ``rotation``.
+        World position (metres), followed by the 9 rotation entries
+        (row-major) if ``rotation``.
     """
     n = robot.n_joints
     if int(n_samples) < 1:
@@ -157,9 +201,23 @@ def paper_regions(
     volume (each range scaled by ``volume_factor ** (1 / n_joints)``: doubled
     for 4 joints).
 
+    Parameters
+    ----------
+    n_joints : int
+        Number of joints.
+    half_width : float or array-like of shape (n_joints,), default=pi/4
+        Half-width (radians) of each joint's interpolation range.
+    center : float or array-like of shape (n_joints,), default=0.0
+        Centre (radians) of each joint's ranges.
+    volume_factor : float, default=16.0
+        Volume of the extrapolation region over that of the interpolation
+        region.
+
     Returns
     -------
     train, test : ndarray of shape (n_joints, 2)
+        ``[low, high]`` (radians) of each joint in the interpolation and the
+        extrapolation region.
 
     Examples
     --------

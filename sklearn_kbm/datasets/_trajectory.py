@@ -51,23 +51,36 @@ def figure_eight(
     robot : Robot
         At least 3 joints.
     n_samples : int, default=42
+        Number of samples, equidistant in time.
     duration : float, default=10.0
+        Duration (seconds) of one pass of the curve.
     frame : str, optional
         Traced frame; default ``"link4"`` (the wrist centre) for the PUMA 560,
         else the robot's end frame.
     origin : array-like of shape (3,), optional
         Where the curve's origin lies in the world: for the PUMA 560 the
         shoulder, ``(0, 0, d1)`` (the MATLAB toolbox's PUMA has ``d1 = 0``).
-    q_init : array-like, optional
-        Initial guess of the first three joints at ``alpha = -2 pi``.
+    q_init : array-like of shape (3,), optional
+        Initial guess (radians) of the first three joints at
+        ``alpha = -2 pi``; default ``(-pi/2, -0.3, 0.6)`` for the PUMA 560,
+        else ``(0, 0.3, 0.6)``.
+    wrist_amplitude : float, default=0.5
+        Amplitude (radians) of the sinusoidal motion of the joints after the
+        third.
+    n_dense : int, default=40
+        Inverse-kinematics steps per interval between two samples (the
+        solution is continued along this dense grid, so that it stays on one
+        branch).
 
     Returns
     -------
     t : ndarray of shape (n_samples,)
+        Sample times (seconds), from 0 to ``duration``.
     X : ndarray of shape (n_samples, 3 n)
-        ``[q, qd, qdd]``.
+        ``[q, qd, qdd]`` (radians, radians per second, radians per second
+        squared).
     y : ndarray of shape (n_samples, n)
-        Torques of the robot (with its payload, if it has one).
+        Torques of the robot (N m; with its payload, if it has one).
     """
     pin = robot._pin
     model, data = robot.model, robot.data

@@ -31,6 +31,22 @@ def summary_table(results, robot=None) -> str:
     and 5 % noise in both regions, the worst joint's nMSE and RMSE / sigma on
     the 5 % extrapolation test, the lowest per-joint coverage of the 95 %
     intervals (where the method predicts a std), and the fit time at 5 %.
+
+    Parameters
+    ----------
+    results : dict
+        Results of ``kbm-bench`` (its ``results.json``): ``"rows"``, the rows
+        of :func:`run_suite` of every robot, and ``"meta"``, with
+        ``"robots"`` mapping each robot's name to its :func:`run_suite`
+        ``"meta"``.
+    robot : str, optional
+        Name of the robot; default the robot of the first table row.
+
+    Returns
+    -------
+    table : str
+        The table, its legend, notes on capped methods and dominant joints,
+        and the samples each method needs to reach the target nMSE.
     """
     rows = [r for r in results["rows"] if r["experiment"] == "table"]
     robot = robot or rows[0]["robot"]
@@ -156,6 +172,24 @@ def _parser():
 
 
 def main(argv=None) -> int:
+    """Entry point of ``kbm-bench``: run the suite, write results and figures.
+
+    Runs :func:`run_suite` on every requested robot with the full, quick
+    (``--quick``) or tiny (``--tiny``) :class:`Config`, writes
+    ``results.json`` and the figures of each robot under ``--out``, and
+    prints each robot's :func:`summary_table`. ``kbm-bench --help`` lists
+    the options.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    status : int
+        The exit status, 0 (argument errors exit through ``argparse``).
+    """
     parser = _parser()
     args = parser.parse_args(argv)
 

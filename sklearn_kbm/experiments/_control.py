@@ -48,12 +48,43 @@ def closed_loop(
     measured ``(q, qd, qdd, tau)`` (the joint-torque sensor of the paper's
     set-up, noise-free here).
 
+    Parameters
+    ----------
+    robot : Robot
+        The arm without the tool: the plant before ``attach_at``.
+    tool : Robot
+        The same arm with the tool attached (e.g. a payload): the plant from
+        ``attach_at`` on.
+    evaluator : TorqueEvaluator, optional
+        Feed-forward model, called at the reference ``(q, qd, qdd)``; it is
+        adapted in place when ``adapt`` is set. None: the true model or PD
+        only (see ``true_model``).
+    duration : float, default=6.0
+        Simulated time (seconds).
+    attach_at : float, default=3.0
+        Time (seconds) at which the tool is attached.
+    dt : float, default=1e-3
+        Control and integration step (seconds).
+    bandwidth : float, default=20.0
+        The PD loop's bandwidth ``w`` (rad/s).
+    adapt : {False, "rls", "nlms"}, default=False
+        Online adaptation of ``evaluator`` at every step: by
+        ``evaluator.rls_step`` (an :class:`~sklearn_kbm.RLSTorqueEvaluator`)
+        or by ``evaluator.nlms_step``; False: none.
+    learning_rate : float, default=0.3
+        The NLMS step's learning rate (``adapt="nlms"`` only).
+    true_model : bool, default=False
+        Without ``evaluator``: feed forward the current plant's exact inverse
+        dynamics (RNEA) instead of nothing.
+
     Returns
     -------
     result : dict
-        ``t``, ``error`` (joint tracking error, (steps, n)), and the median and
-        99th percentile wall time of the controller's work per step (model
-        evaluation and adaptation; the plant excluded).
+        ``t`` (the step times, seconds), ``error`` (joint tracking error
+        ``q_ref - q`` in radians, (steps, n)), and ``work_median_s`` and
+        ``work_p99_s``, the median and 99th percentile wall time (seconds)
+        of the controller's work per step (model evaluation and adaptation;
+        the plant excluded).
     """
     import pinocchio as pin
 

@@ -53,6 +53,36 @@ def make_method(name, robot, *, noise, quick=False, random_state=0, lwpr_init_d=
     learned noise, per joint unless ``gpr-shared``, with one optimiser restart
     (none in the quick run); LWPR uses the reference library's defaults except
     ``init_d`` (wide fields suit 3n-D inputs).
+
+    Parameters
+    ----------
+    name : str
+        One of ``METHODS``.
+    robot : Robot
+        The robot (its number of joints sets GPR's input dimension; the
+        rigid-body oracle uses its model).
+    noise : float
+        Relative noise level of the training torques; the ridge modes fit
+        by plain least squares when it is 0.
+    quick : bool, default=False
+        Cheaper settings: no GPR optimiser restart, 2 LWPR epochs instead
+        of 3.
+    random_state : int, default=0
+        Seed of GPR's optimiser restarts and LWPR's shuffling.
+    lwpr_init_d : float, default=0.1
+        LWPR's ``init_d``: the initial distance metric of its receptive
+        fields, ``init_d * I`` in normalised input units (small values give
+        wide fields).
+
+    Returns
+    -------
+    estimator : estimator
+        The unfitted scikit-learn regressor.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a known method.
     """
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor, make_gpr

@@ -16,13 +16,46 @@ __all__ = ["Config", "run_suite"]
 
 @dataclass
 class Config:
-    """Sizes of the suite: ``quick_config()`` (minutes), ``full_config()``
-    (the paper's sample counts) and ``tiny_config()`` (seconds, for tests).
+    """Sizes and settings of the suite of :func:`run_suite`.
+
+    Presets: ``quick_config()`` (minutes), ``full_config()`` (the paper's
+    sample counts) and ``tiny_config()`` (seconds, for tests).
 
     ``caps`` bounds the training samples of the methods that cannot take many
     (GPR is cubic in them): a capped method is fitted at its cap, and the
     tables say so. ``table_caps`` overrides them in the comparison table (the
     full run takes GPR to 2000 samples there, to 1000 elsewhere).
+
+    Parameters
+    ----------
+    sizes : tuple of int, default=(250, 500, 1000, 2000)
+        Training-set sizes of the learning curves (Fig. 2).
+    noise_levels : tuple of float, default=(0.01, 0.05)
+        Relative torque noise levels of the noise experiment (Fig. 3).
+    fig3_n_train : int, default=1000
+        Training samples of the noise experiment and the uncertainty path.
+    table_sizes : tuple of int, default=(500, 1000, 2000)
+        Training-set sizes of the comparison table.
+    caps : dict, default={"gpr": 500, "gpr-shared": 500, "lwpr": 1000}
+        Method name to the largest training set it is fitted on.
+    table_caps : dict, default={}
+        Caps that override ``caps`` in the comparison table.
+    n_test : int, default=500
+        Samples of each test set.
+    path_points : int, default=120
+        Points of the uncertainty path through joint space.
+    mus : tuple of float, default=(0.1, 0.3, 0.6, 1.0)
+        NLMS learning rates of the adaptation experiment (Fig. 5).
+    speed_repeats : int, default=5
+        Repetitions of each timing of the speed experiment (the best is
+        kept).
+    quick : bool, default=True
+        Cheaper settings of the baselines (no GPR optimiser restart, fewer
+        LWPR epochs); see :func:`make_method`.
+    methods : tuple of str, default=DEFAULT_METHODS
+        The methods compared, names from ``METHODS``.
+    seed : int, default=0
+        Base seed of every data set.
     """
 
     sizes: tuple = (250, 500, 1000, 2000)
@@ -43,10 +76,25 @@ class Config:
 
     @classmethod
     def quick_config(cls):
+        """The reduced suite (minutes): the default sizes.
+
+        Returns
+        -------
+        config : Config
+            ``Config()``.
+        """
         return cls()
 
     @classmethod
     def full_config(cls):
+        """The paper's sample counts (hours).
+
+        Returns
+        -------
+        config : Config
+            Larger sizes, five noise levels, GPR up to 1000 samples (2000 in
+            the comparison table) and ``quick=False``.
+        """
         return cls(
             sizes=(250, 500, 1000, 1831, 2500, 3662, 5493, 8000),
             noise_levels=(0.01, 0.02, 0.03, 0.04, 0.05),
@@ -61,6 +109,13 @@ class Config:
 
     @classmethod
     def tiny_config(cls):
+        """A suite of seconds, for tests.
+
+        Returns
+        -------
+        config : Config
+            Tens of samples per fit and one setting per experiment.
+        """
         return cls(
             sizes=(60, 120),
             noise_levels=(0.05,),
@@ -322,7 +377,30 @@ def uncertainty_path(ctx):
 
 
 def run_suite(robot, cfg: Config, *, progress=None):
-    """Run every experiment on ``robot``; returns ``{"rows": [...], "meta": {...}}``."""
+    """Run every experiment on ``robot``.
+
+    The learning curves (Fig. 2), the noise experiment (Fig. 3), the
+    comparison table, the adaptation with a tool (Fig. 5), the uncertainty
+    along a path and the speed measurements.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot whose inverse dynamics is learned.
+    cfg : Config
+        Sizes and settings of the experiments.
+    progress : tqdm-like, optional
+        Progress bar, advanced by one per fit (``update`` and
+        ``set_description``); default a new ``tqdm`` bar, closed at the end.
+
+    Returns
+    -------
+    results : dict
+        ``{"rows": [...], "meta": {...}}``: one dict per scored fit (the
+        experiment, method, training size, noise, region, scores and fit
+        time, and the robot's name) and the experiments' other outputs, the
+        configuration, counts of warnings and the total time in seconds.
+    """
     from ._speed import speed
 
     close = progress is None
