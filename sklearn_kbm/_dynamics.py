@@ -116,8 +116,8 @@ class KBMInverseDynamics(KBMRegressorBase):
         ``output_weights[i]`` in the shared least-squares problem. ``"auto"``
         uses ``1 / (max - min)`` of each training torque, the inverse of its
         noise scale under the paper's noise model, so that the noise of a large
-        joint does not swamp a small one. (In the paper structure each joint has
-        its own parameters and weighting changes nothing.)
+        joint does not swamp a small one. In the paper structure each joint has
+        its own parameters and weighting changes nothing.
     solver : {"auto", "lstsq", "normal"}, default="auto"
         See :class:`KBMForwardKinematics`.
     learning_rate, epsilon, incremental, forgetting_factor, rls_init
@@ -499,6 +499,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         Returns
         -------
         evaluator : RLSTorqueEvaluator
+            ``evaluator(q, qd, qdd)``, ``evaluator.rls_step(q, qd, qdd, tau)``.
         """
         check_is_fitted(self)
         if self.structure != "lagrangian":
@@ -564,6 +565,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         Returns
         -------
         h : ndarray of shape (m, n_joints)
+            Learned gravity torques ``h(q)`` [N m].
         h_std : ndarray of shape (m, n_joints)
             Only if ``return_std``.
         """
@@ -583,6 +585,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         Returns
         -------
         c : ndarray of shape (m, n_joints)
+            Learned Coriolis and centrifugal torques ``C(q, qd) qd`` [N m].
         c_std : ndarray of shape (m, n_joints)
             Only if ``return_std``.
         """
@@ -603,6 +606,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         Returns
         -------
         f : ndarray of shape (m, n_joints)
+            Learned friction torques [N m].
         f_std : ndarray of shape (m, n_joints)
             Only if ``return_std``.
         """

@@ -126,6 +126,7 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
         Returns
         -------
         self : BezierFeatures
+            The fitted transformer.
         """
         X = validate_data(self, X, dtype=np.float64)
         n = X.shape[1]
@@ -148,6 +149,7 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
         Returns
         -------
         Phi : ndarray of shape (m, (degree + 1) ** n)
+            The tensor-product basis at each sample.
         """
         check_is_fitted(self)
         return self._transform(validate_data(self, X, dtype=np.float64, reset=False))
@@ -177,6 +179,7 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
         Returns
         -------
         names : ndarray of str
+            One name per output column.
         """
         check_is_fitted(self)
         names = _check_feature_names_in(self, input_features)
@@ -336,6 +339,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         Returns
         -------
         self : InverseDynamicsFeatures
+            The fitted transformer.
         """
         X = validate_data(self, X, dtype=np.float64)
         q, _, _ = split_joint_columns(X, self.n_joints)
@@ -372,6 +376,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         Returns
         -------
         B : ndarray of shape (m, p)
+            The paper's coefficient matrix of each sample, one row per sample.
         """
         check_is_fitted(self)
         return self._transform(validate_data(self, X, dtype=np.float64, reset=False))
@@ -425,6 +430,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         Returns
         -------
         names : ndarray of str
+            One name per output column.
         """
         check_is_fitted(self)
         n = self.n_joints_

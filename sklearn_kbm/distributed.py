@@ -72,7 +72,8 @@ def fit_dask(estimator, X, y, *, split_every: int = 8):
 
     Returns
     -------
-    estimator : the fitted estimator
+    estimator : KBMForwardKinematics or KBMInverseDynamics
+        The estimator passed in, fitted.
 
     Notes
     -----
