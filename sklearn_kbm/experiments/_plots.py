@@ -199,7 +199,8 @@ def plot_all(results, out_dir, robot=None):
     labels = []
     for m in methods:
         k = next(r["n_train"] for r in rows if r["method"] == m)
-        labels.append(m.replace("kbm-", "kbm\n") + ("" if k == n_big else f"\n(n={k})"))
+        name = m.replace("kbm-", "").replace("-", "\n", 1)
+        labels.append(name + ("" if k == n_big else f"\n(n={k})"))
     ax.set_xticks(np.arange(len(methods)) + 0.4 - width / 2, labels, fontsize=7)
     ax.set_ylabel("test nMSE (noise-free tests)")
     ax.set_title(f"{robot}: comparison at {n_big} samples", fontsize=10)
@@ -245,13 +246,18 @@ def plot_all(results, out_dir, robot=None):
     labels, vals = [], []
     for st in ("paper", "lagrangian"):
         labels += [
-            f"{st}: fit {sp[st]['n_train']} samples\n/ GPR fit {sp['gpr_fit_n']}",
-            f"{st}: predict\n1 sample / RNEA",
+            f"{st}: fit {sp[st]['n_train']}\nsamples / GPR\nfit {sp['gpr_fit_n']}",
+            f"{st}: predict\n1 sample\n/ RNEA",
+            f"{st}: fast\nevaluator, 1\nsample / RNEA",
         ]
-        vals += [sp[st]["fit_vs_gpr_fit"], sp[st]["predict_one_vs_rnea"]]
-    labels.append("feature transform\n/ copy of its output")
+        vals += [
+            sp[st]["fit_vs_gpr_fit"],
+            sp[st]["predict_one_vs_rnea"],
+            sp[st]["fast_one_vs_rnea"],
+        ]
+    labels.append("feature\ntransform / copy\nof its output")
     vals.append(sp["transform_vs_copy"])
-    fig, ax = plt.subplots(figsize=(8, 3.8))
+    fig, ax = plt.subplots(figsize=(9, 4.2))
     bars = ax.bar(range(len(vals)), vals, color="C0")
     ax.bar_label(bars, labels=[f"{v:.3g}x" for v in vals], fontsize=8)
     ax.set_yscale("log")

@@ -18,8 +18,9 @@ def _best(fn, k, *args):
 
 
 def speed(robot, cfg, progress):
-    """Feature transform vs a copy of its output, one-sample predict vs
-    Pinocchio's RNEA, batch fit vs a per-joint GPR fit on 500 samples."""
+    """Feature transform vs a copy of its output, one-sample predict and the
+    fast evaluator vs Pinocchio's RNEA, batch fit vs a per-joint GPR fit on
+    500 samples (each time the best of several calls)."""
     import pinocchio as pin
 
     from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
@@ -50,6 +51,9 @@ def speed(robot, cfg, progress):
         m = 2000 if structure == "paper" else 400
         t_fit = _best(model.fit, 1, X[:m], y[:m])
         t_pred = _best(model.predict, 50, X[:1])
+        ev = model.fast_predictor()
+        x = X[0]
+        t_fast = _best(ev, 1000, x[:n], x[n : 2 * n], x[2 * n :])
         t_nlms = _best(model.partial_fit, 1, X[:200], y[:200]) / 200
         out[structure] = dict(
             n_train=m,
@@ -57,6 +61,8 @@ def speed(robot, cfg, progress):
             fit_vs_gpr_fit=t_fit / out["gpr_fit_seconds"],
             predict_one_seconds=t_pred,
             predict_one_vs_rnea=t_pred / out["rnea_seconds"],
+            fast_one_seconds=t_fast,
+            fast_one_vs_rnea=t_fast / out["rnea_seconds"],
             nlms_updates_per_second=1.0 / t_nlms,
             nlms_update_vs_rnea=t_nlms / out["rnea_seconds"],
         )
