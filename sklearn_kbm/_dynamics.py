@@ -400,13 +400,12 @@ class KBMInverseDynamics(KBMRegressorBase):
             )
         else:
             n, p = self.n_joints_, self.n_params_
-            step = max(1, 2**25 // (n * p))
-            out = np.empty((X.shape[0], n))
-            for a in range(0, X.shape[0], step):
-                q, qd, qdd = self._split(X[a : a + step])
-                out[a : a + step] = (
-                    self._lagrangian(q, qd, qdd, self.terms_) @ self.coef_
-                )
+
+            def block(x):
+                return self._lagrangian(*self._split(x), self.terms_) @ self.coef_
+
+            # the regressor of a sample (n x p) and its basis factors: ~3 n p
+            out = in_chunks(block, X, 3 * 8 * n * p)
         return out[:, 0] if self._y_1d else out
 
     # ------------------------------------------------------- components

@@ -14,10 +14,6 @@ from sklearn_kbm.datasets import (  # noqa: E402
 from sklearn_kbm.distributed import fit_dask  # noqa: E402
 
 
-def _blocks(X, y, size):
-    return [(X[a : a + size], y[a : a + size]) for a in range(0, len(X), size)]
-
-
 @pytest.mark.parametrize(
     "kw",
     [
@@ -59,20 +55,53 @@ def test_fit_dask_noise_free_is_exact_like_fit():
     )
 
 
-def test_fit_dask_on_a_local_cluster():
+def test_fit_dask_on_a_local_cluster_of_two_processes():
+    # FK, paper and Lagrangian (output_weights="auto", friction), chunks that
+    # do not divide the data, against the in-memory fit to 1e-10 relative
     distributed = pytest.importorskip("distributed")
-    robot = load_robot("puma560", n_joints=3)
-    X, y = make_inverse_dynamics(robot, 400, random_state=0)
-    with distributed.Client(
-        processes=False, n_workers=2, threads_per_worker=1, dashboard_address=None
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    X, y = make_inverse_dynamics(robot, 650, noise=0.01, random_state=0)
+    Q, P = make_forward_kinematics(robot, 300, random_state=0)
+    Xt, _ = make_inverse_dynamics(robot, 100, random_state=1)
+    cases = [
+        (KBMForwardKinematics(), Q, P, Q[:50]),
+        # (Coulomb columns of the paper structure sum to its constant column
+        # when no joint rests: viscous friction only here)
+        (KBMInverseDynamics(structure="paper", friction="viscous"), X, y, Xt),
+        (KBMInverseDynamics(structure="lagrangian", friction=True), X, y, Xt),
+    ]
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster),
     ):
-        model = fit_dask(
-            KBMInverseDynamics(structure="lagrangian"),
-            da.from_array(X, chunks=(50, -1)),
-            da.from_array(y, chunks=(50, -1)),
+        for est, A, b, At in cases:
+            ref = type(est)(**est.get_params()).fit(A, b)
+            got = fit_dask(
+                est,
+                da.from_array(A, chunks=(137, -1)),
+                da.from_array(b, chunks=(137, -1)),
+            )
+            scale = np.abs(ref.predict(At)).max()
+            np.testing.assert_allclose(
+                got.predict(At), ref.predict(At), atol=1e-10 * scale
+            )
+
+
+def test_fit_dask_nan_chunk_gives_the_in_memory_error():
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 300, random_state=0)
+    X[250, 2] = np.nan
+    with pytest.raises(ValueError) as mem:
+        KBMInverseDynamics().fit(X, y)
+    with pytest.raises(ValueError) as dist:
+        fit_dask(
+            KBMInverseDynamics(),
+            da.from_array(X, chunks=(100, -1)),
+            da.from_array(y, chunks=(100, -1)),
         )
-    Xt, yt = make_inverse_dynamics(robot, 200, random_state=1)
-    np.testing.assert_allclose(model.predict(Xt), yt, atol=1e-9 * np.abs(yt).max())
+    assert str(dist.value) == str(mem.value)
 
 
 def test_fit_dask_bad_input():

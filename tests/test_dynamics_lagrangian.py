@@ -167,12 +167,16 @@ def test_incremental_tool_adaptation(rule):
         model.partial_fit(Xtr, ytr)
         errors.append(rmse())
     assert errors[-1] < 0.5 * start
-    if rule == "rls":  # one pass of RLS already beats three of NLMS
+    if rule == "rls":
+        # RLS is ahead of NLMS after every pass; one pass of RLS beats two of
+        # NLMS (NLMS steps in Fourier coordinates, so it is not far behind)
         nlms = _lag(incremental="nlms", learning_rate=0.5).fit(X, y)
+        nl = []
         for _ in range(3):
             nlms.partial_fit(Xtr, ytr)
-        nl = np.sqrt(np.mean((nlms.predict(Xte) - yte) ** 2))
-        assert errors[0] < nl
+            nl.append(np.sqrt(np.mean((nlms.predict(Xte) - yte) ** 2)))
+        assert all(r < e for r, e in zip(errors, nl))
+        assert errors[0] < nl[1]
 
 
 def test_rls_from_scratch_equals_ridge():

@@ -81,3 +81,30 @@ def test_least_squares_in_the_bezier_basis_is_solved_in_fourier_coordinates(
     if structure == "lagrangian":
         pred = pred.reshape(50, -1)
     np.testing.assert_allclose(pred, bez.predict(Xt[:50]), atol=1e-8 * np.abs(yt).max())
+
+
+@pytest.mark.parametrize("structure", ["paper", "lagrangian"])
+def test_predict_of_1e5_samples_under_a_memory_bound(puma4, structure):
+    # 1e5 samples: the paper design alone would be 1.5 GB; predict keeps to its
+    # 64 MiB feature blocks (plus the output and the basis factors of a block)
+    m = 2500 if structure == "paper" else 300
+    X, y = make_inverse_dynamics(puma4, m, random_state=0)
+    model = KBMInverseDynamics(structure=structure, basis="fourier").fit(X, y)
+    Xt, yt = make_inverse_dynamics(
+        puma4, 100_000 if structure == "paper" else 20_000, random_state=1
+    )
+    peak = _peak_bytes(lambda: model.predict(Xt))
+    assert peak < 200 * 2**20, peak / 2**20
+    np.testing.assert_allclose(
+        model.predict(Xt[:500]), yt[:500], atol=1e-8 * np.abs(yt).max()
+    )
+
+
+def test_default_5_joint_lagrangian_fit_is_exact():
+    # the reduced-size check of the 6-joint default (Bezier, gamma 0.5, full circle)
+    robot = load_robot("puma560", n_joints=5)
+    X, y = make_inverse_dynamics(robot, 1100, random_state=0)
+    Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
+    model = KBMInverseDynamics(structure="lagrangian").fit(X, y)
+    assert model.n_params_ == 3953
+    assert np.abs(model.predict(Xt) - yt).max() / np.abs(yt).max() < 1e-9
