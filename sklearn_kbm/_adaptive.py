@@ -179,8 +179,6 @@ def build_rls_evaluator(model, *, forgetting_factor, rls_init):
     F = np.column_stack(cols)
     F[np.abs(F) < 1e-11 * np.abs(F).max()] = 0.0
     S = sparse.csc_matrix(F)
-    if rls_init == "auto":
-        rls_init = 1.0
     return RLSTorqueEvaluator(
         coef,
         S,

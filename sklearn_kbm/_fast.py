@@ -42,15 +42,6 @@ def _tensor(V):
     return t
 
 
-def _tensor_rows(V):
-    """Row-wise tensor product of ``V`` of shape (m, k, d + 1)."""
-    m = V.shape[0]
-    t = V[:, 0]
-    for j in range(1, V.shape[1]):
-        t = (t[:, :, None] * V[:, j, None, :]).reshape(m, -1)
-    return t
-
-
 #: Order of one joint's degree-4 factors inside the evaluators: cosines
 #: first, so that ``cos([theta, 2 theta])`` and ``sin(...)`` fill them in two
 #: calls; ``_PERM[e]`` is the standard index ``[1, c, s, c2, s2]`` of slot ``e``.
@@ -316,8 +307,6 @@ class PositionEvaluator:
         self.n_joints = n
         self._V = np.ones((n, 3))
         self._dV = np.zeros((n, 3))
-        # coef as an (n_outputs, 3, ..., 3) tensor for the Jacobian
-        self._T = self.coef.reshape(self.coef.shape[0], *([3] * n))
 
     def __call__(self, q):
         """Predicted outputs (e.g. the position) at ``q``.
