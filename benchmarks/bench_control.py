@@ -7,9 +7,11 @@ updateFramePlacement for positions). Goals: one-sample torques <= 20x RNEA
 Pinocchio's; NLMS >= 50,000 updates/s (paper structure, 4 joints); RLS >=
 1,000 updates/s (Lagrangian structure, 4 joints).
 
-The 6-joint evaluator is built from random coefficients of the right shape
-(its cost does not depend on their values; fitting the 6-joint model takes
-minutes, see bench_lagrangian_6dof.py).
+The 6-joint evaluators are built from random coefficients (their cost does
+not depend on the values; fitting the 6-joint model takes minutes, see
+bench_lagrangian_6dof.py): a dense paper-structure model, and a Lagrangian
+model (random parameters mapped exactly to the paper's structure, whose
+structural zeros the evaluator skips), as ``fast_predictor()`` builds it.
 
 Run: ``python benchmarks/bench_control.py``.
 """
@@ -41,6 +43,8 @@ def main():
     import pinocchio as pin
 
     from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, TorqueEvaluator
+    from sklearn_kbm._lagrangian import LagrangianLayout
+    from sklearn_kbm._paper_map import lagrangian_to_paper
     from sklearn_kbm._solvers import rls_init_matrix
     from sklearn_kbm.datasets import (
         load_robot,
@@ -106,15 +110,31 @@ def main():
                     t_rls = median_seconds(rls_step, W, P, Phi, T, n, n=500)
                     report(f"  rls_update step alone ({p} parameters)", t_rls)
         else:
-            n_cols = n * 5 ** (n - 1) + n * (n + 1) // 2 * 5 ** (n - 1) + 3**n
-            ev = TorqueEvaluator(
-                np.random.default_rng(0).normal(size=(n, n_cols)),
+            terms = ("inertia", "coriolis", "gravity")
+            layout = LagrangianLayout(n)
+            theta = np.random.default_rng(0).normal(size=layout.n_params)
+            dense = TorqueEvaluator(
+                np.random.default_rng(0).normal(
+                    size=lagrangian_to_paper(theta, layout, terms).shape
+                ),
                 n_joints=n,
-                terms=("inertia", "coriolis", "gravity"),
+                terms=terms,
                 center=0.0,
             )
             report(
-                "  TorqueEvaluator(q, qd, qdd), 6 joints",
+                "  TorqueEvaluator, dense paper structure, 6 joints",
+                median_seconds(dense, q, qd, qdd),
+                t_rnea,
+                "RNEA",
+            )
+            ev = TorqueEvaluator(
+                lagrangian_to_paper(theta, layout, terms),
+                n_joints=n,
+                terms=terms,
+                center=0.0,
+            )
+            report(
+                "  TorqueEvaluator, Lagrangian structure, 6 joints",
                 median_seconds(ev, q, qd, qdd),
                 t_rnea,
                 "RNEA",

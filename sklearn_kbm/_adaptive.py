@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
-from ._fast import TorqueEvaluator, project_to_paper
+from ._fast import TorqueEvaluator
+from ._paper_map import lagrangian_to_paper
 from ._solvers import rls_init_matrix, rls_update, single_threaded_blas
 
 __all__ = ["RLSTorqueEvaluator"]
@@ -150,6 +151,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             )
         self.theta = self._W[:, 0]
         self._H.ravel()[...] += self._S @ (self.theta - before)
+        self._groups = None
         return pred
 
 
@@ -160,24 +162,11 @@ def build_rls_evaluator(model, *, forgetting_factor, rls_init):
     theta = layout.to_fourier(model.coef_, basis=model.basis, gamma=model.gamma_)
     p = theta.size
 
-    # the paper-structure coefficients of every Lagrangian column, by projection
-    def design(X):
-        D = model._design(X, basis="fourier").reshape(len(X), n, p)
-        return D.reshape(len(X), n * p)
-
-    C, resid = project_to_paper(design, n, model.terms_, model.center_)
-    if not resid < 1e-8:
-        raise RuntimeError(
-            f"the Lagrangian columns did not project onto the paper's structure "
-            f"(relative residual {resid:.1e})."
-        )
-    # C: (n * p, p_paper) -> per column l, its (n, p_paper) coefficients
-    Cl = C.reshape(n, p, -1).transpose(1, 0, 2)  # (p, n, p_paper)
-    coef = np.einsum("lip,l->ip", Cl, theta)
+    # the paper-structure coefficients of every Lagrangian column (exact)
+    Cl = lagrangian_to_paper(np.eye(p), model.layout_, model.terms_)  # (n, pp, p)
+    coef = Cl @ theta
     ev = TorqueEvaluator(coef, n_joints=n, terms=model.terms_, center=model.center_)
-    cols = [ev._fold(Cl[l]).ravel() for l in range(p)]
-    F = np.column_stack(cols)
-    F[np.abs(F) < 1e-11 * np.abs(F).max()] = 0.0
+    F = np.column_stack([ev._fold(Cl[:, :, col]).ravel() for col in range(p)])
     S = sparse.csc_matrix(F)
     return RLSTorqueEvaluator(
         coef,

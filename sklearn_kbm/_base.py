@@ -7,11 +7,13 @@ from __future__ import annotations
 from numbers import Integral, Real
 
 import numpy as np
+from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from ._basis import joint_factors
 from ._bayes import evidence_maximisation, symmetrize_upper
 from ._columns import GROUPINGS
 from ._solvers import (
@@ -300,6 +302,37 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 f"(estimation='sparse' or 'bayesian' can do with fewer)."
             )
 
+    def _warn_if_rank_deficient(self, m, rank=None, null_space=None):
+        """Warn when enough samples still leave parameters undetermined,
+        naming the terms that weigh most in the undetermined directions."""
+        p = self.n_params_
+        if rank is None or rank >= p or m * self._rows_per_sample < p:
+            return  # full rank, or the sample count already warned
+        layout = self._column_layout()
+        if null_space is not None and self._solve_basis == "fourier":
+            # The two Coulomb levels of a joint (qd > 0, qd < 0) and a constant
+            # torque are one function wherever qd != 0: with no sample at
+            # qd = 0 their split is undetermined but predicts nothing else.
+            benign = (layout.block == "coulomb") | (
+                (layout.block == "h") & (layout.joints == 0)
+            )
+            outside = null_space[~benign]
+            if not outside.size or np.linalg.norm(outside, 2) < 1e-6:
+                return
+        where = ""
+        if null_space is not None and self._solve_basis == "fourier":
+            where = (
+                f"; the {p - rank} undetermined combinations weigh most on "
+                + layout.describe(null_space)
+            )
+        warn_user(
+            f"the {m} samples determine only {rank} of the {p} parameters of "
+            f"{type(self).__name__} (numerical rank){where}. Returning the "
+            f"minimum-norm solution: predictions that need the undetermined "
+            f"terms are not determined by the data (sample where they act, or "
+            f"use estimation='bayesian' or alpha > 0)."
+        )
+
     def _check_mode_parameters(self):
         """Cross-parameter checks of the estimation mode (in ``fit``)."""
         if self.estimation == "bayesian":
@@ -350,10 +383,13 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             solver = "lstsq" if rows * p * 8 <= LSTSQ_MAX_BYTES else "normal"
         if solver == "lstsq" and self.estimation == "ridge":
             self._warn_if_underdetermined(X.shape[0])
+            report = {}
             W, alpha = solve_least_squares(
                 *self._weighted_rows(X, Y, basis=self._solve_basis),
                 self._check_alpha(),
+                report=report,
             )
+            self._warn_if_rank_deficient(X.shape[0], **report)
             return self._to_basis(W), {"alpha_": alpha, "n_iter_": 1}
         ne = NormalEquations(p, self._n_outputs_rows)
         if solver == "lstsq" and self.estimation == "bayesian":
@@ -362,21 +398,63 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             design = self._weighted_rows(X, Y, basis="fourier")
             ne.add(*design)
             return self._solve_normal(ne, X.shape[0], design=design)
+        self._prepare_normal(X)
         self._accumulate(ne, X, Y)
         return self._solve_normal(ne, X.shape[0])
 
     def _accumulate(self, ne, X, Y):
         p = self.n_params_
         step = max(1, CHUNK_BYTES // (8 * p * self._rows_per_sample))
+        maps = getattr(self, "_solve_maps", None)
+        layout = self._column_layout() if maps else None
         for a in range(0, X.shape[0], step):
             sl = slice(a, a + step)
-            ne.add(*self._weighted_rows(X[sl], Y[sl], basis=self._solve_basis))
+            Phi, T = self._weighted_rows(X[sl], Y[sl], basis=self._solve_basis)
+            if maps:
+                Phi = layout.map_design(Phi, maps)
+            ne.add(Phi, T)
+
+    def _prepare_normal(self, X):
+        """Before normal equations are accumulated (``X``: the first samples).
+
+        Plain least squares from normal equations is solved in a basis of
+        each joint that is orthonormal over the samples' angles (from the
+        Fourier one by an upper-triangular map): the Gram matrix of Fourier
+        functions on a range like +-45 deg has a condition number near 1e17
+        (the squared one of the design), which no factorisation survives;
+        in the orthonormal basis it is that of the design's correlations.
+        The coefficients are mapped back exactly (the bases span the same
+        functions)."""
+        self._solve_maps = None
+        if (
+            self.estimation == "ridge"
+            and self._solve_basis == "fourier"
+            and not isinstance(self.alpha, str)
+            and np.ndim(self.alpha) == 0
+            and float(self.alpha) == 0.0
+        ):
+            self._solve_maps = _orthonormal_maps(
+                self._column_layout(), *self._joint_angles(X)
+            )
+
+    def _from_solve_maps(self, W):
+        maps = self.__dict__.pop("_solve_maps", None)
+        return self._column_layout().map_coefficients(W, maps) if maps else W
 
     def _solve_normal(self, ne, m, design=None):
         """Solve accumulated normal equations by the rule of ``estimation``."""
         self._warn_if_underdetermined(m)
         if self.estimation == "ridge":
             W, alpha = ne.solve(self._check_alpha(), overwrite=True)
+            maps = getattr(self, "_solve_maps", None)
+            W = self._from_solve_maps(W)
+            if alpha == 0.0:
+                null = ne.null_space
+                if maps and null is not None:  # directions, in Fourier terms
+                    null = np.linalg.qr(
+                        self._column_layout().map_coefficients(null, maps)
+                    )[0]
+                self._warn_if_rank_deficient(m, ne.rank, null)
             return self._to_basis(W), {"alpha_": alpha, "n_iter_": 1}
         layout = self._column_layout()
         A = symmetrize_upper(ne.A)
@@ -482,6 +560,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 self._check_mode_parameters()
                 self._check_normal_size()
                 ne = NormalEquations(self.n_params_, self._n_outputs_rows)
+                self._prepare_normal(X)
                 lo, hi = X.min(axis=0), X.max(axis=0)
             self._accumulate(ne, X, Y)
             lo, hi = np.minimum(lo, X.min(axis=0)), np.maximum(hi, X.max(axis=0))
@@ -602,3 +681,27 @@ def _bayes_candidates(A, b, yy, n_rows):
         patience_factor=1.0,
     ).path
     return path
+
+
+def _orthonormal_maps(layout, Q, center, max_samples=20_000):
+    """Per ``(degree, joint)``: the upper-triangular ``T`` for which the
+    functions ``f_j(theta) @ T`` of joint ``j`` (``f_j``: its Fourier
+    functions) are orthonormal over the angles ``Q[:, j] - center[j]``
+    (at most ``max_samples`` of them, evenly strided). Joints whose functions
+    are dependent over the samples keep the Fourier ones."""
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape[0] > max_samples:
+        Q = Q[:: -(-Q.shape[0] // max_samples)]
+    maps = {}
+    degrees = {seg.degree for seg in layout.segments if seg.joints}
+    for d in degrees:
+        F, _ = joint_factors(Q, degree=d, gamma=0.5, center=center, basis="fourier")
+        for j in range(Q.shape[1]):
+            G = F[:, j].T @ F[:, j] / len(F)
+            try:
+                R = linalg.cholesky(G, lower=False)
+            except linalg.LinAlgError:
+                continue
+            if np.linalg.cond(R) < 1e6:  # else dependent: keep Fourier
+                maps[(d, j)] = linalg.solve_triangular(R, np.eye(d + 1))
+    return maps

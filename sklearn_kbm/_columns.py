@@ -145,6 +145,37 @@ class ColumnLayout:
         _, labels = np.unique(g, return_inverse=True)  # dense 0..G-1
         return labels.astype(int)
 
+    # ------------------------------------------------------------ names
+    def term(self, column: int) -> str:
+        """Readable name of a column's Fourier function, e.g. ``"M_01: cos q1 sin 2q2"``.
+
+        The multiplier of a block with several (``qdd_j``, ``qd_j qd_k``) is
+        given by its index, ``[i]``.
+        """
+        col = int(column)
+        for seg in self.segments:
+            if col >= seg.n_columns:
+                col -= seg.n_columns
+                continue
+            index = col + int(seg.drop_first)
+            mult, tensor = divmod(index, seg.n_basis)
+            base, k = seg.degree + 1, len(seg.joints)
+            digits = [(tensor // base ** (k - 1 - i)) % base for i in range(k)]
+            parts = [
+                f"{'cos' if d % 2 else 'sin'} {'' if d < 3 else (d + 1) // 2}q{j}"
+                for j, d in zip(seg.joints, digits)
+                if d
+            ]
+            label = seg.block + (f"[{mult}]" if seg.n_mult > 1 else "")
+            return f"{label}: {' '.join(parts) or '1'}"
+        raise IndexError(f"column {column} of {self.n_params}")
+
+    def describe(self, null_space, n_terms: int = 3) -> str:
+        """The columns that weigh most in the directions ``null_space`` (p x k)."""
+        weight = np.sum(np.asarray(null_space) ** 2, axis=1)
+        top = np.argsort(weight)[::-1][:n_terms]
+        return ", ".join(f"'{self.term(c)}'" for c in top if weight[c] > 0)
+
     # ---------------------------------------------------- change of basis
     def to_fourier(self, W, *, basis, gamma) -> np.ndarray:
         """Fourier coefficients of the model with ``basis`` coefficients ``W``.
@@ -167,12 +198,43 @@ class ColumnLayout:
     def _map(self, W, *, basis, gamma, inverse):
         if basis == "fourier":
             return W
+        gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (self.n_joints,))
+        cache = {}
+
+        def matrix(degree, j):
+            key = (degree, float(gamma[j]))
+            if key not in cache:
+                T = fourier_to_bezier(degree, gamma[j])
+                cache[key] = np.linalg.inv(T) if inverse else T
+            return cache[key]
+
+        return self._kron_apply(W, matrix, bezier_inverse=inverse)
+
+    def map_coefficients(self, W, maps) -> np.ndarray:
+        """Fourier coefficients of a model with coefficients ``W`` in the basis
+        ``g_j = f_j @ maps[(degree, j)]`` of each joint (``f_j``: the Fourier
+        functions of joint ``j``; joints missing from ``maps`` keep theirs).
+        For a segment without its first function the maps must keep the
+        constant first (upper-triangular maps do)."""
+        return self._kron_apply(W, lambda d, j: maps.get((d, j)))
+
+    def map_design(self, Phi, maps) -> np.ndarray:
+        """``Phi @ T``: the design of the basis of :meth:`map_coefficients`
+        from the Fourier design ``Phi`` (shape ``(r, p)``)."""
+        out = self._kron_apply(
+            np.asarray(Phi).T,
+            lambda d, j: None if maps.get((d, j)) is None else maps[(d, j)].T,
+        )
+        return np.ascontiguousarray(out.T)
+
+    def _kron_apply(self, W, matrix, *, bezier_inverse=False):
+        """Apply ``matrix(degree, joint)`` (or nothing, if None) along every
+        joint axis of every segment's coefficients ``W`` (shape ``(p,)`` or
+        ``(p, k)``)."""
         W = np.asarray(W, dtype=float)
         squeeze = W.ndim == 1
         W2 = W.reshape(self.n_params, -1)
         out = np.empty_like(W2)
-        gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (self.n_joints,))
-        inv = {}
         col = 0
         for seg in self.segments:
             w = W2[col : col + seg.n_columns]
@@ -180,18 +242,16 @@ class ColumnLayout:
                 w = np.vstack([np.zeros((1, w.shape[1])), w])
             w = w.reshape(seg.n_mult, *([seg.degree + 1] * len(seg.joints)), -1)
             for axis, j in enumerate(seg.joints, start=1):
-                key = (seg.degree, float(gamma[j]))
-                if key not in inv:
-                    T = fourier_to_bezier(seg.degree, gamma[j])
-                    inv[key] = np.linalg.inv(T) if inverse else T
-                w = np.moveaxis(np.tensordot(inv[key], w, axes=([1], [axis])), 0, axis)
+                T = matrix(seg.degree, j)
+                if T is not None:
+                    w = np.moveaxis(np.tensordot(T, w, axes=([1], [axis])), 0, axis)
             w = w.reshape(seg.n_mult * seg.n_basis, -1)
-            if seg.drop_first and inverse:
+            if seg.drop_first and bezier_inverse:
                 # the Bézier tensor basis sums to one: shifting every coefficient
                 # by the first one changes the function by a constant only
                 w = (w - w[:1])[1:]
             elif seg.drop_first:
-                w = w[1:]  # the first Fourier function is the constant 1
+                w = w[1:]  # the first function is the constant
             out[col : col + seg.n_columns] = w
             col += seg.n_columns
         return out[:, 0] if squeeze else out

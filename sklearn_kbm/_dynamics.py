@@ -12,7 +12,7 @@ from sklearn.utils.validation import check_array, check_is_fitted
 
 from ._base import KBMRegressorBase, in_chunks
 from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
-from ._fast import TorqueEvaluator, project_to_paper
+from ._fast import TorqueEvaluator
 from ._features import (
     _CENTER,
     _GAMMA,
@@ -20,6 +20,7 @@ from ._features import (
     check_terms,
     split_joint_columns,
 )
+from ._paper_map import lagrangian_to_paper
 
 if TYPE_CHECKING:
     from ._adaptive import RLSTorqueEvaluator
@@ -343,7 +344,19 @@ class KBMInverseDynamics(KBMRegressorBase):
                     f"{names} always 0, so the {'/'.join(terms)} terms "
                     f"that multiply {'them' if len(dead) > 1 else 'it'} are unseen"
                 )
+        if "coulomb" in self.terms_:
+            for j in range(n):
+                a, b = lo[n + j], hi[n + j]
+                if not (a == b == 0) and (a >= 0 or b <= 0):
+                    side = "negative" if a >= 0 else "positive"
+                    out.append(
+                        f"qd{j} is never {side}, so the Coulomb friction level "
+                        f"of joint {j} for {side} velocities is unseen"
+                    )
         return out
+
+    def _joint_angles(self, X):
+        return X[:, : self.n_joints_], self.center_
 
     def _column_layout(self):
         if self.structure == "paper":
@@ -460,17 +473,10 @@ class KBMInverseDynamics(KBMRegressorBase):
             return TorqueEvaluator(
                 W.T, n_joints=n, terms=self.terms_, center=self.center_
             )
-        coef, resid = project_to_paper(
-            lambda X: self._predict_validated(X).reshape(len(X), n),
-            n,
-            self.terms_,
-            self.center_,
+        theta = self._column_layout().to_fourier(
+            self.coef_, basis=self.basis, gamma=self._gamma_per_joint
         )
-        if not resid < 1e-8:
-            raise RuntimeError(
-                f"the Lagrangian model's torques did not project onto the paper's "
-                f"structure (relative residual {resid:.1e}); use predict."
-            )
+        coef = lagrangian_to_paper(theta, self.layout_, self.terms_)
         return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
 
     def adaptive_predictor(

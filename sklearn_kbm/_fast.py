@@ -18,7 +18,6 @@ an exact projection.
 from __future__ import annotations
 
 import numpy as np
-from scipy import linalg
 
 __all__ = ["PositionEvaluator", "TorqueEvaluator"]
 
@@ -125,8 +124,11 @@ class TorqueEvaluator:
             self._fold(np.ones((1, col)), n_out=1).reshape(k, K4) != 0
         ).astype(float)
         self._H = self._fold(self.coef)
+        self._groups = _prefix_groups(self._H, K4, k)
         self._A = np.empty((2, n))
         self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
+        self._Ft = np.ones((n, 5))
+        self._stages = [np.empty((5, 5 ** (n - 1 - j))) for j in range(n - 2, 0, -1)]
         self._u = np.empty(k)
 
     def _fold(self, coef, n_out=None):
@@ -172,7 +174,12 @@ class TorqueEvaluator:
         tau : ndarray of shape (n_joints,)
         """
         b, u = self._factors(q, qd, qdd)
-        return (self._H @ b).reshape(self.n_joints, self._k) @ u
+        groups = self._groups
+        if groups is None:
+            return (self._H @ b).reshape(self.n_joints, self._k) @ u
+        blocks, selectors, out, slot = groups
+        z = np.concatenate([H @ b[sel] for H, sel in zip(blocks, selectors)])
+        return np.bincount(out, weights=z * u[slot], minlength=self.n_joints)
 
     def nlms_step(self, q, qd, qdd, tau, *, learning_rate=1.0, epsilon=1e-8):
         """One normalised LMS step towards the measured torques ``tau``.
@@ -203,6 +210,7 @@ class TorqueEvaluator:
         phi *= self._mask
         step = (learning_rate / (epsilon + np.vdot(phi, phi))) * (tau - pred)
         self._H.reshape(n, -1)[...] += np.multiply.outer(step, phi.ravel())
+        self._groups = None  # the step fills every coefficient of the span
         return pred
 
     def _factors(self, q, qd, qdd):
@@ -214,10 +222,14 @@ class TorqueEvaluator:
         n = self.n_joints
         if n == 1:
             b = F[:1, 0]
-        else:
-            b = F[:, 1]
-            for j in range(2, n):
-                b = np.multiply.outer(b, F[:, j]).ravel()
+        else:  # the tensor product into buffers, one call per joint, from
+            # the last joint (long inner loops; joint 1 ends most significant)
+            Ft = self._Ft
+            Ft[...] = F.T
+            b = Ft[n - 1]
+            for j, buf in zip(range(n - 2, 0, -1), self._stages):
+                np.multiply(Ft[j][:, None], b, out=buf)
+                b = buf.reshape(-1)
         if "inertia" in sl:
             u[sl["inertia"]] = qdd
         if "coriolis" in sl:
@@ -276,6 +288,57 @@ class TorqueEvaluator:
             U[:, c : c + n], U[:, c + n : c + 2 * n] = qd > 0, qd < 0
         Z = (b @ self._H.T).reshape(m, n, self._k)
         return np.einsum("mik,mk->mi", Z, U)
+
+
+#: Cost, in multiply-adds, counted for each extra matrix-vector call.
+_CALL_COST = 3000
+
+
+def _prefix_groups(H, K4, k):
+    """Row blocks of ``H`` that need only part of the basis vector ``b4``.
+
+    With joint 1 most significant and the constant first in every joint,
+    the basis functions that are constant in joints ``1 .. t`` are the first
+    ``K4 / 5**t`` entries of ``b4``; a Lagrangian model's ``M_ij`` is constant
+    in joints ``1 .. min(i, j)`` (exact zeros in ``H``). The gravity rows
+    need only the degree-2 functions (``3**(n-1)`` of ``b4``). Rows are
+    grouped by the part they need (zero rows dropped; small prefix groups
+    merged upwards while that is cheaper than a call). Returns
+    ``(blocks, selectors, output, slot)`` (``b4[selector]`` for each block),
+    or None when the dense product is as cheap.
+    """
+    n_rows = H.shape[0]
+    rows = np.arange(n_rows)
+    nz = H != 0
+    last = np.where(nz.any(axis=1), K4 - 1 - np.argmax(nz[:, ::-1], axis=1), -1)
+    sizes = [5**e for e in range(int(round(np.log(K4) / np.log(5))) + 1)]
+    need = np.array(
+        [next((L for L in sizes if i < L), K4) if i >= 0 else 0 for i in last]
+    )
+    # the degree-2 sub-grid: every joint's slot in {1, cos, sin} (0, 1, 3)
+    digits = np.arange(K4)[:, None] // 5 ** np.arange(len(sizes) - 2, -1, -1) % 5
+    grid = np.flatnonzero(np.all(np.isin(digits, (0, 1, 3)), axis=1))
+    on_grid = ~np.any(np.delete(nz, grid, axis=1), axis=1) & (need > grid.size)
+    need[on_grid] = -1
+    levels = [L for L in sizes if np.any(need == L)]
+    members = {L: rows[need == L] for L in levels}
+    merged = []
+    for a, L in enumerate(levels):  # smallest first
+        if a + 1 < len(levels):
+            nxt = levels[a + 1]
+            if members[L].size * (nxt - L) < _CALL_COST:
+                members[nxt] = np.concatenate([members[L], members[nxt]])
+                continue
+        merged.append(L)
+    parts = [(members[L], slice(0, L)) for L in merged]
+    if on_grid.any():
+        parts.append((rows[on_grid], grid))
+    cost = sum(r.size * H[0, sel].size + _CALL_COST for r, sel in parts)
+    if not parts or cost > 0.5 * H.size:
+        return None
+    order = np.concatenate([r for r, _ in parts])
+    blocks = [np.ascontiguousarray(H[r][:, sel]) for r, sel in parts]
+    return blocks, [sel for _, sel in parts], order // k, order % k
 
 
 class PositionEvaluator:
@@ -350,38 +413,3 @@ class PositionEvaluator:
             rows = [dV[k] if k == j else V[k] for k in range(n)]
             J[:, j] = self.coef @ _tensor(np.asarray(rows))
         return J
-
-
-def project_to_paper(predict, n_joints, terms, center, *, n_samples=None, seed=0):
-    """Paper-structure Fourier coefficients of a torque model, by exact projection.
-
-    ``predict`` maps rows ``[q, qd, qdd]`` to torques. Returns the coefficients
-    and the largest relative residual of the projection on fresh samples
-    (rounding when the model lies in the span).
-    """
-    from ._features import InverseDynamicsFeatures
-
-    n = n_joints
-    f = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center)
-    rng = np.random.default_rng(seed)
-
-    def sample(m):
-        X = np.hstack(
-            [rng.uniform(-np.pi, np.pi, (m, n)), rng.uniform(-1, 1, (m, 2 * n))]
-        )
-        # some joints at rest: [qd > 0] + [qd < 0] is otherwise always 1, and
-        # the Coulomb terms could not be told from a constant
-        X[:, n : 2 * n][rng.random((m, n)) < 0.25] = 0.0
-        return X
-
-    X = sample(1)
-    p = f.fit(X).n_output_features_
-    m = n_samples or int(1.5 * p) + 50
-    X = sample(m)
-    B = f.transform(X)
-    T = predict(X)
-    W, *_ = linalg.lstsq(B, T, cond=None, check_finite=False, lapack_driver="gelsy")
-    Xc = sample(200)
-    Tc = predict(Xc)
-    resid = np.abs(f.transform(Xc) @ W - Tc).max() / max(np.abs(Tc).max(), 1e-300)
-    return W.T, float(resid)

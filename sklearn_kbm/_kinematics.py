@@ -235,6 +235,9 @@ class KBMForwardKinematics(KBMRegressorBase):
     def _column_layout(self):
         return self.features_.column_layout_
 
+    def _joint_angles(self, X):
+        return X, self.features_.center_
+
     def _missing_excitation(self, lo, hi):
         return [
             f"joint {j} never moves (X[:, {j}] is constant)"

@@ -17,7 +17,7 @@ import contextlib
 
 import numpy as np
 from scipy import linalg
-from scipy.linalg import blas
+from scipy.linalg import blas, lapack
 
 __all__ = [
     "GRAM_BLOCK",
@@ -79,7 +79,17 @@ def upper_matmul(A: np.ndarray, W: np.ndarray, *, block: int = GRAM_BLOCK):
     return out
 
 
-def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
+class NotPositiveDefinite(linalg.LinAlgError):
+    """Cholesky factorisation failed at pivot ``index`` (0-based)."""
+
+    def __init__(self, index: int):
+        super().__init__(f"the matrix is not positive definite (pivot {index})")
+        self.index = int(index)
+
+
+def blocked_cholesky(
+    A: np.ndarray, *, block: int = GRAM_BLOCK, zero_lower: bool = True
+) -> np.ndarray:
     """Upper Cholesky factor ``U`` (``A = U^T U``) computed in place, from the
     upper triangle of ``A``, with small ``potrf`` calls on diagonal blocks and
     general matrix products for the trailing updates.
@@ -87,13 +97,19 @@ def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
     LAPACK's ``potrf`` of OpenBLAS crashes on this machine from about 16,000
     columns (its trailing updates go through the symmetric rank-k kernel,
     user guide, "Limits"); blocks of ``GRAM_BLOCK`` never reach that width.
-    The strict lower triangle of the result is zero.
+    The strict lower triangle of the result is zero (with ``zero_lower``),
+    else untouched (it may hold a copy of ``A``). Raises
+    :class:`NotPositiveDefinite` with the index of the first failing pivot.
     """
     p = A.shape[0]
     for k in range(0, p, block):
         e = min(k + block, p)
-        U_kk = linalg.cholesky(A[k:e, k:e], lower=False, check_finite=False)
-        A[k:e, k:e] = U_kk
+        D = A[k:e, k:e]
+        U_kk, info = lapack.dpotrf(D, lower=0, clean=1, overwrite_a=0)
+        if info != 0:
+            raise NotPositiveDefinite(k + info - 1)
+        # the upper triangle only: the strict lower one may hold a copy of A
+        D[...] = U_kk + np.tril(D, -1)
         if e == p:
             break
         # panel: U_k,rest = U_kk^-T A_k,rest
@@ -105,7 +121,7 @@ def blocked_cholesky(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
             f = min(j + block, p)
             # upper part of the trailing block column j:f
             A[e:f, j:f] -= panel[:, : f - e].T @ panel[:, j - e : f - e]
-    return _zero_lower(A)
+    return _zero_lower(A) if zero_lower else A
 
 
 def _zero_lower(A, block=GRAM_BLOCK):
@@ -152,7 +168,7 @@ def _gcv_pick(alphas, m, rss_fn, df_fn, y_scale):
     return float(best), np.asarray(scores)
 
 
-def solve_least_squares(Phi: np.ndarray, Y: np.ndarray, alpha=0.0):
+def solve_least_squares(Phi: np.ndarray, Y: np.ndarray, alpha=0.0, *, report=None):
     """Solve ``min |Phi W - Y|^2 + alpha |W|^2``.
 
     Parameters
@@ -168,9 +184,25 @@ def solve_least_squares(Phi: np.ndarray, Y: np.ndarray, alpha=0.0):
     W : ndarray of shape (p, k)
     alpha : float
         The alpha used.
+
+    With ``alpha=0`` and a dict ``report``, the numerical rank of ``Phi`` is
+    stored in ``report["rank"]`` and, when it is below ``p``, an orthonormal
+    basis of the undetermined directions in ``report["null_space"]``.
     """
     if not isinstance(alpha, str) and np.ndim(alpha) == 0 and float(alpha) == 0.0:
-        W, *_ = linalg.lstsq(Phi, Y, lapack_driver="gelsd", check_finite=False)
+        W, _, rank, _ = linalg.lstsq(
+            Phi,
+            Y,
+            cond=np.finfo(float).eps * max(Phi.shape),  # numpy's rcond
+            lapack_driver="gelsd",
+            check_finite=False,
+        )
+        if report is not None:
+            p = Phi.shape[1]
+            report["rank"], report["null_space"] = int(rank), None
+            if rank < p <= Phi.shape[0]:  # (fewer rows: the count says it)
+                Vt = linalg.svd(Phi, full_matrices=False, check_finite=False)[2]
+                report["null_space"] = Vt[rank:].T
         return W, 0.0
     U, s, Vt = linalg.svd(Phi, full_matrices=False, check_finite=False)
     C = U.T @ Y
@@ -217,7 +249,7 @@ class NormalEquations:
         self.n_rows = 0
 
     def add(self, Phi: np.ndarray, Y: np.ndarray) -> NormalEquations:
-        gram(Phi, self.A)
+        gram(Phi, self.A, upper_only=True)
         self.B += Phi.T @ Y
         self.yy += np.sum(Y**2, axis=0)
         self.ysum += np.sum(Y, axis=0)
@@ -328,30 +360,134 @@ class NormalEquations:
             )
             return V @ (C / (lam + alpha)[:, None]), float(alpha)
         alpha = float(alpha)
-        if alpha > 0 or self.n_rows >= p:
+        self.rank, self.null_space = p, None
+        if alpha == 0.0 and self.n_rows >= p:
+            return self._solve_scaled(overwrite), alpha
+        if alpha > 0:
             M = A if overwrite else A.copy()
             M.flat[:: p + 1] += alpha  # the ridge, added in place
             try:
                 U = blocked_cholesky(M)
-                W = linalg.solve_triangular(
-                    U,
-                    linalg.solve_triangular(U, B, trans="T", check_finite=False),
-                    check_finite=False,
-                )
+                W = _solve_upper(U, B)
                 if np.all(np.isfinite(W)):
                     return W, alpha
             except linalg.LinAlgError:
                 pass
             if overwrite:
                 raise linalg.LinAlgError(
-                    "the normal equations are singular (the samples do not determine "
-                    "every parameter); use alpha > 0 or solver='lstsq'."
+                    f"the normal equations with the ridge alpha={alpha:g} are not "
+                    f"positive definite (non-finite statistics?)."
                 )
-        # rank deficient: minimum-norm solution from the eigendecomposition
+        # fewer rows than parameters: minimum-norm solution from the eigenvalues
         lam, V = _eigh(A)
         keep = lam > lam[-1] * p * np.finfo(float).eps
+        self.rank, self.null_space = int(keep.sum()), V[:, ~keep]
         C = V[:, keep].T @ B
         return V[:, keep] @ (C / (lam[keep] + alpha)[:, None]), alpha
+
+    def _solve_scaled(self, overwrite):
+        """Least squares from ``A`` with at least as many rows as parameters.
+
+        Cholesky of the Jacobi-scaled ``D^-1/2 A D^-1/2`` (unit diagonal: the
+        best diagonal scaling to within a factor ``p``, van der Sluis). A pivot
+        below ``p * eps`` (a column that is a combination of those before it
+        to working precision) or a failed factorisation means the data do not
+        determine every parameter: then, up to ``EIGH_MAX`` parameters, the
+        minimum-norm solution in scaled coordinates from the eigenvalues (the
+        strict lower triangle keeps a copy of the matrix for this); beyond,
+        an error naming the column. Records ``rank`` and ``null_space`` (an
+        orthonormal basis of the undetermined directions, or None).
+        """
+        A, B = self.A, self.B
+        p = A.shape[0]
+        tol = p * np.finfo(float).eps
+        M = A if overwrite else A.copy()
+        d = M.diagonal().copy()
+        live = d > 0  # a zero column: a function the samples never excite
+        s = np.zeros(p)
+        s[live] = 1.0 / np.sqrt(d[live])
+        _scale_upper(M, s)
+        M.flat[:: p + 1] = 1.0
+        backup = p <= EIGH_MAX
+        if backup:
+            _copy_upper_to_lower(M)
+        sB = s[:, None] * B
+        try:
+            U = blocked_cholesky(M, zero_lower=False)
+            pivots = np.diag(U) ** 2
+            bad = np.flatnonzero(live & ~(pivots > tol))
+        except NotPositiveDefinite as err:
+            bad = np.array([err.index])
+        if not bad.size:
+            W = s[:, None] * _solve_upper(U, sB)
+            W[~live] = 0.0
+            self.rank = int(live.sum())
+            self.null_space = np.eye(p)[:, ~live] if self.rank < p else None
+            if np.all(np.isfinite(W)):
+                return W
+            bad = np.array([0])
+        if not backup:
+            raise RankDeficientError(p, int(bad[0]))
+        _copy_lower_to_upper(M)
+        M.flat[:: p + 1] = live.astype(float)
+        lam, V = _eigh(M)
+        keep = lam > max(lam[-1], 1.0) * tol
+        self.rank = int(keep.sum())
+        null = s[:, None] * V[:, ~keep]
+        null[~live] = V[~live][:, ~keep]  # the unexcited columns themselves
+        self.null_space = np.linalg.qr(null)[0] if null.shape[1] else None
+        C = V[:, keep].T @ sB
+        return s[:, None] * (V[:, keep] @ (C / lam[keep][:, None]))
+
+
+class RankDeficientError(linalg.LinAlgError):
+    """Normal equations too wide to diagonalise are singular at ``column``."""
+
+    def __init__(self, n_params: int, column: int):
+        super().__init__(
+            f"the normal equations of {n_params} parameters are singular: "
+            f"parameter {column} is a combination of those before it to working "
+            f"precision, so the samples do not determine every parameter (and "
+            f"{n_params} > {EIGH_MAX} is too wide for the minimum-norm solution). "
+            f"Use alpha > 0 or estimation='bayesian'."
+        )
+        self.n_params, self.column = n_params, column
+
+
+def _solve_upper(U, B):
+    """``(U^T U)^-1 B`` by two triangular solves."""
+    return linalg.solve_triangular(
+        U,
+        linalg.solve_triangular(U, B, trans="T", check_finite=False),
+        check_finite=False,
+    )
+
+
+def _scale_upper(A, s, block=GRAM_BLOCK):
+    """``A <- diag(s) A diag(s)`` on the upper triangle, in place, by blocks."""
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        A[k:e, k:] *= s[k:e, None]
+        A[k:e, k:] *= s[None, k:]
+
+
+def _copy_upper_to_lower(A, block=GRAM_BLOCK):
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        A[e:, k:e] = A[k:e, e:].T
+        D = A[k:e, k:e]
+        D[...] = np.triu(D) + np.triu(D, 1).T
+
+
+def _copy_lower_to_upper(A, block=GRAM_BLOCK):
+    p = A.shape[0]
+    for k in range(0, p, block):
+        e = min(k + block, p)
+        A[k:e, e:] = A[e:, k:e].T
+        D = A[k:e, k:e]
+        D[...] = np.tril(D) + np.tril(D, -1).T
 
 
 def _eigh(A):

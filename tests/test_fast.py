@@ -186,3 +186,57 @@ def test_nlms_steps_do_not_depend_on_the_basis():
             m.partial_fit(Q[a : a + 50], P[a : a + 50])
         preds.append(m.predict(Qt))
     np.testing.assert_allclose(preds[0], preds[1], atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_lagrangian_to_paper_equals_the_regressor(n):
+    """The exact index-arithmetic map of the Lagrangian parameters onto the
+    paper's columns, against the Lagrangian regressor itself (random
+    parameters with friction, random inputs); and the evaluator, which skips
+    the structural zeros, against the dense product."""
+    from sklearn_kbm import InverseDynamicsFeatures
+    from sklearn_kbm._lagrangian import LagrangianLayout, lagrangian_regressor
+    from sklearn_kbm._paper_map import lagrangian_to_paper
+
+    rng = np.random.default_rng(n)
+    terms = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+    layout = LagrangianLayout(n, friction=("viscous", "coulomb"))
+    theta = rng.standard_normal(layout.n_params)
+    X = np.hstack([rng.uniform(-4, 4, (40, n)), rng.uniform(-2, 2, (40, 2 * n))])
+    X[:4, n : 2 * n] = 0.0
+    q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+    center = rng.uniform(-1, 1, n)
+    Y = lagrangian_regressor(
+        q, qd, qdd, layout, basis="fourier", gamma=0.5, center=center, terms=terms
+    )
+    ref = Y @ theta
+    W = lagrangian_to_paper(theta, layout, terms)
+    B = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center).fit(X)
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose(B.transform(X) @ W.T, ref, rtol=0, atol=1e-12 * scale)
+    ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
+    assert (ev._groups is not None) == (n == 5)  # 5 joints: zeros worth skipping
+    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
+    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
+
+
+def test_rls_evaluator_learns_the_tool_exactly():
+    """RLS inside the evaluator (Lagrangian parameters behind the exact map):
+    from the tool-free model, 150 noise-free samples of the arm holding a
+    2.5 kg tool make it predict the tool arm's torques (Pinocchio) exactly,
+    as the batch least-squares solution would."""
+    robot = load_robot("puma560", n_joints=3)
+    tool = load_robot("puma560", n_joints=3, payload=dict(mass=2.5, com=[0.2, 0, 0]))
+    X, y = make_inverse_dynamics(robot, 400, random_state=0)
+    model = KBMInverseDynamics(structure="lagrangian").fit(X, y)
+    ev = model.adaptive_predictor(rls_init=1e8)
+    Xs, ys = make_inverse_dynamics(tool, 150, random_state=1)
+    Xt, yt = make_inverse_dynamics(tool, 100, random_state=2)
+    before = np.abs(ev.predict_rows(Xt) - yt).max() / np.abs(yt).max()
+    for x, t in zip(Xs, ys):
+        ev.rls_step(x[:3], x[3:6], x[6:], t)
+    after = np.abs(ev.predict_rows(Xt) - yt).max() / np.abs(yt).max()
+    one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt])
+    assert before > 1e-2 and after < 1e-7, (before, after)
+    np.testing.assert_allclose(one, ev.predict_rows(Xt), rtol=0, atol=1e-12)
