@@ -29,7 +29,6 @@ import psutil
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from sklearn_kbm import KBMInverseDynamics
-from sklearn_kbm._base import CHUNK_BYTES
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.distributed import _chunk_statistics, _merge, fit_dask
 
@@ -212,10 +211,11 @@ def dask_section(files, n, repeat):
 
 def six_dof():
     X, y = make_inverse_dynamics(load_robot("puma560", n_joints=6), 500, random_state=0)
-    p = prepared("lagrangian", X, y).n_params_  # 23,189
-    m = min(500, CHUNK_BYTES // (8 * p * 6))  # one design block of _accumulate
+    model = prepared("lagrangian", X, y)
+    p = model.n_params_  # 23,189
+    m = model._chunk_samples()  # one design block of _accumulate
     gram = 8 * p * p
-    need = 2 * gram + CHUNK_BYTES + 8 * 2048 * p  # A, its merge copy, design, block
+    need = 2 * gram + 3 * 8 * 6 * m * p  # A, its merge copy, design and its map
     avail = psutil.virtual_memory().available
     say(
         f"6 joints, Lagrangian: p x p = {gram / 2**30:.2f} GiB, chunk {m} samples "
@@ -244,15 +244,10 @@ def main(args):
         f"{mem.total / 2**30:.1f} GiB, {mem.available / 2**30:.1f} GiB available"
     )
     say(f"main process: {blas_threads()}")
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        files = generate(Path(tmp), n, c)
-        say(
-            f"data: 4-joint PUMA 560, {n} samples in {len(files)} chunk files, "
-            f"generated in {time.perf_counter() - t0:.1f} s (not in the fit times)"
-        )
-        say("")
-        dask_section(files, n, args.repeat)
+    if args.projection_only:
+        say("fits skipped (--projection-only)")
+    else:
+        fits(args, n, c)
     say("")
     say(f"projection to one hour of logs ({LOG_SAMPLES} samples), one core a worker:")
     X, y = make_inverse_dynamics(load_robot("puma560", n_joints=4), c, random_state=0)
@@ -266,6 +261,18 @@ def main(args):
     Path(args.out).write_text("\n".join(LINES) + "\n")
 
 
+def fits(args, n, c):
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        files = generate(Path(tmp), n, c)
+        say(
+            f"data: 4-joint PUMA 560, {n} samples in {len(files)} chunk files, "
+            f"generated in {time.perf_counter() - t0:.1f} s (not in the fit times)"
+        )
+        say("")
+        dask_section(files, n, args.repeat)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=1_000_000)
@@ -273,4 +280,7 @@ if __name__ == "__main__":
     ap.add_argument("--out", default="benchmarks/results/dask_scale.txt")
     ap.add_argument("--repeat", type=int, default=1, help="best of this many fits")
     ap.add_argument("--skip-6dof", action="store_true")
+    ap.add_argument(
+        "--projection-only", action="store_true", help="skip the fits (sections 1-3)"
+    )
     main(ap.parse_args())

@@ -30,8 +30,17 @@ from ._warnings import warn_user
 #: accumulates normal equations over chunks of samples (``solver="auto"``).
 LSTSQ_MAX_BYTES = 2 * 2**30
 
-#: Size of one chunk of design rows on the normal-equations path.
-CHUNK_BYTES = 512 * 2**20
+#: Size of one chunk of design rows on the normal-equations path (at least
+#: ``CHUNK_MIN_ROWS`` rows). Small enough for the allocator to reuse the
+#: memory of the previous chunk: fresh pages cost more than the arithmetic on
+#: some virtual machines (100,000 samples of the 4-joint paper structure:
+#: 43 s with 512 MiB chunks, 9 s with 16 MiB, mostly page faults).
+CHUNK_BYTES = 16 * 2**20
+
+#: Fewest design rows in one chunk: each chunk reads and writes the whole
+#: ``p x p`` Gram matrix, which only many rows amortise (6 joints: 2048 rows,
+#: 380 MB of design, against 4 GB of Gram matrix).
+CHUNK_MIN_ROWS = 2048
 
 #: Largest normal-equations matrix (``p x p`` float64) a fit may allocate.
 NORMAL_MAX_BYTES = 16 * 2**30
@@ -56,8 +65,8 @@ RLS_AUTO_MAX = 4096
 RLS_AUTO_SCALE = 1e6
 
 #: Feature blocks of predict and jacobian are at most this large: memory stays
-#: bounded whatever the number of samples.
-PREDICT_CHUNK_BYTES = 64 * 2**20
+#: bounded whatever the number of samples (and the allocator reuses it).
+PREDICT_CHUNK_BYTES = 16 * 2**20
 
 
 def in_chunks(fn, X, row_bytes: int):
@@ -403,8 +412,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         return self._solve_normal(ne, X.shape[0])
 
     def _accumulate(self, ne, X, Y):
-        p = self.n_params_
-        step = max(1, CHUNK_BYTES // (8 * p * self._rows_per_sample))
+        step = self._chunk_samples()
         maps = getattr(self, "_solve_maps", None)
         layout = self._column_layout() if maps else None
         for a in range(0, X.shape[0], step):
@@ -413,6 +421,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             if maps:
                 Phi = layout.map_design(Phi, maps)
             ne.add(Phi, T)
+
+    def _chunk_samples(self):
+        """Samples per chunk of the normal-equations accumulation."""
+        rps = self._rows_per_sample
+        rows = max(CHUNK_BYTES // (8 * self.n_params_), CHUNK_MIN_ROWS)
+        return max(rows // rps, 1)
 
     def _prepare_normal(self, X):
         """Before normal equations are accumulated (``X``: the first samples).

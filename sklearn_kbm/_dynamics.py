@@ -440,8 +440,8 @@ class KBMInverseDynamics(KBMRegressorBase):
 
         The model is converted once into explicit Fourier coefficients of the
         paper's structure ``B_(M,C,h)`` (mapped exactly from any ``basis``;
-        the Lagrangian structure's torques lie in the same span and are
-        projected onto it, exact to rounding). The evaluator does no input
+        the Lagrangian structure's torques lie in the same span, and its
+        parameters are mapped onto it exactly by index arithmetic). The evaluator does no input
         validation and is a snapshot of the model (see
         :class:`~sklearn_kbm.TorqueEvaluator`); :meth:`predict` keeps its
         checks.

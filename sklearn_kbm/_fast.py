@@ -11,34 +11,33 @@ exactly): the torque of the paper's structure is
 with ``u = [qdd, qd_j qd_k (j <= k)]``, ``b4`` and ``b2`` the tensor-product
 trigonometric bases of degree 4 and 2. The Lagrangian structure's torques lie
 in the same span (its ``M``, ``C`` and ``g`` are trigonometric polynomials of
-those degrees), so its evaluator is the paper's with coefficients obtained by
-an exact projection.
+those degrees), so its evaluator is the paper's with coefficients mapped
+exactly from the Lagrangian parameters (``_paper_map``); the structural zeros
+of that map are skipped (``_prefix_groups``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import blas
 
 __all__ = ["PositionEvaluator", "TorqueEvaluator"]
 
 
-def _fourier_factors(theta, degree, out):
-    """``out[j] = [1, cos, sin(, cos 2, sin 2)](theta_j)`` in place."""
-    c, s = np.cos(theta), np.sin(theta)
-    out[:, 1] = c
-    out[:, 2] = s
-    if degree == 4:
-        out[:, 3] = c * c - s * s
-        out[:, 4] = 2.0 * s * c
-    return out
+class _Tensor:
+    """Tensor product of the rows of a ``(k, d)`` array (row 0 most
+    significant) into preallocated buffers: one call per row, from the last
+    row, so that every call has a long inner loop."""
 
+    def __init__(self, k, d):
+        self._stages = [np.empty((d, d ** (k - 1 - j))) for j in range(k - 2, -1, -1)]
 
-def _tensor(V):
-    """Tensor product of the rows of ``V`` (joint 0 most significant)."""
-    t = V[0]
-    for j in range(1, V.shape[0]):
-        t = np.multiply.outer(t, V[j]).ravel()
-    return t
+    def __call__(self, V):
+        t = V[-1]
+        for j, buf in zip(range(V.shape[0] - 2, -1, -1), self._stages):
+            np.multiply(V[j][:, None], t, out=buf)
+            t = buf.reshape(-1)
+        return t
 
 
 #: Order of one joint's degree-4 factors inside the evaluators: cosines
@@ -128,8 +127,12 @@ class TorqueEvaluator:
         self._A = np.empty((2, n))
         self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
         self._Ft = np.ones((n, 5))
-        self._stages = [np.empty((5, 5 ** (n - 1 - j))) for j in range(n - 2, 0, -1)]
+        self._tensor = _Tensor(n - 1, 5)
         self._u = np.empty(k)
+        self._phi = np.empty((k, K4))
+        if "gravity" in sl:  # u[g:g+3] = joint 1's [1, cos, sin] (rows of F)
+            self._gravity_slots = np.arange(sl["gravity"].start, sl["gravity"].stop)
+            self._gravity_factors = np.array([0, 1, 3])
 
     def _fold(self, coef, n_out=None):
         """Coefficients of the paper's columns to ``H`` (``n_out * k``, ``K4``)."""
@@ -206,10 +209,13 @@ class TorqueEvaluator:
         b, u = self._factors(q, qd, qdd)
         n = self.n_joints
         pred = (self._H @ b).reshape(n, self._k) @ u
-        phi = np.multiply.outer(u, b)
+        phi = self._phi
+        np.multiply(u[:, None], b, out=phi)
         phi *= self._mask
-        step = (learning_rate / (epsilon + np.vdot(phi, phi))) * (tau - pred)
-        self._H.reshape(n, -1)[...] += np.multiply.outer(step, phi.ravel())
+        phi = phi.reshape(-1)
+        step = (learning_rate / (epsilon + np.dot(phi, phi))) * (tau - pred)
+        # H += step phi^T in place: a rank-one BLAS update of its transpose
+        blas.dger(1.0, phi, step, a=self._H.reshape(n, -1).T, overwrite_a=1)
         self._groups = None  # the step fills every coefficient of the span
         return pred
 
@@ -222,23 +228,16 @@ class TorqueEvaluator:
         n = self.n_joints
         if n == 1:
             b = F[:1, 0]
-        else:  # the tensor product into buffers, one call per joint, from
-            # the last joint (long inner loops; joint 1 ends most significant)
+        else:
             Ft = self._Ft
             Ft[...] = F.T
-            b = Ft[n - 1]
-            for j, buf in zip(range(n - 2, 0, -1), self._stages):
-                np.multiply(Ft[j][:, None], b, out=buf)
-                b = buf.reshape(-1)
+            b = self._tensor(Ft[1:])
         if "inertia" in sl:
             u[sl["inertia"]] = qdd
         if "coriolis" in sl:
-            np.multiply.outer(qd, qd, out=u[sl["coriolis"]].reshape(n, n))
+            np.multiply(qd[:, None], qd, out=u[sl["coriolis"]].reshape(n, n))
         if "gravity" in sl:
-            g = sl["gravity"].start
-            u[g] = 1.0
-            u[g + 1] = F[1, 0]
-            u[g + 2] = F[3, 0]
+            u[self._gravity_slots] = F[self._gravity_factors, 0]
         if "viscous" in sl:
             u[sl["viscous"]] = qd
         if "coulomb" in sl:
@@ -290,8 +289,9 @@ class TorqueEvaluator:
         return np.einsum("mik,mk->mi", Z, U)
 
 
-#: Cost, in multiply-adds, counted for each extra matrix-vector call.
-_CALL_COST = 3000
+#: Cost, in multiply-adds, counted for each extra matrix-vector call (a
+#: numpy call costs 1-3 us, the time of ~10,000 multiply-adds).
+_CALL_COST = 20_000
 
 
 def _prefix_groups(H, K4, k):
@@ -370,6 +370,9 @@ class PositionEvaluator:
         self.n_joints = n
         self._V = np.ones((n, 3))
         self._dV = np.zeros((n, 3))
+        self._tensor = _Tensor(n, 3)
+        self._rows = np.empty((n, 3))
+        self._theta = np.empty(n)
 
     def __call__(self, q):
         """Predicted outputs (e.g. the position) at ``q``.
@@ -384,8 +387,11 @@ class PositionEvaluator:
         y : ndarray of shape (n_outputs,)
             The predicted outputs (e.g. the position, in metres).
         """
-        V = _fourier_factors(q - self.center, 2, self._V)
-        return self.coef @ _tensor(V)
+        V, th = self._V, self._theta
+        np.subtract(q, self.center, out=th)
+        np.cos(th, out=V[:, 1])
+        np.sin(th, out=V[:, 2])
+        return self.coef @ self._tensor(V)
 
     def jacobian(self, q):
         """Jacobian ``d outputs / d q`` of the fitted map at ``q``.
@@ -409,7 +415,9 @@ class PositionEvaluator:
         dV[:, 1], dV[:, 2] = -s, c
         n = self.n_joints
         J = np.empty((self.coef.shape[0], n))
+        rows = self._rows
         for j in range(n):
-            rows = [dV[k] if k == j else V[k] for k in range(n)]
-            J[:, j] = self.coef @ _tensor(np.asarray(rows))
+            rows[...] = V
+            rows[j] = dV[j]
+            J[:, j] = self.coef @ self._tensor(rows)
         return J

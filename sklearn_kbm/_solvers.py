@@ -60,10 +60,14 @@ def gram(
     p = Phi.shape[1]
     if out is None:
         out = np.zeros((p, p))
+    # tiles of block x block / 2: each product's temporary stays small enough
+    # for the allocator to reuse (fresh pages are slow on some machines)
+    tile = max(block // 2, 1)
     for a in range(0, p, block):
         b = min(a + block, p)
-        c = a if upper_only else 0
-        out[a:b, c:] += Phi[:, a:b].T @ Phi[:, c:]
+        for c in range(a if upper_only else 0, p, tile):
+            d = min(c + tile, p)
+            out[a:b, c:d] += Phi[:, a:b].T @ Phi[:, c:d]
     return out
 
 

@@ -188,7 +188,7 @@ def test_nlms_steps_do_not_depend_on_the_basis():
     np.testing.assert_allclose(preds[0], preds[1], atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [2, 5])
+@pytest.mark.parametrize("n", [2, 6])
 def test_lagrangian_to_paper_equals_the_regressor(n):
     """The exact index-arithmetic map of the Lagrangian parameters onto the
     paper's columns, against the Lagrangian regressor itself (random
@@ -215,7 +215,7 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     scale = np.abs(ref).max()
     np.testing.assert_allclose(B.transform(X) @ W.T, ref, rtol=0, atol=1e-12 * scale)
     ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
-    assert (ev._groups is not None) == (n == 5)  # 5 joints: zeros worth skipping
+    assert (ev._groups is not None) == (n == 6)  # 6 joints: zeros worth skipping
     one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
     np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)

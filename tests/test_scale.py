@@ -86,7 +86,7 @@ def test_least_squares_in_the_bezier_basis_is_solved_in_fourier_coordinates(
 @pytest.mark.parametrize("structure", ["paper", "lagrangian"])
 def test_predict_of_1e5_samples_under_a_memory_bound(puma4, structure):
     # 1e5 samples: the paper design alone would be 1.5 GB; predict keeps to its
-    # 64 MiB feature blocks (plus the output and the basis factors of a block)
+    # 16 MiB feature blocks (plus the output and the basis factors of a block)
     m = 2500 if structure == "paper" else 300
     X, y = make_inverse_dynamics(puma4, m, random_state=0)
     model = KBMInverseDynamics(structure=structure, basis="fourier").fit(X, y)
@@ -94,7 +94,7 @@ def test_predict_of_1e5_samples_under_a_memory_bound(puma4, structure):
         puma4, 100_000 if structure == "paper" else 20_000, random_state=1
     )
     peak = _peak_bytes(lambda: model.predict(Xt))
-    assert peak < 200 * 2**20, peak / 2**20
+    assert peak < 64 * 2**20, peak / 2**20
     np.testing.assert_allclose(
         model.predict(Xt[:500]), yt[:500], atol=1e-8 * np.abs(yt).max()
     )
