@@ -1,6 +1,7 @@
 """Control-rate inference: one sample through the fast evaluators, against Pinocchio.
 
-Every time is the median of many calls, and every ratio is to a reference
+Every time is the median, over blocks of 100 back-to-back calls, of the mean
+time per call (3,000 calls in all), and every ratio is to a reference
 measured in the same run (Pinocchio's RNEA for torques, forwardKinematics +
 updateFramePlacement for positions). Goals: one-sample torques <= 20x RNEA
 (4 joints, both structures) and <= 40x (6 joints); FK position <= 10x
@@ -22,14 +23,19 @@ import time
 import numpy as np
 
 
-def median_seconds(fn, *args, n=3000):
+def median_seconds(fn, *args, n=3000, block=100):
+    """Median over blocks of ``block`` back-to-back calls of the mean time per
+    call (``n`` calls in all): timing single calls of about a microsecond
+    measures the timer and the machine's jitter more than the call."""
     for _ in range(50):
         fn(*args)
-    ts = np.empty(n)
-    for i in range(n):
+    block = max(1, min(block, n // 10))
+    ts = np.empty(max(n // block, 1))
+    for i in range(ts.size):
         t0 = time.perf_counter()
-        fn(*args)
-        ts[i] = time.perf_counter() - t0
+        for _ in range(block):
+            fn(*args)
+        ts[i] = (time.perf_counter() - t0) / block
     return float(np.median(ts))
 
 

@@ -125,14 +125,20 @@ class TorqueEvaluator:
         self._H = self._fold(self.coef)
         self._groups = _prefix_groups(self._H, K4, k)
         self._A = np.empty((2, n))
-        self._F = np.ones((5, n))  # rows: 1, cos, cos 2, sin, sin 2
-        self._Ft = np.ones((n, 5))
+        self._Ft = np.ones((n, 5))  # per joint: 1, cos, cos 2, sin, sin 2
+        self._F = self._Ft.T  # the same memory, a row per function
         self._tensor = _Tensor(n - 1, 5)
-        self._u = np.empty(k)
+        u = self._u = np.empty(k)
         self._phi = np.empty((k, K4))
-        if "gravity" in sl:  # u[g:g+3] = joint 1's [1, cos, sin] (rows of F)
-            self._gravity_slots = np.arange(sl["gravity"].start, sl["gravity"].stop)
-            self._gravity_factors = np.array([0, 1, 3])
+        # views of u that each call fills (None: the term is not fitted)
+        self._u_qdd = u[sl["inertia"]] if "inertia" in sl else None
+        self._u_qq = u[sl["coriolis"]].reshape(n, n) if "coriolis" in sl else None
+        self._u_grav = None
+        if "gravity" in sl:  # u[g:g+3] = joint 1's [1, cos, sin]
+            u[sl["gravity"].start] = 1.0
+            self._u_grav = u[sl["gravity"].start + 1 : sl["gravity"].stop]
+        self._u_qd = u[sl["viscous"]] if "viscous" in sl else None
+        self._u_sign = u[sl["coulomb"]].reshape(2, n) if "coulomb" in sl else None
 
     def _fold(self, coef, n_out=None):
         """Coefficients of the paper's columns to ``H`` (``n_out * k``, ``K4``)."""
@@ -220,30 +226,24 @@ class TorqueEvaluator:
         return pred
 
     def _factors(self, q, qd, qdd):
-        A, F, u, sl = self._A, self._F, self._u, self._slots
+        A, F, u = self._A, self._F, self._u
         np.subtract(q, self.center, out=A[0])
         np.multiply(A[0], 2.0, out=A[1])
         np.cos(A, out=F[1:3])
         np.sin(A, out=F[3:5])
-        n = self.n_joints
-        if n == 1:
-            b = F[:1, 0]
-        else:
-            Ft = self._Ft
-            Ft[...] = F.T
-            b = self._tensor(Ft[1:])
-        if "inertia" in sl:
-            u[sl["inertia"]] = qdd
-        if "coriolis" in sl:
-            np.multiply(qd[:, None], qd, out=u[sl["coriolis"]].reshape(n, n))
-        if "gravity" in sl:
-            u[self._gravity_slots] = F[self._gravity_factors, 0]
-        if "viscous" in sl:
-            u[sl["viscous"]] = qd
-        if "coulomb" in sl:
-            c = sl["coulomb"].start
-            np.greater(qd, 0.0, out=u[c : c + n])
-            np.less(qd, 0.0, out=u[c + n : c + 2 * n])
+        Ft = self._Ft
+        b = Ft[0, :1] if self.n_joints == 1 else self._tensor(Ft[1:])
+        if self._u_qdd is not None:
+            self._u_qdd[...] = qdd
+        if self._u_qq is not None:
+            np.multiply(qd[:, None], qd, out=self._u_qq)
+        if self._u_grav is not None:
+            self._u_grav[...] = Ft[0, 1:4:2]  # cos, sin of joint 1
+        if self._u_qd is not None:
+            self._u_qd[...] = qd
+        if self._u_sign is not None:
+            np.greater(qd, 0.0, out=self._u_sign[0])
+            np.less(qd, 0.0, out=self._u_sign[1])
         return b, u
 
     def predict_rows(self, X):
