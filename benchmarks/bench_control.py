@@ -119,32 +119,19 @@ def main():
             terms = ("inertia", "coriolis", "gravity")
             layout = LagrangianLayout(n)
             theta = np.random.default_rng(0).normal(size=layout.n_params)
-            dense = TorqueEvaluator(
-                np.random.default_rng(0).normal(
-                    size=lagrangian_to_paper(theta, layout, terms).shape
-                ),
-                n_joints=n,
-                terms=terms,
-                center=0.0,
-            )
-            report(
-                "  TorqueEvaluator, dense paper structure, 6 joints",
-                median_seconds(dense, q, qd, qdd),
-                t_rnea,
-                "RNEA",
-            )
-            ev = TorqueEvaluator(
-                lagrangian_to_paper(theta, layout, terms),
-                n_joints=n,
-                terms=terms,
-                center=0.0,
-            )
-            report(
-                "  TorqueEvaluator, Lagrangian structure, 6 joints",
-                median_seconds(ev, q, qd, qdd),
-                t_rnea,
-                "RNEA",
-            )
+            lagrangian = lagrangian_to_paper(theta, layout, terms)
+            dense = np.random.default_rng(0).normal(size=lagrangian.shape)
+            for label, coef in (
+                ("dense paper structure", dense),
+                ("Lagrangian structure", lagrangian),
+            ):
+                ev = TorqueEvaluator(coef, n_joints=n, terms=terms, center=0.0)
+                report(
+                    f"  TorqueEvaluator, {label}, 6 joints",
+                    median_seconds(ev, q, qd, qdd),
+                    t_rnea,
+                    "RNEA",
+                )
 
     robot = load_robot("ur5", n_joints=4)
     Q, P = make_forward_kinematics(robot, 200, random_state=0)

@@ -121,7 +121,8 @@ def on_cluster(files, workers, repeat):
 
 def chunk_cost(model, X, y):
     """Single-threaded seconds: one chunk's statistics, one merge of two as
-    fit_dask does (a fresh p x p copy, then the add) and one add in place."""
+    fit_dask does (in place into the first operand; here ``s`` with itself,
+    the same cost) and one plain add in place."""
     with threadpool_limits(limits=1):
         t0 = time.perf_counter()
         s = _chunk_statistics(model, X, y)

@@ -14,7 +14,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._basis import joint_factors
-from ._bayes import evidence_maximisation, symmetrize_upper
+from ._bayes import evidence_maximisation
 from ._columns import GROUPINGS
 from ._solvers import (
     NormalEquations,
@@ -22,6 +22,7 @@ from ._solvers import (
     rls_init_matrix,
     rls_update,
     solve_least_squares,
+    symmetrize_upper,
 )
 from ._sparse import omp_information_criterion
 from ._warnings import warn_user
@@ -288,10 +289,18 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             return "fourier"
         if getattr(self, "_minimum_norm_fit", False):
             return self.basis
+        return "fourier" if self._plain_least_squares else self.basis
+
+    @property
+    def _plain_least_squares(self):
+        """Ridge mode with ``alpha=0``."""
         a = self.alpha
-        if not isinstance(a, str) and np.ndim(a) == 0 and float(a) == 0.0:
-            return "fourier"
-        return self.basis
+        return (
+            self.estimation == "ridge"
+            and not isinstance(a, str)
+            and np.ndim(a) == 0
+            and float(a) == 0.0
+        )
 
     def _to_basis(self, W):
         """Coefficients solved in ``_solve_basis`` to those of ``basis``."""
@@ -317,8 +326,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         p = self.n_params_
         if rank is None or rank >= p or m * self._rows_per_sample < p:
             return  # full rank, or the sample count already warned
-        layout = self._column_layout()
+        where = ""
         if null_space is not None and self._solve_basis == "fourier":
+            layout = self._column_layout()
             # The two Coulomb levels of a joint (qd > 0, qd < 0) and a constant
             # torque are one function wherever qd != 0: with no sample at
             # qd = 0 their split is undetermined but predicts nothing else.
@@ -328,8 +338,6 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             outside = null_space[~benign]
             if not outside.size or np.linalg.norm(outside, 2) < 1e-6:
                 return
-        where = ""
-        if null_space is not None and self._solve_basis == "fourier":
             where = (
                 f"; the {p - rank} undetermined combinations weigh most on "
                 + layout.describe(null_space)
@@ -440,34 +448,24 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         The coefficients are mapped back exactly (the bases span the same
         functions)."""
         self._solve_maps = None
-        if (
-            self.estimation == "ridge"
-            and self._solve_basis == "fourier"
-            and not isinstance(self.alpha, str)
-            and np.ndim(self.alpha) == 0
-            and float(self.alpha) == 0.0
-        ):
+        if self._plain_least_squares and self._solve_basis == "fourier":
             self._solve_maps = _orthonormal_maps(
                 self._column_layout(), *self._joint_angles(X)
             )
 
-    def _from_solve_maps(self, W):
-        maps = self.__dict__.pop("_solve_maps", None)
-        return self._column_layout().map_coefficients(W, maps) if maps else W
-
     def _solve_normal(self, ne, m, design=None):
         """Solve accumulated normal equations by the rule of ``estimation``."""
         self._warn_if_underdetermined(m)
+        maps = self.__dict__.pop("_solve_maps", None)  # set by _prepare_normal
         if self.estimation == "ridge":
             W, alpha = ne.solve(self._check_alpha(), overwrite=True)
-            maps = getattr(self, "_solve_maps", None)
-            W = self._from_solve_maps(W)
+            null = ne.null_space
+            if maps:  # back to Fourier coefficients (and directions)
+                layout = self._column_layout()
+                W = layout.map_coefficients(W, maps)
+                if null is not None:
+                    null = np.linalg.qr(layout.map_coefficients(null, maps))[0]
             if alpha == 0.0:
-                null = ne.null_space
-                if maps and null is not None:  # directions, in Fourier terms
-                    null = np.linalg.qr(
-                        self._column_layout().map_coefficients(null, maps)
-                    )[0]
                 self._warn_if_rank_deficient(m, ne.rank, null)
             return self._to_basis(W), {"alpha_": alpha, "n_iter_": 1}
         layout = self._column_layout()

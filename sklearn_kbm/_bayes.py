@@ -27,13 +27,12 @@ import numpy as np
 from scipy import linalg
 from scipy.linalg import lapack
 
-from ._solvers import GRAM_BLOCK, blocked_cholesky
+from ._solvers import blocked_cholesky
 
 __all__ = [
     "DualPosterior",
     "GaussianPosterior",
     "evidence_maximisation",
-    "symmetrize_upper",
 ]
 
 #: A group's precision is capped at this multiple of the largest data
@@ -48,17 +47,6 @@ NOISE_FLOOR = 1e-20
 #: Iterations without a better log marginal likelihood after which the
 #: iterations stop (the best hyper-parameters seen are kept).
 STALL = 3
-
-
-def symmetrize_upper(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
-    """Copy the upper triangle of ``A`` onto its lower one, in place, by blocks."""
-    p = A.shape[0]
-    for k in range(0, p, block):
-        e = min(k + block, p)
-        A[e:, k:e] = A[k:e, e:].T
-        D = A[k:e, k:e]
-        A[k:e, k:e] = np.triu(D) + np.triu(D, 1).T
-    return A
 
 
 @dataclass

@@ -312,8 +312,9 @@ def _prefix_groups(H, K4, k):
     nz = H != 0
     last = np.where(nz.any(axis=1), K4 - 1 - np.argmax(nz[:, ::-1], axis=1), -1)
     sizes = [5**e for e in range(int(round(np.log(K4) / np.log(5))) + 1)]
-    need = np.array(
-        [next((L for L in sizes if i < L), K4) if i >= 0 else 0 for i in last]
+    # the smallest prefix 5**e holding a row's last non-zero (0: a zero row)
+    need = np.where(
+        last >= 0, np.array(sizes)[np.searchsorted(sizes, last, "right")], 0
     )
     # the degree-2 sub-grid: every joint's slot in {1, cos, sin} (0, 1, 3)
     digits = np.arange(K4)[:, None] // 5 ** np.arange(len(sizes) - 2, -1, -1) % 5

@@ -27,6 +27,7 @@ __all__ = [
     "rls_init_matrix",
     "rls_update",
     "solve_least_squares",
+    "symmetrize_upper",
 ]
 
 #: Width of the column blocks in which Gram matrices are formed; far below the
@@ -340,10 +341,12 @@ class NormalEquations:
         """Return ``(W, alpha)``; same contract as :func:`solve_least_squares`.
 
         ``overwrite=True`` lets the Cholesky factorisation work in the memory
-        of ``A`` (no second ``p x p`` matrix; ``A`` is destroyed).
+        of ``A`` (no second ``p x p`` matrix; ``A`` is destroyed). Sets
+        ``rank`` and ``null_space`` (None: full rank, or not examined).
         """
         A, B = self.A, self.B
         p = A.shape[0]
+        self.rank, self.null_space = p, None
         if isinstance(alpha, str) or np.ndim(alpha) > 0:
             if p > EIGH_MAX:
                 return self._gcv_by_cholesky(alpha)
@@ -364,7 +367,6 @@ class NormalEquations:
             )
             return V @ (C / (lam + alpha)[:, None]), float(alpha)
         alpha = float(alpha)
-        self.rank, self.null_space = p, None
         if alpha == 0.0 and self.n_rows >= p:
             return self._solve_scaled(overwrite), alpha
         if alpha > 0:
@@ -414,7 +416,7 @@ class NormalEquations:
         M.flat[:: p + 1] = 1.0
         backup = p <= EIGH_MAX
         if backup:
-            _copy_upper_to_lower(M)
+            symmetrize_upper(M)
         sB = s[:, None] * B
         try:
             U = blocked_cholesky(M, zero_lower=False)
@@ -476,13 +478,15 @@ def _scale_upper(A, s, block=GRAM_BLOCK):
         A[k:e, k:] *= s[None, k:]
 
 
-def _copy_upper_to_lower(A, block=GRAM_BLOCK):
+def symmetrize_upper(A: np.ndarray, *, block: int = GRAM_BLOCK) -> np.ndarray:
+    """Copy the upper triangle of ``A`` onto its lower one, in place, by blocks."""
     p = A.shape[0]
     for k in range(0, p, block):
         e = min(k + block, p)
         A[e:, k:e] = A[k:e, e:].T
         D = A[k:e, k:e]
         D[...] = np.triu(D) + np.triu(D, 1).T
+    return A
 
 
 def _copy_lower_to_upper(A, block=GRAM_BLOCK):
