@@ -94,7 +94,12 @@ def main():
         X, y = make_inverse_dynamics(
             robot, m, q_range=train, noise=0.05, random_state=m
         )
-        sigma = 0.05 * (y.max(axis=0) - y.min(axis=0))
+        # the noise model's sigma: 5 % of the range of the noise-free training
+        # torques (the same seed draws the same X first); the range of the
+        # noisy ones is 4-13 % wider and would add more noise to the test
+        # torques than the training torques have
+        _, y_clean = make_inverse_dynamics(robot, m, q_range=train, random_state=m)
+        sigma = 0.05 * (y_clean.max(axis=0) - y_clean.min(axis=0))
         yi_noisy = yi + rng.normal(size=yi.shape) * sigma
         names = [*KBM, "gpr", "rigid-body"]
         for name in names if args.methods is None else args.methods:

@@ -172,11 +172,13 @@ def _solve(U, scale, v):
 
 
 def _sigma_diag(U, scale):
-    """Diagonal of ``P^-1``; overwrites ``U`` with its inverse."""
-    Uinv, info = lapack.dtrtri(U, lower=0, overwrite_c=1)
+    """Diagonal of ``P^-1``; overwrites ``U`` with its inverse (in place where
+    ``U`` is C-ordered: its transpose is the lower factor in Fortran order)."""
+    Linv, info = lapack.dtrtri(U.T, lower=1, overwrite_c=1)
     if info != 0:
         raise linalg.LinAlgError("singular posterior precision")
-    return scale**2 * np.einsum("ij,ij->i", Uinv, Uinv)
+    # rows of U^-1 are the columns of its transpose L^-1
+    return scale**2 * np.einsum("ij,ij->j", Linv, Linv)
 
 
 def evidence_maximisation(

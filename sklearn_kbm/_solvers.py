@@ -84,6 +84,11 @@ def upper_matmul(A: np.ndarray, W: np.ndarray, *, block: int = GRAM_BLOCK):
     return out
 
 
+#: Up to this width one in-place ``potrf`` call factors a matrix (OpenBLAS's
+#: crash starts near 16,000 columns); wider ones go block by block.
+POTRF_MAX = 8192
+
+
 class NotPositiveDefinite(linalg.LinAlgError):
     """Cholesky factorisation failed at pivot ``index`` (0-based)."""
 
@@ -107,6 +112,13 @@ def blocked_cholesky(
     :class:`NotPositiveDefinite` with the index of the first failing pivot.
     """
     p = A.shape[0]
+    if p <= POTRF_MAX and A.flags.c_contiguous:
+        # one LAPACK call, in place: the transpose is a Fortran-ordered view
+        # whose lower triangle is A's upper one
+        _, info = lapack.dpotrf(A.T, lower=1, clean=int(zero_lower), overwrite_a=1)
+        if info != 0:
+            raise NotPositiveDefinite(info - 1)
+        return A
     for k in range(0, p, block):
         e = min(k + block, p)
         D = A[k:e, k:e]

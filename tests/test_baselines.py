@@ -181,3 +181,59 @@ def test_per_output_gpr_learns_each_joints_kernel_and_beats_the_shared_one():
     assert np.all(nmse[0] <= nmse[1]) and np.mean(nmse[0]) < 0.5 * np.mean(nmse[1])
     pred, std = per.predict(Xt, return_std=True)
     assert std.shape == (300, 2) and np.all(std[:, 1] < 1e-2 * std[:, 0])
+
+
+@pytest.mark.parametrize("n_outputs", [1, 3])
+def test_ard_gpr_likelihood_and_gradient_equal_scikit_learns(n_outputs):
+    """The O(n^2 d) gradient against scikit-learn's n x n x d one (the
+    independent truth), at random hyper-parameters, one and several outputs."""
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    from sklearn_kbm.baselines import ARDGaussianProcessRegressor
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(80, 5))
+    y = np.sin(X[:, :n_outputs] * [1.0, 2.0, 0.5][:n_outputs]).squeeze()
+    y = y + 0.05 * rng.normal(size=y.shape)
+    kernel = ConstantKernel(2.0) * RBF([1.0] * 5) + WhiteKernel(1e-2)
+    kw = dict(kernel=kernel, optimizer=None, normalize_y=True)
+    ref = GaussianProcessRegressor(**kw).fit(X, y)
+    fast = ARDGaussianProcessRegressor(**kw).fit(X, y)
+    for _ in range(4):
+        theta = ref.kernel_.theta + rng.normal(size=7)
+        l_ref, g_ref = ref.log_marginal_likelihood(theta, eval_gradient=True)
+        l_fast, g_fast = fast.log_marginal_likelihood(theta, eval_gradient=True)
+        assert abs(l_fast - l_ref) <= 1e-10 * abs(l_ref)
+        assert np.abs(g_fast - g_ref).max() <= 1e-9 * np.abs(g_ref).max()
+        assert fast.log_marginal_likelihood(theta) == pytest.approx(l_ref, rel=1e-12)
+
+
+def test_ard_gpr_fits_what_scikit_learns_fits():
+    """Same optimiser, same likelihood: the learned kernel and predictions of
+    scikit-learn's GaussianProcessRegressor, and the parent's code for a
+    kernel it does not cover (an isotropic RBF)."""
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    from sklearn_kbm.baselines import ARDGaussianProcessRegressor
+
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1, 1, size=(60, 3))
+    y = np.sin(3 * X[:, 0]) + 0.3 * X[:, 1] + 0.05 * rng.normal(size=60)
+    Xt = rng.uniform(-1, 1, size=(50, 3))
+    for kernel in (
+        ConstantKernel() * RBF([1.0, 1.0, 1.0]) + WhiteKernel(1e-2),
+        ConstantKernel() * RBF(1.0) + WhiteKernel(1e-2),
+    ):
+        kw = dict(
+            kernel=kernel, normalize_y=True, n_restarts_optimizer=1, random_state=0
+        )
+        ref = GaussianProcessRegressor(**kw).fit(X, y)
+        fast = ARDGaussianProcessRegressor(**kw).fit(X, y)
+        assert np.allclose(fast.kernel_.theta, ref.kernel_.theta, rtol=1e-5, atol=1e-6)
+        p_ref, s_ref = ref.predict(Xt, return_std=True)
+        p_fast, s_fast = fast.predict(Xt, return_std=True)
+        assert np.allclose(p_fast, p_ref, rtol=1e-5, atol=1e-7)
+        assert np.allclose(s_fast, s_ref, rtol=1e-5, atol=1e-7)
+    assert isinstance(make_gpr(3)[-1], ARDGaussianProcessRegressor)

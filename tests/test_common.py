@@ -8,7 +8,11 @@ from sklearn_kbm import (
     KBMForwardKinematics,
     KBMInverseDynamics,
 )
-from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor
+from sklearn_kbm.baselines import (
+    ARDGaussianProcessRegressor,
+    LWPRRegressor,
+    RigidBodyRegressor,
+)
 from sklearn_kbm.datasets import load_robot
 
 ESTIMATORS = [
@@ -24,12 +28,13 @@ ESTIMATORS = [
     KBMInverseDynamics(structure="lagrangian", estimation="bayesian"),
     KBMInverseDynamics(estimation="sparse"),
     LWPRRegressor(n_epochs=1),
+    ARDGaussianProcessRegressor(),
     RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
 ]
 # make_gpr returns a Pipeline of scikit-learn's own StandardScaler and
-# GaussianProcessRegressor (checked by scikit-learn); its ARD kernel has one
-# length scale per input of the robot, so generic data of other widths does not
-# apply.
+# ARDGaussianProcessRegressor (checked above with its default kernel); its ARD
+# kernel has one length scale per input of the robot, so generic data of other
+# widths does not apply.
 
 # The inverse-dynamics estimators take X = [q, qd, qdd] with 3 * n_joints columns
 # and y with one torque column per joint. These generic checks feed data with 1, 2,
