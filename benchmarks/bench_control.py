@@ -197,6 +197,12 @@ def closed_loop_table():
         "PD + learned, RLS P0=0.01": dict(
             evaluator=model.adaptive_predictor(rls_init=0.01), adapt="rls"
         ),
+        "PD + learned, RLS posterior": dict(
+            evaluator=model.adaptive_predictor(
+                rls_init="posterior", forgetting_factor=0.998
+            ),
+            adapt="rls",
+        ),
         "PD + true model": dict(true_model=True),
     }
     print("closed loop, 1 kHz, tool attached at 3 s (RMS tracking error, rad):")

@@ -9,7 +9,8 @@ every step through :meth:`~sklearn_kbm.KBMInverseDynamics.fast_predictor`. At
 t = 3 s a 2.5 kg tool is attached 20 cm along the last link (the wrist's
 inertia grows 60-fold); the model then adapts online from the measured
 torques, by NLMS on the evaluator's coefficients or by RLS on the Lagrangian
-parameters (:meth:`~sklearn_kbm.KBMInverseDynamics.adaptive_predictor`).
+parameters (:meth:`~sklearn_kbm.KBMInverseDynamics.adaptive_predictor`),
+started from the Bayesian fit's posterior covariance.
 The true-model controller (Pinocchio's RNEA of the current plant) is the
 reference.
 """
@@ -40,8 +41,14 @@ runs = {
         learning_rate=1.0,
         bandwidth=30,
     ),
+    # RLS from the Bayesian fit's posterior covariance (inflated 100x), old
+    # samples fading with a time constant of 0.5 s
     "PD + learned, RLS": closed_loop(
-        robot, tool, model.adaptive_predictor(rls_init=0.01), adapt="rls", bandwidth=30
+        robot,
+        tool,
+        model.adaptive_predictor(rls_init="posterior", forgetting_factor=0.998),
+        adapt="rls",
+        bandwidth=30,
     ),
     "PD + true model": closed_loop(robot, tool, true_model=True, bandwidth=30),
 }

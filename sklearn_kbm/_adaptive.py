@@ -53,9 +53,9 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         The angle (radians) that each joint's Fourier factors are centred on.
     forgetting_factor : float
         RLS's ``lambda`` in (0, 1]; below 1 old samples fade.
-    rls_init : float
-        ``P = rls_init * I`` at the start: the prior variance of the
-        parameters' change.
+    rls_init : float or ndarray of shape (p, p)
+        ``P`` at the start (``rls_init * I`` for a float): the covariance of
+        the parameters' change.
 
     Attributes
     ----------
@@ -87,7 +87,10 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         self.theta = np.array(theta, dtype=float)
         self._w = np.asarray(row_weights, dtype=float)
         self.forgetting_factor = float(forgetting_factor)
-        self.P = rls_init_matrix(self.theta.size, float(rls_init))
+        if np.ndim(rls_init) == 2:
+            self.P = np.array(rls_init, dtype=float, order="F")
+        else:
+            self.P = rls_init_matrix(self.theta.size, float(rls_init))
         self._W = self.theta[:, None].copy()
 
     def regressor(self, q, qd, qdd):

@@ -63,6 +63,14 @@ class GaussianPosterior:
     scale: np.ndarray
     noise_precision: float
 
+    def covariance(self) -> np.ndarray:
+        """``Sigma`` over the active columns (shape (k, k), k = active.size)."""
+        k = self.active.size
+        Z = self.scale[:, None] * linalg.solve_triangular(
+            self.U, np.eye(k), check_finite=False
+        )  # S U^-1: Sigma = Z Z^T
+        return Z @ Z.T
+
     def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
         """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""
         if self.active.size == 0:
@@ -84,6 +92,12 @@ class DualPosterior:
     lam: np.ndarray
     R: np.ndarray
     noise_precision: float
+
+    def covariance(self) -> np.ndarray:
+        """``Sigma`` over the active columns (shape (k, k), k = active.size)."""
+        V = self.Phi / self.lam  # Phi L^-1
+        Z = linalg.solve_triangular(self.R, V, trans="T", check_finite=False)
+        return np.diag(1.0 / self.lam) - Z.T @ Z
 
     def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
         """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""

@@ -480,7 +480,11 @@ class KBMInverseDynamics(KBMRegressorBase):
         return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
 
     def adaptive_predictor(
-        self, *, forgetting_factor: float = 1.0, rls_init: float = 1.0
+        self,
+        *,
+        forgetting_factor: float = 1.0,
+        rls_init: float | str = "auto",
+        inflation: float = 100.0,
     ) -> RLSTorqueEvaluator:
         """A control-rate evaluator that adapts by RLS (Lagrangian structure).
 
@@ -491,15 +495,40 @@ class KBMInverseDynamics(KBMRegressorBase):
         evaluator's coefficients, so a step costs two passes over the
         ``p x p`` matrix ``P`` and no Lagrangian design.
 
+        RLS starts from the fitted parameters with ``P`` the covariance of
+        their change. ``rls_init="posterior"`` takes it from the Bayesian fit:
+        ``P = inflation * beta * Sigma`` (``Sigma`` the posterior covariance,
+        ``beta`` the noise precision), so that with ``inflation=1`` and
+        ``forgetting_factor=1`` the RLS steps continue the Bayesian fit
+        exactly (its posterior mean on the batch and the new samples, at the
+        fitted precisions); ``inflation > 1`` lets a changed load (a tool)
+        move the parameters faster, and most in the directions the batch
+        data determined least. ``P = c * I`` (``rls_init=c``) ignores how
+        differently the parameters are determined and scaled.
+
+        Measured in the 1 kHz loop of ``closed_loop`` (PUMA 560, Bayesian
+        model of 1,000 noisy samples, 2.5 kg tool attached at 3 s; RMS
+        tracking error at 5-6 s, true-model controller 8.2e-4 rad):
+        ``"posterior"`` with ``inflation`` 30-1000 and
+        ``forgetting_factor=0.998``: 8.8e-4 to 9.1e-4; 0.997: 8.1e-4;
+        0.999: 1.5e-3; 1.0: 6.0e-3 (old samples without the tool hold the
+        parameters back); 0.995 and below: 8.9e-3 or worse (``P`` winds up
+        in the directions that one trajectory leaves unexcited).
+        ``rls_init=c * I`` with ``c`` from 0.01 to 100: 1.0e-2 to 2.9e-1.
+
         Parameters
         ----------
         forgetting_factor : float, default=1.0
             RLS's ``lambda`` in (0, 1]; below 1 old samples fade (tracking a
-            changing load).
-        rls_init : float, default=1.0
-            ``P = rls_init * I`` at the start: the prior variance of the
-            parameters' change from the batch fit (in Fourier coordinates,
-            with torques scaled by ``output_weights_``).
+            changing load: 0.997-0.999 at 1 kHz, see above).
+        rls_init : float or {"auto", "posterior"}, default="auto"
+            ``P`` at the start: ``"posterior"`` (a model fitted with
+            ``estimation="bayesian"``) as above; a float ``c``:
+            ``P = c * I`` (in Fourier coordinates, with torques scaled by
+            ``output_weights_``); ``"auto"``: ``"posterior"`` where the
+            model has a posterior, else ``1.0``.
+        inflation : float, default=100.0
+            Factor on the posterior covariance (``rls_init="posterior"``).
 
         Returns
         -------
@@ -513,11 +542,45 @@ class KBMInverseDynamics(KBMRegressorBase):
                 f"its {self.n_params_} shared parameters); the paper structure's "
                 "evaluator adapts by fast_predictor().nlms_step."
             )
+        if not 0.0 < forgetting_factor <= 1.0:
+            raise ValueError(
+                f"forgetting_factor must be in (0, 1]; got {forgetting_factor}."
+            )
+        if isinstance(rls_init, str):
+            if rls_init not in ("auto", "posterior"):
+                raise ValueError(
+                    f"rls_init must be a positive float, 'auto' or 'posterior'; "
+                    f"got {rls_init!r}."
+                )
+            has = bool(getattr(self, "_posterior", None))
+            if rls_init == "posterior" and not has:
+                self._require_posterior()  # the error that says why
+            rls_init = self._posterior_covariance(inflation) if has else 1.0
+        elif not rls_init > 0:
+            raise ValueError(f"rls_init must be > 0; got {rls_init}.")
         from ._adaptive import build_rls_evaluator
 
         return build_rls_evaluator(
             self, forgetting_factor=forgetting_factor, rls_init=rls_init
         )
+
+    def _posterior_covariance(self, inflation):
+        """``inflation * beta * Sigma`` over every parameter (Fourier
+        coordinates); pruned parameters (never excited) get the smallest
+        variance of the others, so that RLS can still move them."""
+        if not inflation > 0:
+            raise ValueError(f"inflation must be > 0; got {inflation}.")
+        (post,) = self._posterior
+        p = self.n_params_
+        P = np.zeros((p, p), order="F")
+        act = post.active
+        if act.size:
+            P[np.ix_(act, act)] = post.covariance() * (inflation * post.noise_precision)
+        d = np.diag(P)
+        floor = d[act].min() if act.size else 1.0
+        missing = np.setdiff1d(np.arange(p), act)
+        P[missing, missing] = floor
+        return P
 
     def inertia_matrix(self, q) -> np.ndarray:
         """Learned joint-space inertia matrix ``M(q)``.

@@ -40,6 +40,29 @@ def test_posterior_mean_is_ridge_at_fixed_precisions(rng):
     assert np.abs(res.coef - ref).max() < 1e-12
 
 
+@pytest.mark.parametrize("n_rows", [20, 200])  # dual (Woodbury) and primal forms
+def test_posterior_covariance_is_the_inverse_precision(rng, n_rows):
+    X = rng.normal(size=(n_rows, 60))
+    y = X @ rng.normal(size=60) + 0.1 * rng.normal(size=n_rows)
+    groups = np.arange(60) % 3
+    res = evidence_maximisation(
+        X.T @ X, X.T @ y, y @ y, n_rows, groups, max_iter=5, design=(X, y)
+    )
+    post = res.posterior
+    lam = res.group_precision[groups]
+    expected = np.linalg.inv(res.noise_precision * X.T @ X + np.diag(lam))
+    assert post.active.size == 60
+    np.testing.assert_allclose(
+        post.covariance(), expected, rtol=0, atol=1e-9 * np.abs(expected).max()
+    )
+    phi = rng.normal(size=(5, 60))
+    np.testing.assert_allclose(
+        post.parameter_variance(phi),
+        np.einsum("mi,ij,mj->m", phi, expected, phi),
+        rtol=1e-8,
+    )
+
+
 def test_one_group_matches_bayesian_ridge():
     rng = np.random.default_rng(3)
     Q = rng.uniform(-np.pi, np.pi, size=(150, 2))

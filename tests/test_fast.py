@@ -240,3 +240,58 @@ def test_rls_evaluator_learns_the_tool_exactly():
     one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt])
     assert before > 1e-2 and after < 1e-7, (before, after)
     np.testing.assert_allclose(one, ev.predict_rows(Xt), rtol=0, atol=1e-12)
+
+
+def test_rls_from_the_posterior_continues_the_bayesian_fit_exactly():
+    """With P0 = beta * Sigma (inflation 1, no forgetting), RLS steps on new
+    samples give the Bayesian posterior mean of all the samples at the fitted
+    precisions, ``(beta Phi^T Phi + Lambda)^-1 beta Phi^T t`` (closed form)."""
+    robot = load_robot("puma560", n_joints=2)
+    X1, y1 = make_inverse_dynamics(robot, 150, noise=0.02, random_state=0)
+    X2, y2 = make_inverse_dynamics(robot, 40, noise=0.02, random_state=1)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    model.fit(X1, y1)
+    (post,) = model._posterior
+    assert post.active.size == model.n_params_
+    ev = model.adaptive_predictor(rls_init="posterior", inflation=1.0)
+    for x, t in zip(X2, y2):
+        ev.rls_step(x[:2], x[2:4], x[4:], t)
+    X, y = np.vstack([X1, X2]), np.vstack([y1, y2])
+    Phi, T = model._weighted_rows(X, y, basis="fourier")
+    beta = post.noise_precision
+    lam = np.asarray(model.lambda_)[model.groups_]
+    expected = np.linalg.solve(
+        beta * Phi.T @ Phi + np.diag(lam), beta * Phi.T @ T[:, 0]
+    )
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(ev.theta, expected, rtol=0, atol=1e-8 * scale)
+    # the evaluator's coefficients follow theta
+    np.testing.assert_allclose(
+        ev.predict_rows(X2),
+        np.einsum("mnp,p->mn", _rows(ev, X2), expected),
+        rtol=0,
+        atol=1e-8 * np.abs(y2).max(),
+    )
+
+
+def _rows(ev, X):
+    n = ev.n_joints
+    return np.stack([ev.regressor(x[:n], x[n : 2 * n], x[2 * n :]).copy() for x in X])
+
+
+def test_adaptive_predictor_rejects_bad_settings():
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 120, random_state=0)
+    ridge = KBMInverseDynamics(structure="lagrangian").fit(X, y)
+    with pytest.raises(ValueError, match="estimation='bayesian'"):
+        ridge.adaptive_predictor(rls_init="posterior")
+    with pytest.raises(ValueError, match="rls_init must be"):
+        ridge.adaptive_predictor(rls_init="big")
+    with pytest.raises(ValueError, match="rls_init must be > 0"):
+        ridge.adaptive_predictor(rls_init=0.0)
+    with pytest.raises(ValueError, match="forgetting_factor"):
+        ridge.adaptive_predictor(forgetting_factor=1.5)
+    # "auto" on a model without a posterior: P = I
+    assert np.array_equal(
+        np.diag(ridge.adaptive_predictor().P), np.ones(ridge.n_params_)
+    )
