@@ -197,10 +197,8 @@ def closed_loop_table():
         "PD + learned, RLS P0=0.01": dict(
             evaluator=model.adaptive_predictor(rls_init=0.01), adapt="rls"
         ),
-        "PD + learned, RLS posterior": dict(
-            evaluator=model.adaptive_predictor(
-                rls_init="posterior", forgetting_factor=0.998
-            ),
+        "PD + learned, RLS posterior, drift": dict(
+            evaluator=model.adaptive_predictor(rls_init="posterior", drift=0.05),
             adapt="rls",
         ),
         "PD + true model": dict(true_model=True),

@@ -41,12 +41,12 @@ runs = {
         learning_rate=1.0,
         bandwidth=30,
     ),
-    # RLS from the Bayesian fit's posterior covariance (inflated 100x), old
-    # samples fading with a time constant of 0.5 s
+    # RLS from the Bayesian fit's posterior covariance (inflated 100x), the
+    # parameters drifting (a Kalman filter's random walk) to follow the tool
     "PD + learned, RLS": closed_loop(
         robot,
         tool,
-        model.adaptive_predictor(rls_init="posterior", forgetting_factor=0.998),
+        model.adaptive_predictor(rls_init="posterior", drift=0.05),
         adapt="rls",
         bandwidth=30,
     ),

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
+from scipy.linalg import blas
 
 from ._fast import TorqueEvaluator
 from ._paper_map import lagrangian_to_paper
@@ -56,6 +57,13 @@ class RLSTorqueEvaluator(TorqueEvaluator):
     rls_init : float or ndarray of shape (p, p)
         ``P`` at the start (``rls_init * I`` for a float): the covariance of
         the parameters' change.
+    drift : float, default=0.0
+        After each step ``P += drift * P0`` (``P0`` the initial ``P``): the
+        parameters follow a random walk of covariance ``drift * P0`` per
+        step (a Kalman filter), so that the filter keeps adapting to a load
+        that changes, with ``P`` bounded (exponential forgetting instead
+        divides ``P`` by ``lambda`` in every direction, also those the
+        trajectory does not excite).
 
     Attributes
     ----------
@@ -77,6 +85,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         center,
         forgetting_factor,
         rls_init,
+        drift=0.0,
     ):
         super().__init__(coef, n_joints=n_joints, terms=terms, center=center)
         self._S = S.tocsr()  # (n * k * K4, p)
@@ -91,6 +100,8 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             self.P = np.array(rls_init, dtype=float, order="F")
         else:
             self.P = rls_init_matrix(self.theta.size, float(rls_init))
+        self.drift = float(drift)
+        self._P0 = self.P.reshape(-1, order="F").copy() if self.drift > 0 else None
         self._W = self.theta[:, None].copy()
 
     def regressor(self, q, qd, qdd):
@@ -152,13 +163,15 @@ class RLSTorqueEvaluator(TorqueEvaluator):
                 forgetting_factor=self.forgetting_factor,
                 rows_per_step=self.n_joints,
             )
+            if self._P0 is not None:  # P += drift * P0, in place
+                blas.daxpy(self._P0, self.P.reshape(-1, order="F"), a=self.drift)
         self.theta = self._W[:, 0]
         self._H.ravel()[...] += self._S @ (self.theta - before)
         self._groups = None
         return pred
 
 
-def build_rls_evaluator(model, *, forgetting_factor, rls_init):
+def build_rls_evaluator(model, *, forgetting_factor, rls_init, drift=0.0):
     """The :class:`RLSTorqueEvaluator` of a fitted Lagrangian ``model``."""
     n = model.n_joints_
     layout = model.layout_.columns
@@ -181,4 +194,5 @@ def build_rls_evaluator(model, *, forgetting_factor, rls_init):
         center=model.center_,
         forgetting_factor=forgetting_factor,
         rls_init=rls_init,
+        drift=drift,
     )

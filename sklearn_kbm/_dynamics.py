@@ -485,6 +485,7 @@ class KBMInverseDynamics(KBMRegressorBase):
         forgetting_factor: float = 1.0,
         rls_init: float | str = "auto",
         inflation: float = 100.0,
+        drift: float = 0.0,
     ) -> RLSTorqueEvaluator:
         """A control-rate evaluator that adapts by RLS (Lagrangian structure).
 
@@ -506,21 +507,31 @@ class KBMInverseDynamics(KBMRegressorBase):
         data determined least. ``P = c * I`` (``rls_init=c``) ignores how
         differently the parameters are determined and scaled.
 
+        To follow a load that changes (a tool picked up), let the parameters
+        drift: ``drift=q`` adds ``q * P0`` to ``P`` after every step (a
+        Kalman filter whose parameters follow a random walk). Exponential
+        forgetting (``forgetting_factor < 1``) also adapts, but it divides
+        ``P`` by ``lambda`` in every direction at every step, also in those
+        that one trajectory never excites: ``P`` grows there without bound
+        and the steps become ill-conditioned.
+
         Measured in the 1 kHz loop of ``closed_loop`` (PUMA 560, Bayesian
         model of 1,000 noisy samples, 2.5 kg tool attached at 3 s; RMS
-        tracking error at 5-6 s, true-model controller 8.2e-4 rad):
-        ``"posterior"`` with ``inflation`` 30-1000 and
-        ``forgetting_factor=0.998``: 8.8e-4 to 9.1e-4; 0.997: 8.1e-4;
-        0.999: 1.5e-3; 1.0: 6.0e-3 (old samples without the tool hold the
-        parameters back); 0.995 and below: 8.9e-3 or worse (``P`` winds up
-        in the directions that one trajectory leaves unexcited).
-        ``rls_init=c * I`` with ``c`` from 0.01 to 100: 1.0e-2 to 2.9e-1.
+        tracking error at 5-6 s; the true-model controller: 8.2e-4 rad):
+        ``rls_init="posterior"`` with ``drift`` 1e-3 / 1e-2 / 0.02-0.1:
+        1.9e-3 / 9.2e-4 / 8.0e-4 to 8.4e-4 rad; without drift or forgetting:
+        6.0e-3 (the samples without the tool hold the parameters back);
+        forgetting 0.999 / 0.998 / 0.997 instead of drift: 1.5e-3 / 2.1e-3 /
+        1.5e-2, and the last two changed by a factor 2-20 with rounding (two
+        algebraically equal updates of ``P`` gave 9.1e-4 / 8.1e-4).
+        ``rls_init=c`` (``P = c I``) with ``c`` from 0.01 to 100: 1.0e-2 to
+        2.9e-1 rad.
 
         Parameters
         ----------
         forgetting_factor : float, default=1.0
-            RLS's ``lambda`` in (0, 1]; below 1 old samples fade (tracking a
-            changing load: 0.997-0.999 at 1 kHz, see above).
+            RLS's ``lambda`` in (0, 1]; below 1 old samples fade (see above:
+            ``drift`` tracks a changing load more reliably).
         rls_init : float or {"auto", "posterior"}, default="auto"
             ``P`` at the start: ``"posterior"`` (a model fitted with
             ``estimation="bayesian"``) as above; a float ``c``:
@@ -529,6 +540,10 @@ class KBMInverseDynamics(KBMRegressorBase):
             model has a posterior, else ``1.0``.
         inflation : float, default=100.0
             Factor on the posterior covariance (``rls_init="posterior"``).
+        drift : float, default=0.0
+            ``P += drift * P0`` after every step (``P0``: ``P`` at the
+            start): the parameters' random walk per step. 0.02-0.1 at 1 kHz
+            for a tool (see above); 0 for a load that does not change.
 
         Returns
         -------
@@ -558,10 +573,12 @@ class KBMInverseDynamics(KBMRegressorBase):
             rls_init = self._posterior_covariance(inflation) if has else 1.0
         elif not rls_init > 0:
             raise ValueError(f"rls_init must be > 0; got {rls_init}.")
+        if not drift >= 0:
+            raise ValueError(f"drift must be >= 0; got {drift}.")
         from ._adaptive import build_rls_evaluator
 
         return build_rls_evaluator(
-            self, forgetting_factor=forgetting_factor, rls_init=rls_init
+            self, forgetting_factor=forgetting_factor, rls_init=rls_init, drift=drift
         )
 
     def _posterior_covariance(self, inflation):

@@ -554,17 +554,26 @@ def _rls_steps(W, P, Phi, Y, lam, r):
     # OpenBLAS's symmetric kernels are not called beyond EIGH_MAX columns (the
     # hazard of the module docstring): general products on both triangles then
     symmetric = P.shape[0] <= EIGH_MAX
+    p = P.shape[0]
     for start in range(0, Phi.shape[0], r):
         phi = Phi[start : start + r]
-        if symmetric:
+        k = phi.shape[0]
+        if symmetric and k <= 8:
+            # one symmetric matrix-vector product per row: OpenBLAS's dsymm
+            # with a few columns ran 1.8x slower than these (p = 666, 4 rows)
+            Pphi = np.empty((p, k), order="F")
+            for i in range(k):
+                Pphi[:, i] = blas.dsymv(1.0, P, phi[i], lower=0)
+        elif symmetric:
             Pphi = blas.dsymm(1.0, P, np.asfortranarray(phi.T), side=0, lower=0)
         else:
             Pphi = blas.dgemm(1.0, P, np.asfortranarray(phi.T))
         S = phi @ Pphi
-        S.flat[:: S.shape[0] + 1] += lam
-        R = linalg.cholesky(S, lower=False, check_finite=False)
-        Lt = linalg.solve_triangular(R, Pphi.T, trans="T", check_finite=False)
-        K = linalg.solve_triangular(R, Lt, check_finite=False).T
+        S.flat[:: k + 1] += lam
+        # S = L L^T (k x k): Lt = L^-1 Pphi^T, K = Pphi S^-1 = Lt^T L^-1
+        Linv = np.linalg.inv(np.linalg.cholesky(S))
+        Lt = Linv @ Pphi.T
+        K = Lt.T @ Linv
         W += K @ (Y[start : start + r] - phi @ W)
         if not symmetric:
             Ltf = np.asfortranarray(Lt)

@@ -124,3 +124,17 @@ def test_kbm_bench_rejects_unknown_methods(capsys):
     with pytest.raises(SystemExit):
         main(["--tiny", "--methods", "kbm-paper,nope"])
     assert "unknown methods" in capsys.readouterr().err
+
+
+def test_table_caps_apply_to_the_named_robots_only():
+    from sklearn_kbm.datasets import load_robot
+    from sklearn_kbm.experiments import Config
+    from sklearn_kbm.experiments._suite import _Context
+
+    cfg = Config.full_config()
+    assert cfg.table_caps_robots == ("puma560",)
+    got = {}
+    for name in ("puma560", "ur5"):
+        ctx = _Context(load_robot(name, n_joints=2), cfg, progress=None)
+        got[name] = (ctx.n_for("gpr", 2000, table=True), ctx.n_for("gpr", 2000))
+    assert got == {"puma560": (2000, 1000), "ur5": (1000, 1000)}

@@ -295,3 +295,30 @@ def test_adaptive_predictor_rejects_bad_settings():
     assert np.array_equal(
         np.diag(ridge.adaptive_predictor().P), np.ones(ridge.n_params_)
     )
+
+
+def test_rls_with_drift_is_the_kalman_filter():
+    """``drift=q``: the textbook Kalman filter of a random-walk parameter
+    (process covariance q P0, unit measurement noise on the weighted rows),
+    written out here with dense numpy, gives the same parameters and P."""
+    robot = load_robot("puma560", n_joints=2)
+    X1, y1 = make_inverse_dynamics(robot, 150, noise=0.02, random_state=0)
+    X2, y2 = make_inverse_dynamics(robot, 25, noise=0.02, random_state=1)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    model.fit(X1, y1)
+    ev = model.adaptive_predictor(rls_init="posterior", drift=0.05)
+    theta, P = ev.theta.copy(), ev.P.copy()
+    P0, w = P.copy(), model.output_weights_
+    for x, t in zip(X2, y2):
+        H = _rows(ev, x[None])[0] * w[:, None]
+        ev.rls_step(x[:2], x[2:4], x[4:], t)
+        S = H @ P @ H.T + np.eye(2)
+        K = P @ H.T @ np.linalg.inv(S)
+        theta = theta + K @ (t * w - H @ theta)
+        P = P - K @ H @ P + 0.05 * P0
+    np.testing.assert_allclose(ev.theta, theta, rtol=0, atol=1e-9 * np.abs(theta).max())
+    np.testing.assert_allclose(
+        np.triu(ev.P), np.triu(P), rtol=0, atol=1e-9 * np.abs(P).max()
+    )
+    with pytest.raises(ValueError, match="drift"):
+        model.adaptive_predictor(drift=-1.0)

@@ -228,8 +228,9 @@ def main(argv=None) -> int:
         results["rows"] += res["rows"]
         results["meta"]["robots"][robot.name] = res["meta"]
         plot_all(results, out / robot.name, robot=robot.name)
-    results["meta"]["total_seconds"] = time.perf_counter() - t0
-    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=1))
+        # written after every robot: a long run that is stopped keeps them
+        results["meta"]["total_seconds"] = time.perf_counter() - t0
+        (out / "results.json").write_text(json.dumps(_jsonable(results), indent=1))
     for robot in robots:
         print(summary_table(results, robot.name))
         print()

@@ -23,8 +23,9 @@ class Config:
 
     ``caps`` bounds the training samples of the methods that cannot take many
     (GPR is cubic in them): a capped method is fitted at its cap, and the
-    tables say so. ``table_caps`` overrides them in the comparison table (the
-    full run takes GPR to 2000 samples there, to 1000 elsewhere).
+    tables say so. ``table_caps`` overrides them in the comparison table of
+    the ``table_caps_robots`` (the full run takes GPR to 2000 samples in the
+    PUMA 560's table, to 1000 everywhere else).
 
     Parameters
     ----------
@@ -40,6 +41,9 @@ class Config:
         Method name to the largest training set it is fitted on.
     table_caps : dict, default={}
         Caps that override ``caps`` in the comparison table.
+    table_caps_robots : tuple of str or None, default=None
+        The robots whose table ``table_caps`` applies to (None: every robot);
+        the others keep ``caps`` there too.
     n_test : int, default=500
         Samples of each test set.
     path_points : int, default=120
@@ -66,6 +70,7 @@ class Config:
         default_factory=lambda: {"gpr": 500, "gpr-shared": 500, "lwpr": 1000}
     )
     table_caps: dict = field(default_factory=dict)
+    table_caps_robots: tuple | None = None
     n_test: int = 500
     path_points: int = 120
     mus: tuple = (0.1, 0.3, 0.6, 1.0)
@@ -93,7 +98,7 @@ class Config:
         -------
         config : Config
             Larger sizes, five noise levels, GPR up to 1000 samples (2000 in
-            the comparison table) and ``quick=False``.
+            the PUMA 560's comparison table) and ``quick=False``.
         """
         return cls(
             sizes=(250, 500, 1000, 1831, 2500, 3662, 5493, 8000),
@@ -102,6 +107,7 @@ class Config:
             table_sizes=(500, 1000, 2000),
             caps={"gpr": 1000, "gpr-shared": 1000, "lwpr": 4000},
             table_caps={"gpr": 2000, "gpr-shared": 2000},
+            table_caps_robots=("puma560",),
             n_test=1000,
             speed_repeats=20,
             quick=False,
@@ -149,6 +155,8 @@ class _Context:
         self.fits = {}
 
     def n_for(self, method, n, *, table=False):
+        robots = self.cfg.table_caps_robots
+        table = table and (robots is None or self.robot.name in robots)
         caps = {**self.cfg.caps, **self.cfg.table_caps} if table else self.cfg.caps
         return min(n, caps.get(method, n))
 
