@@ -18,6 +18,8 @@ of that map are skipped (``_prefix_groups``).
 
 from __future__ import annotations
 
+from math import cos, sin
+
 import numpy as np
 from scipy.linalg import blas
 
@@ -342,6 +344,26 @@ def _prefix_groups(H, K4, k):
     return blocks, [sel for _, sel in parts], order // k, order % k
 
 
+def _half1(t0):
+    return [1.0, cos(t0), sin(t0)]
+
+
+def _half2(t0, t1):
+    x0, y0, x1, y1 = cos(t0), sin(t0), cos(t1), sin(t1)
+    return [1.0, x1, y1, x0, x0 * x1, x0 * y1, y0, y0 * x1, y0 * y1]
+
+
+def _half3(t0, t1, t2):
+    x2, y2 = cos(t2), sin(t2)
+    return [w for u in _half2(t0, t1) for w in (u, u * x2, u * y2)]
+
+
+#: Tensor products of ``[1, cos, sin]`` of 1, 2 or 3 joints (the first most
+#: significant) at the angles given, as lists of Python floats.
+_HALVES = (_half1, _half2, _half3)
+_array = np.array
+
+
 class PositionEvaluator:
     """One-sample forward kinematics (and its Jacobian) of a fitted model.
 
@@ -374,6 +396,15 @@ class PositionEvaluator:
         self._tensor = _Tensor(n, 3)
         self._rows = np.empty((n, 3))
         self._theta = np.empty(n)
+        # __call__ for up to 6 joints: the factors as Python floats (numpy
+        # calls on arrays of a few values cost ~0.5 us each), the tensor
+        # product of each half of the joints as a list, and two matrix
+        # products: coef (out, a, b) contracted with both halves
+        self._half = n // 2
+        self._cen = self.center.tolist()
+        o = self.coef.shape[0]
+        self._W2 = self.coef.reshape(o * 3**self._half, 3 ** (n - self._half))
+        self._scalar = 2 <= n <= 2 * len(_HALVES)
 
     def __call__(self, q):
         """Predicted outputs (e.g. the position) at ``q``.
@@ -388,11 +419,17 @@ class PositionEvaluator:
         y : ndarray of shape (n_outputs,)
             The predicted outputs (e.g. the position, in metres).
         """
-        V, th = self._V, self._theta
-        np.subtract(q, self.center, out=th)
-        np.cos(th, out=V[:, 1])
-        np.sin(th, out=V[:, 2])
-        return self.coef @ self._tensor(V)
+        if not self._scalar:
+            V, th = self._V, self._theta
+            np.subtract(q, self.center, out=th)
+            np.cos(th, out=V[:, 1])
+            np.sin(th, out=V[:, 2])
+            return self.coef @ self._tensor(V)
+        h = self._half
+        d = [t - c for t, c in zip(q.tolist(), self._cen)]
+        a = _array(_HALVES[h - 1](*d[:h]))
+        b = _array(_HALVES[len(d) - h - 1](*d[h:]))
+        return (self._W2 @ b).reshape(-1, a.shape[0]) @ a
 
     def jacobian(self, q):
         """Jacobian ``d outputs / d q`` of the fitted map at ``q``.

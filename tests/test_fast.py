@@ -100,6 +100,26 @@ def test_position_evaluator_equals_predict_and_jacobian(basis):
     )
 
 
+@pytest.mark.parametrize("n_joints", [1, 2, 3, 5, 6, 7])
+def test_position_evaluator_every_joint_count(n_joints):
+    """The scalar path (2-6 joints: both halves of the tensor product as
+    Python floats) and the array path (1 and 7) equal predict."""
+    rng = np.random.default_rng(n_joints)
+    center = rng.uniform(-1, 1, n_joints)
+    coef = rng.normal(size=(3, 3**n_joints))
+    ev = PositionEvaluator(coef, center=center)
+    assert ev._scalar == (2 <= n_joints <= 6)
+    Q = rng.uniform(-4, 4, (20, n_joints))
+    # the map by its definition: coef @ kron_j [1, cos, sin](q_j - center_j)
+    expected = []
+    for q in Q:
+        b = np.ones(1)
+        for t in q - center:
+            b = np.kron(b, [1.0, np.cos(t), np.sin(t)])
+        expected.append(coef @ b)
+    np.testing.assert_allclose(np.array([ev(q) for q in Q]), expected, atol=1e-12)
+
+
 def test_nlms_step_is_nlms_on_the_paper_fourier_features(data):
     from sklearn_kbm import InverseDynamicsFeatures
 
