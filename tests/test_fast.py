@@ -208,7 +208,7 @@ def test_nlms_steps_do_not_depend_on_the_basis():
     np.testing.assert_allclose(preds[0], preds[1], atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [2, 6])
+@pytest.mark.parametrize("n", [2, 4, 6])
 def test_lagrangian_to_paper_equals_the_regressor(n):
     """The exact index-arithmetic map of the Lagrangian parameters onto the
     paper's columns, against the Lagrangian regressor itself (random
@@ -236,6 +236,30 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     np.testing.assert_allclose(B.transform(X) @ W.T, ref, rtol=0, atol=1e-12 * scale)
     ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
     assert (ev._groups is not None) == (n == 6)  # 6 joints: zeros worth skipping
+    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
+    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
+@pytest.mark.parametrize("terms", [("inertia", "gravity"), "all"])
+def test_dense_torque_evaluator_equals_the_features(n, terms):
+    """Random paper-structure coefficients: the evaluator's one-sample path
+    and predict_rows against the feature map InverseDynamicsFeatures (the
+    definition)."""
+    from sklearn_kbm import InverseDynamicsFeatures
+
+    if terms == "all":
+        terms = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+    rng = np.random.default_rng(10 + n)
+    X = np.hstack([rng.uniform(-4, 4, (15, n)), rng.uniform(-2, 2, (15, 2 * n))])
+    X[:3, n : 2 * n] = 0.0  # Coulomb: qd = 0 gives neither sign
+    center = rng.uniform(-1, 1, n)
+    B = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center).fit(X)
+    W = rng.standard_normal((n, B.n_output_features_))
+    ref = B.transform(X) @ W.T
+    ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
+    scale = np.abs(ref).max()
     one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
     np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
