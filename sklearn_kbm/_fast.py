@@ -216,14 +216,15 @@ class TorqueEvaluator:
         """
         b, u = self._factors(q, qd, qdd)
         n = self.n_joints
-        pred = (self._H @ b).reshape(n, self._k) @ u
         phi = self._phi
         np.multiply(u[:, None], b, out=phi)
         phi *= self._mask
         phi = phi.reshape(-1)
+        Hn = self._H.reshape(n, -1)  # a view: a row of coefficients per torque
+        pred = Hn @ phi
         step = (learning_rate / (epsilon + np.dot(phi, phi))) * (tau - pred)
         # H += step phi^T in place: a rank-one BLAS update of its transpose
-        blas.dger(1.0, phi, step, a=self._H.reshape(n, -1).T, overwrite_a=1)
+        blas.dger(1.0, phi, step, a=Hn.T, overwrite_a=1)
         self._groups = None  # the step fills every coefficient of the span
         return pred
 
