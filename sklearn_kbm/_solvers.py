@@ -115,7 +115,11 @@ def blocked_cholesky(
     if p <= POTRF_MAX and A.flags.c_contiguous:
         # one LAPACK call, in place: the transpose is a Fortran-ordered view
         # whose lower triangle is A's upper one
-        _, info = lapack.dpotrf(A.T, lower=1, clean=int(zero_lower), overwrite_a=1)
+        L, info = lapack.dpotrf(A.T, lower=1, clean=int(zero_lower), overwrite_a=1)
+        if not np.shares_memory(L, A):
+            # f2py copied (an array it cannot write in place, e.g. one that
+            # arrived from another process): the factor is in the copy
+            A.T[...] = L
         if info != 0:
             raise NotPositiveDefinite(info - 1)
         return A
@@ -137,7 +141,16 @@ def blocked_cholesky(
         for j in range(e, p, block):
             f = min(j + block, p)
             # upper part of the trailing block column j:f
-            A[e:f, j:f] -= panel[:, : f - e].T @ panel[:, j - e : f - e]
+            if zero_lower:
+                A[e:f, j:f] -= panel[:, : f - e].T @ panel[:, j - e : f - e]
+                continue
+            # the strict lower triangle is kept: the diagonal block apart
+            if j > e:
+                A[e:j, j:f] -= panel[:, : j - e].T @ panel[:, j - e : f - e]
+            D, Pj = A[j:f, j:f], panel[:, j - e : f - e]
+            keep = np.tril(D, -1)
+            D -= Pj.T @ Pj
+            D[...] = np.triu(D) + keep
     return _zero_lower(A) if zero_lower else A
 
 

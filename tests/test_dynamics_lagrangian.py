@@ -188,17 +188,34 @@ def test_rls_from_scratch_equals_ridge():
     assert np.abs(rls.coef_ - ridge.coef_).max() < 1e-7 * np.abs(ridge.coef_).max()
 
 
-def test_blocked_cholesky_equals_lapack():
+@pytest.mark.parametrize("path", ["blocks", "one call", "one call, unaligned"])
+def test_blocked_cholesky_equals_lapack(path, monkeypatch):
     from scipy import linalg
 
+    from sklearn_kbm import _solvers
     from sklearn_kbm._solvers import blocked_cholesky
 
+    if path == "blocks":
+        monkeypatch.setattr(_solvers, "POTRF_MAX", 0)
     rng = np.random.default_rng(0)
     G = rng.normal(size=(700, 600))
     A = G.T @ G
-    U = blocked_cholesky(np.triu(A), block=128)  # reads the upper triangle only
+    M = np.triu(A)  # reads the upper triangle only
+    if path.endswith("unaligned"):  # f2py cannot work in place: copied back
+        buf = np.zeros(M.nbytes + 1, dtype=np.uint8)
+        M2 = np.ndarray(M.shape, dtype=float, buffer=buf, offset=1)
+        M2[...] = M
+        assert not M2.flags.aligned
+        M = M2
+    U = blocked_cholesky(M, block=128)
+    assert np.shares_memory(U, M)
     assert np.allclose(U, linalg.cholesky(A), rtol=0, atol=1e-10 * np.abs(A).max())
     assert np.abs(np.tril(U, -1)).max() == 0
+    # zero_lower=False keeps the strict lower triangle (a backup of A there)
+    B = A.copy()
+    U = blocked_cholesky(B, block=128, zero_lower=False)
+    assert np.array_equal(np.tril(U, -1), np.tril(A, -1))
+    assert np.allclose(np.triu(U), linalg.cholesky(A), atol=1e-10 * np.abs(A).max())
 
 
 @pytest.mark.parametrize("structure", ["paper", "lagrangian"])
