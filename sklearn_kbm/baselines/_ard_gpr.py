@@ -44,7 +44,26 @@ class ARDGaussianProcessRegressor(GaussianProcessRegressor):
     is ``s tr(W) / 2``: matrix products of ``O(n^2 d)`` and ``K^-1`` from the
     Cholesky factor (``potri``). Any other kernel uses the parent's code.
 
-    Parameters are those of ``GaussianProcessRegressor``.
+    Parameters
+    ----------
+    kernel : kernel instance, default=None
+        As in ``GaussianProcessRegressor``; the fast gradient applies to
+        ``ConstantKernel * RBF(length_scale=array) + WhiteKernel`` with
+        every hyper-parameter free.
+    alpha : float or ndarray of shape (n_samples,), default=1e-10
+        Value added to the diagonal of the kernel matrix.
+    optimizer : "fmin_l_bfgs_b" or callable, default="fmin_l_bfgs_b"
+        The optimiser of the kernel's hyper-parameters.
+    n_restarts_optimizer : int, default=0
+        Restarts of the optimiser from random hyper-parameters.
+    normalize_y : bool, default=False
+        Standardise the targets before fitting.
+    copy_X_train : bool, default=True
+        Store a copy of the training inputs.
+    n_targets : int, default=None
+        Number of target dimensions (for sampling before ``fit``).
+    random_state : int, RandomState instance or None, default=None
+        Seed of the optimiser's restarts.
 
     Examples
     --------
