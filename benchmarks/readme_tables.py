@@ -17,6 +17,11 @@ def _rows(res, robot, **match):
     ]
 
 
+def _one(rows, **match):
+    """The row with every ``key == value`` of ``match``."""
+    return next(r for r in rows if all(r[k] == v for k, v in match.items()))
+
+
 def _cov(r):
     cov = r.get("coverage95")
     return f"{min(cov):.2f}" if cov else "-"
@@ -34,20 +39,8 @@ def table(res, robot, noise):
     methods = list(dict.fromkeys(r["method"] for r in rows))
     for n in sizes:
         for m in methods:
-            i = next(
-                r
-                for r in rows
-                if r["method"] == m
-                and r["n_requested"] == n
-                and r["region"] == "interpolation"
-            )
-            e = next(
-                r
-                for r in rows
-                if r["method"] == m
-                and r["n_requested"] == n
-                and r["region"] == "extrapolation"
-            )
+            i = _one(rows, method=m, n_requested=n, region="interpolation")
+            e = _one(rows, method=m, n_requested=n, region="extrapolation")
             star = "*" if i["n_train"] < n else ""
             ros = f"{max(e['rmse_over_sigma']):.2f}" if "rmse_over_sigma" in e else "-"
             out.append(
@@ -70,20 +63,8 @@ def fig3(res, robot):
     for m in methods:
         cells, n = [], None
         for lv in levels:
-            i = next(
-                r
-                for r in rows
-                if r["method"] == m
-                and r["noise"] == lv
-                and r["region"] == "interpolation"
-            )
-            e = next(
-                r
-                for r in rows
-                if r["method"] == m
-                and r["noise"] == lv
-                and r["region"] == "extrapolation"
-            )
+            i = _one(rows, method=m, noise=lv, region="interpolation")
+            e = _one(rows, method=m, noise=lv, region="extrapolation")
             n = i["n_train"]
             cells.append(f"{i['nmse']:.1e} / {e['nmse']:.1e}")
         out.append(f"| {m} | {n} | " + " | ".join(cells) + " |")
