@@ -89,7 +89,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
     ):
         super().__init__(coef, n_joints=n_joints, terms=terms, center=center)
         self._S = S.tocsr()  # (n * k * K4, p)
-        kK = self._k * self._K4
+        kK = self._k * self._nb
         # per output i, the transposed block of its rows: Y[i] = St_i z
         self._St = [S[i * kK : (i + 1) * kK].T.tocsr() for i in range(self.n_joints)]
         self._Y = np.empty((self.n_joints, S.shape[1]))

@@ -100,47 +100,112 @@ def test_position_evaluator_equals_predict_and_jacobian(basis):
     )
 
 
-@pytest.mark.parametrize("n_joints", [1, 2, 3, 5, 6, 7])
-def test_position_evaluator_every_joint_count(n_joints):
-    """The scalar path (2-6 joints: both halves of the tensor product as
-    Python floats) and the array path (1 and 7) equal predict."""
-    rng = np.random.default_rng(n_joints)
+@pytest.mark.parametrize("degree", [2, 4])
+@pytest.mark.parametrize("n_joints", [1, 2, 3, 5, 6])
+def test_position_evaluator_every_joint_count(n_joints, degree):
+    """Random coefficients of the tensor-product Fourier basis: the
+    evaluator (frequency basis) and its Jacobian against the definition."""
+    if degree == 4 and n_joints == 6:
+        pytest.skip("5**6 columns: covered by 5 joints")
+    rng = np.random.default_rng(n_joints + degree)
     center = rng.uniform(-1, 1, n_joints)
-    coef = rng.normal(size=(3, 3**n_joints))
+    coef = rng.normal(size=(3, (degree + 1) ** n_joints))
     ev = PositionEvaluator(coef, center=center)
-    assert ev._scalar == (2 <= n_joints <= 6)
+    assert ev.degree == degree
     Q = rng.uniform(-4, 4, (20, n_joints))
-    # the map by its definition: coef @ kron_j [1, cos, sin](q_j - center_j)
-    expected = []
+
+    def factors(t):  # [1, cos, sin(, cos 2, sin 2)] and their derivatives
+        f = [1.0, np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)]
+        df = [0.0, -np.sin(t), np.cos(t), -2 * np.sin(2 * t), 2 * np.cos(2 * t)]
+        return np.array(f[: degree + 1]), np.array(df[: degree + 1])
+
     for q in Q:
+        fs = [factors(t) for t in q - center]
         b = np.ones(1)
-        for t in q - center:
-            b = np.kron(b, [1.0, np.cos(t), np.sin(t)])
-        expected.append(coef @ b)
-    np.testing.assert_allclose(np.array([ev(q) for q in Q]), expected, atol=1e-12)
+        for f, _ in fs:
+            b = np.kron(b, f)
+        J = np.empty((3, n_joints))
+        for j in range(n_joints):
+            db = np.ones(1)
+            for i, (f, df) in enumerate(fs):
+                db = np.kron(db, df if i == j else f)
+            J[:, j] = coef @ db
+        np.testing.assert_allclose(ev(q), coef @ b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ev.jacobian(q), J, rtol=0, atol=1e-11)
+    with pytest.raises(ValueError, match="columns"):
+        PositionEvaluator(np.zeros((3, 10)), center=np.zeros(2))
 
 
-def test_nlms_step_is_nlms_on_the_paper_fourier_features(data):
-    from sklearn_kbm import InverseDynamicsFeatures
+def test_position_evaluator_of_a_degree_4_model():
+    robot = load_robot("ur5", n_joints=3)
+    Q, P = make_forward_kinematics(robot, 300, random_state=0)
+    model = KBMForwardKinematics(degree=4, gamma=0.6).fit(Q, P)
+    ev = model.fast_predictor()
+    Qt = np.random.default_rng(2).uniform(-4, 4, (30, 3))
+    np.testing.assert_allclose(
+        np.array([ev(q) for q in Qt]), model.predict(Qt), rtol=0, atol=1e-11
+    )
+    np.testing.assert_allclose(
+        np.array([ev.jacobian(q) for q in Qt]), model.jacobian(Qt), atol=1e-10
+    )
 
+
+def _feature_kernel(x, X, n, terms):
+    """``phi(x) . phi(X_r)`` of the evaluator's features in closed form.
+
+    Over the frequency basis (every ``cos(k . theta)``, ``sin(k . theta)``,
+    one per pair ``+-k``), ``sum_k cos(k . d)`` is ``(prod_j D(d_j) + 1) / 2``
+    with ``D`` the Dirichlet kernel ``1 + 2 cos d + 2 cos 2d`` (degree 4) or
+    ``1 + 2 cos d`` (degree 2): the angles enter only as differences."""
+    q, qd, qdd = x[:n], x[n : 2 * n], x[2 * n :]
+    Q, QD, QDD = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+    d = Q - q
+    k4 = (np.prod(1 + 2 * np.cos(d[:, 1:]) + 2 * np.cos(2 * d[:, 1:]), 1) + 1) / 2
+    k2 = (np.prod(1 + 2 * np.cos(d[:, 1:]), 1) + 1) / 2
+    out = np.zeros(len(X))
+    if "inertia" in terms:
+        out += (QDD @ qdd) * k4
+    if "coriolis" in terms:
+        j, k = np.triu_indices(n)
+        out += (QD[:, j] * QD[:, k]) @ (qd[j] * qd[k]) * k4
+    if "gravity" in terms:
+        out += (1 + np.cos(d[:, 0])) * k2
+    if "viscous" in terms:
+        out += QD @ qd
+    if "coulomb" in terms:
+        # the Coulomb features [qd > 0], [qd < 0] as sign(qd), sign(qd)**2
+        out += np.sign(QD) @ np.sign(qd) + np.sign(QD) ** 2 @ np.sign(qd) ** 2
+    return out
+
+
+@pytest.mark.parametrize("friction", [False, True])
+def test_nlms_step_is_nlms_on_the_frequency_features(data, friction):
+    """Each step adds ``mu e k(x, .) / (eps + k(x, x))`` to the torque
+    function (``k``: the features' kernel, in closed form): NLMS on the
+    evaluator's frequency features, prediction and update."""
     X, y, Xt = data
-    for friction in (False, True):
-        model = KBMInverseDynamics(friction=friction).fit(X, y)
-        ev = model.fast_predictor()
-        f = InverseDynamicsFeatures(basis="fourier", terms=model.terms_).fit(X)
-        W = ev.coef.copy()
-        rng = np.random.default_rng(0)
-        for i in range(15):
-            x, tau = Xt[i], y[i] + rng.normal(size=3)
-            phi = f.transform(x[None])[0]
-            e = tau - W @ phi
-            pred = ev.nlms_step(x[:3], x[3:6], x[6:], tau, learning_rate=0.7)
-            np.testing.assert_allclose(pred, W @ phi, atol=1e-10 * np.abs(tau).max())
-            W += 0.7 * np.outer(e, phi) / (1e-8 + phi @ phi)
-        ref = TorqueEvaluator(W, n_joints=3, terms=model.terms_, center=0.0)
-        np.testing.assert_allclose(
-            ev.predict_rows(Xt), ref.predict_rows(Xt), atol=1e-10
+    model = KBMInverseDynamics(friction=friction, center=0.3).fit(X, y)
+    ev = model.fast_predictor()
+    n, terms, mu, eps = 3, model.terms_, 0.7, 1e-8
+    rng = np.random.default_rng(0)
+    f0 = model.predict(Xt)
+    steps, alphas = Xt[:12], []
+    for s, x in enumerate(steps):
+        tau = y[s] + rng.normal(size=3)
+        now = model.predict(x[None])[0] + sum(
+            a * _feature_kernel(steps[t], x[None], n, terms)[0]
+            for t, a in enumerate(alphas)
         )
+        pred = ev.nlms_step(x[:3], x[3:6], x[6:], tau, learning_rate=mu)
+        np.testing.assert_allclose(pred, now, rtol=0, atol=1e-10 * np.abs(now).max())
+        alphas.append(mu * (tau - now) / (eps + _feature_kernel(x, x[None], n, terms)))
+    expected = f0 + sum(
+        np.outer(_feature_kernel(steps[t], Xt, n, terms), a)
+        for t, a in enumerate(alphas)
+    )
+    np.testing.assert_allclose(
+        ev.predict_rows(Xt), expected, rtol=0, atol=1e-9 * np.abs(expected).max()
+    )
 
 
 def test_rls_equals_the_ridge_closed_form():
