@@ -10,6 +10,7 @@ from ._dynamics import KBMInverseDynamics
 from ._fast import PositionEvaluator, TorqueEvaluator
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
+from ._lagrangian_fast import LagrangianTorqueEvaluator
 
 __version__ = "0.1.0"
 
@@ -18,6 +19,7 @@ __all__ = [
     "InverseDynamicsFeatures",
     "KBMForwardKinematics",
     "KBMInverseDynamics",
+    "LagrangianTorqueEvaluator",
     "PositionEvaluator",
     "RLSTorqueEvaluator",
     "TorqueEvaluator",

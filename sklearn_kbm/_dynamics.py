@@ -20,6 +20,7 @@ from ._features import (
     check_terms,
     split_joint_columns,
 )
+from ._lagrangian_fast import LagrangianTorqueEvaluator
 from ._paper_map import lagrangian_to_paper
 
 if TYPE_CHECKING:
@@ -435,20 +436,36 @@ class KBMInverseDynamics(KBMRegressorBase):
         if term not in self.terms_:
             raise ValueError(f"the model was fitted without the {term!r} term.")
 
-    def fast_predictor(self) -> TorqueEvaluator:
+    def fast_predictor(
+        self, *, form: str = "auto"
+    ) -> TorqueEvaluator | LagrangianTorqueEvaluator:
         """A control-rate evaluator of the fitted torques: one sample in microseconds.
 
-        The model is converted once into explicit Fourier coefficients of the
-        paper's structure ``B_(M,C,h)`` (mapped exactly from any ``basis``;
-        the Lagrangian structure's torques lie in the same span, and its
-        parameters are mapped onto it exactly by index arithmetic). The evaluator does no input
+        The model is converted once into explicit Fourier coefficients
+        (mapped exactly from any ``basis``). The evaluator does no input
         validation and is a snapshot of the model (see
         :class:`~sklearn_kbm.TorqueEvaluator`); :meth:`predict` keeps its
         checks.
 
+        Parameters
+        ----------
+        form : {"auto", "paper", "lagrangian"}, default="auto"
+            ``"paper"``: a :class:`~sklearn_kbm.TorqueEvaluator`, the
+            coefficients of the paper's structure ``B_(M,C,h)`` (the
+            Lagrangian structure's torques lie in that span, and its
+            parameters are mapped onto it exactly by index arithmetic); it
+            also adapts by NLMS (``nlms_step``). ``"lagrangian"`` (Lagrangian
+            structure, 3 or more joints): a
+            :class:`~sklearn_kbm.LagrangianTorqueEvaluator`, which evaluates
+            ``M``, its gradient and ``dV/dq`` from the Lagrangian parameters
+            directly, with ten times fewer coefficients at 6 joints.
+            ``"auto"``: ``"lagrangian"`` for a Lagrangian model of 5 or more
+            joints (where it is the faster: 2.2x at 6 joints), else
+            ``"paper"``.
+
         Returns
         -------
-        evaluator : TorqueEvaluator
+        evaluator : TorqueEvaluator or LagrangianTorqueEvaluator
             ``evaluator(q, qd, qdd)`` for one sample, ``evaluator.predict_rows(X)``
             for a small batch.
 
@@ -466,6 +483,16 @@ class KBMInverseDynamics(KBMRegressorBase):
         """
         check_is_fitted(self)
         n = self.n_joints_
+        if form not in ("auto", "paper", "lagrangian"):
+            raise ValueError(
+                f"form must be 'auto', 'paper' or 'lagrangian'; got {form!r}."
+            )
+        if form == "lagrangian" and (self.structure != "lagrangian" or n < 3):
+            raise ValueError(
+                "form='lagrangian' needs a model with structure='lagrangian' and "
+                f"3 or more joints; this one has structure={self.structure!r} and "
+                f"{n} joints."
+            )
         if self.structure == "paper":
             W = self._column_layout().to_fourier(
                 self.coef_.T, basis=self.basis, gamma=self._gamma_per_joint
@@ -476,6 +503,10 @@ class KBMInverseDynamics(KBMRegressorBase):
         theta = self._column_layout().to_fourier(
             self.coef_, basis=self.basis, gamma=self._gamma_per_joint
         )
+        if form == "lagrangian" or (form == "auto" and n >= 5):
+            return LagrangianTorqueEvaluator(
+                theta, layout=self.layout_, terms=self.terms_, center=self.center_
+            )
         coef = lagrangian_to_paper(theta, self.layout_, self.terms_)
         return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
 

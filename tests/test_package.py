@@ -25,6 +25,7 @@ def test_public_names():
         "InverseDynamicsFeatures",
         "KBMForwardKinematics",
         "KBMInverseDynamics",
+        "LagrangianTorqueEvaluator",
         "PositionEvaluator",
         "RLSTorqueEvaluator",
         "TorqueEvaluator",
