@@ -10,9 +10,12 @@ Pinocchio's; NLMS >= 50,000 updates/s (paper structure, 4 joints); RLS >=
 
 The 6-joint evaluators are built from random coefficients (their cost does
 not depend on the values; fitting the 6-joint model takes minutes, see
-bench_lagrangian_6dof.py): a dense paper-structure model, and a Lagrangian
-model (random parameters mapped exactly to the paper's structure, whose
-structural zeros the evaluator skips), as ``fast_predictor()`` builds it.
+bench_lagrangian_6dof.py): a dense paper-structure model; a Lagrangian model
+folded into the paper's structure (random parameters mapped exactly, whose
+structural zeros the evaluator skips: ``fast_predictor(form="paper")``); and
+the same parameters evaluated directly (``LagrangianTorqueEvaluator``, what
+``fast_predictor()`` returns for a Lagrangian model of 5 or more joints),
+without and with friction.
 
 Run: ``python benchmarks/bench_control.py``.
 """
@@ -48,7 +51,12 @@ def rls_step(W, P, Phi, T, n):
 def main():
     import pinocchio as pin
 
-    from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, TorqueEvaluator
+    from sklearn_kbm import (
+        KBMForwardKinematics,
+        KBMInverseDynamics,
+        LagrangianTorqueEvaluator,
+        TorqueEvaluator,
+    )
     from sklearn_kbm._lagrangian import LagrangianLayout
     from sklearn_kbm._paper_map import lagrangian_to_paper
     from sklearn_kbm._solvers import rls_init_matrix
@@ -115,6 +123,10 @@ def main():
                     T = y[:1].reshape(-1, 1)
                     t_rls = median_seconds(rls_step, W, P, Phi, T, n, n=500)
                     report(f"  rls_update step alone ({p} parameters)", t_rls)
+                    ad = model.adaptive_predictor(drift=0.05)
+                    t_ad = median_seconds(ad.rls_step, q, qd, qdd, y[0], n=500)
+                    report("  adaptive_predictor(drift=0.05).rls_step", t_ad)
+                    print(f"{'':<52} {1 / t_ad:10.0f} updates/s (goal >= 1,000)")
         else:
             terms = ("inertia", "coriolis", "gravity")
             layout = LagrangianLayout(n)
@@ -123,11 +135,25 @@ def main():
             dense = np.random.default_rng(0).normal(size=lagrangian.shape)
             for label, coef in (
                 ("dense paper structure", dense),
-                ("Lagrangian structure", lagrangian),
+                ("Lagrangian structure, folded", lagrangian),
             ):
                 ev = TorqueEvaluator(coef, n_joints=n, terms=terms, center=0.0)
                 report(
                     f"  TorqueEvaluator, {label}, 6 joints",
+                    median_seconds(ev, q, qd, qdd),
+                    t_rnea,
+                    "RNEA",
+                )
+            fr = ("viscous", "coulomb")
+            layout_f = LagrangianLayout(n, friction=fr)
+            theta_f = np.random.default_rng(1).normal(size=layout_f.n_params)
+            for label, th, lay, tm in (
+                ("", theta, layout, terms),
+                (", friction", theta_f, layout_f, terms + fr),
+            ):
+                ev = LagrangianTorqueEvaluator(th, layout=lay, terms=tm, center=0.0)
+                report(
+                    f"  LagrangianTorqueEvaluator{label}, 6 joints",
                     median_seconds(ev, q, qd, qdd),
                     t_rnea,
                     "RNEA",
