@@ -156,8 +156,8 @@ class LagrangianTorqueEvaluator:
                 funcs.append((c.reshape(n1, n2), 5 ** max(h1 - a, 0)))
         self._n_pairs = len(funcs)
         if self._gravity:
-            # V = sum_a u_a(q_0) V_a(q_1..), u = [1, cos, sin]: dV/dq_i from
-            # lagrangian_to_paper's gravity block is dV; take V itself
+            # V(q) = sum_a u_a(q_0) V_a(q_1 .. q_n-1) with u = [1, cos, sin]
+            # of q_0 (degree 2; the layout drops V's constant)
             g0, g1 = self.layout.gravity
             V = np.concatenate([[0.0], self.theta[g0:g1]]).reshape(3, -1)
             for a in range(3):
