@@ -18,6 +18,7 @@ span the same functions: the predictions are the same).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,14 +200,9 @@ class ColumnLayout:
         if basis == "fourier":
             return W
         gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (self.n_joints,))
-        cache = {}
 
         def matrix(degree, j):
-            key = (degree, float(gamma[j]))
-            if key not in cache:
-                T = fourier_to_bezier(degree, gamma[j])
-                cache[key] = np.linalg.inv(T) if inverse else T
-            return cache[key]
+            return _basis_map(degree, float(gamma[j]), inverse)
 
         return self._kron_apply(W, matrix, bezier_inverse=inverse)
 
@@ -227,6 +223,28 @@ class ColumnLayout:
         )
         return np.ascontiguousarray(out.T)
 
+    def _runs(self):
+        """The segments with consecutive runs of the same joints and degree
+        merged (their multipliers stacked): one tensor product per run."""
+        runs = getattr(self, "_runs_cache", None)
+        if runs is None:
+            runs = []
+            for seg in self.segments:
+                last = runs[-1] if runs else None
+                if (
+                    last is not None
+                    and not seg.drop_first
+                    and not last.drop_first
+                    and (last.joints, last.degree) == (seg.joints, seg.degree)
+                ):
+                    runs[-1] = Segment(
+                        last.block, last.joints, last.degree, last.n_mult + seg.n_mult
+                    )
+                else:
+                    runs.append(seg)
+            self._runs_cache = runs
+        return runs
+
     def _kron_apply(self, W, matrix, *, bezier_inverse=False):
         """Apply ``matrix(degree, joint)`` (or nothing, if None) along every
         joint axis of every segment's coefficients ``W`` (shape ``(p,)`` or
@@ -236,7 +254,7 @@ class ColumnLayout:
         W2 = W.reshape(self.n_params, -1)
         out = np.empty_like(W2)
         col = 0
-        for seg in self.segments:
+        for seg in self._runs():
             w = W2[col : col + seg.n_columns]
             if seg.drop_first:
                 w = np.vstack([np.zeros((1, w.shape[1])), w])
@@ -255,6 +273,15 @@ class ColumnLayout:
             out[col : col + seg.n_columns] = w
             col += seg.n_columns
         return out[:, 0] if squeeze else out
+
+
+@functools.lru_cache(maxsize=256)
+def _basis_map(degree, gamma, inverse):
+    """:func:`fourier_to_bezier` (or its inverse), cached and read-only."""
+    T = fourier_to_bezier(degree, gamma)
+    T = np.linalg.inv(T) if inverse else T
+    T.setflags(write=False)
+    return T
 
 
 def fourier_to_bezier(degree: int, gamma: float) -> np.ndarray:
