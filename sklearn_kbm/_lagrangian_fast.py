@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._lagrangian import lagrangian_regressor
 from ._paper_map import lagrangian_to_paper
 
 __all__ = ["LagrangianTorqueEvaluator"]
@@ -193,6 +192,7 @@ class LagrangianTorqueEvaluator:
                 out_pos[i, 1 + h1 :] = at[1:, 0]
             base += size
         self._flat = np.empty(base)
+        self._specs = list(self._groups)  # (Ct, Z, L, slice): for predict_rows
         self._groups = [
             (
                 self._B2,
@@ -313,15 +313,55 @@ class LagrangianTorqueEvaluator:
         tau : ndarray of shape (m, n_joints)
             The predicted joint torques of each row.
         """
-        n = self.n_joints
-        Y = lagrangian_regressor(
-            X[:, :n],
-            X[:, n : 2 * n],
-            X[:, 2 * n :],
-            self.layout,
-            basis="fourier",
-            gamma=0.5,
-            center=self.center,
-            terms=self.terms,
+        n, m = self.n_joints, X.shape[0]
+        q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+        th = q - self.center
+        F = np.stack(  # (m, n, 5): f and f' of every joint
+            [np.ones_like(th), np.cos(th), np.sin(th), np.cos(2 * th), np.sin(2 * th)],
+            axis=-1,
         )
-        return Y @ self.theta
+        dF = F[:, :, [0, 2, 1, 4, 3]] * np.array([0.0, -1, 1, -2, 2])
+        B = []
+        for J in (range(1, 1 + self._h1), range(1 + self._h1, n)):
+            h = len(J)
+            t_of_row = np.arange(h + 1)[None, :, None] - 1  # row r: d/dq of J[r-1]
+            S = None
+            for t in range(h - 1, -1, -1):
+                fr = np.where(t_of_row == t, dF[:, None, J[t]], F[:, None, J[t]])
+                S = fr if S is None else (fr[..., :, None] * S[..., None, :])
+                S = S.reshape(m, h + 1, -1)
+            B.append(S)
+        B1, B2 = B
+        flat = np.empty((m, self._flat.size))
+        for Ct, _, L, sl in self._specs:
+            Z = (B2 @ Ct).reshape(m, -1, L)
+            flat[:, sl] = (Z @ B1[:, :, :L].transpose(0, 2, 1)).reshape(m, -1)
+        R = flat[:, self._out_pos]  # (m, functions, [f, df/dq_1 ..])
+        tau = np.zeros((m, n))
+        npairs = self._n_pairs
+        wv = np.zeros((m, R.shape[1]))
+        if npairs:
+            z = np.zeros((m, n, n))
+            if self._coriolis:
+                z[:, :, 1:] = qd[:, :, None] * qd[:, None, 1:]
+                wv[:, :npairs] = (
+                    self._cw
+                    * (qd[:, :, None] * qd[:, None, :]).reshape(m, -1)[:, self._qq_idx]
+                )
+            if self._inertia:
+                z[:, :, 0] = qdd
+            T = R[:, :npairs][:, self._sym].reshape(m, n, -1)
+            tau += np.einsum("mik,mk->mi", T, z.reshape(m, -1))
+        if self._gravity:
+            wv[:, npairs:] = F[:, 0, :3]
+        if self._coriolis or self._gravity:
+            acc = np.einsum("mf,mfl->ml", wv, R)
+            acc[:, 0] = 0.0
+            if self._gravity:
+                acc[:, 0] = np.einsum("ma,ma->m", dF[:, 0, :3], R[:, npairs:, 0])
+            tau += acc
+        if self._fric is not None:
+            s = np.sign(qd)
+            uf = np.concatenate([qd, s, s * s], axis=1)  # (m, 3 n)
+            tau += uf @ self._fric.T
+        return tau
