@@ -68,6 +68,19 @@ class LagrangianTorqueEvaluator:
     ----------
     theta : ndarray of shape (p,)
         The parameters.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm import KBMInverseDynamics
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> robot = load_robot("puma560", n_joints=3)
+    >>> X, y = make_inverse_dynamics(robot, 200, random_state=0)
+    >>> model = KBMInverseDynamics(structure="lagrangian").fit(X, y)
+    >>> ev = model.fast_predictor(form="lagrangian")
+    >>> tau = ev(X[0, :3], X[0, 3:6], X[0, 6:])
+    >>> bool(np.allclose(tau, model.predict(X[:1])[0], rtol=1e-10, atol=1e-10))
+    True
     """
 
     def __init__(self, theta, *, layout, terms, center):
