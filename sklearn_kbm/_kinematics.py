@@ -5,7 +5,7 @@ from __future__ import annotations
 from numbers import Integral
 
 import numpy as np
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils._param_validation import Options, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import KBMRegressorBase, in_chunks
@@ -161,7 +161,7 @@ class KBMForwardKinematics(KBMRegressorBase):
 
     _parameter_constraints: dict = {
         **KBMRegressorBase._parameter_constraints,
-        "degree": [Interval(Integral, 2, 4, closed="both")],
+        "degree": [Options(Integral, {2, 4})],
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],

@@ -189,6 +189,18 @@ def test_parameters_out_of_range_are_refused(param, cls):
         cls(**{name: value}).fit(X, y)
 
 
+@pytest.mark.parametrize("degree", [3, 1, 6])
+def test_degree_other_than_2_or_4_is_refused(degree):
+    """The bases exist for degree 2 and 4 only: any other degree is refused
+    by the parameter check (naming it), before any basis is built."""
+    from sklearn_kbm import BezierFeatures
+
+    X = np.random.default_rng(0).uniform(-1, 1, size=(30, 3))
+    for est in (KBMForwardKinematics(degree=degree), BezierFeatures(degree=degree)):
+        with pytest.raises(InvalidParameterError, match="degree"):
+            est.fit(X, np.zeros((30, 1)))
+
+
 def test_report_inputs_tried(request):
     """Runs last in this module: prints (and checks) how many inputs were tried."""
     total = sum(TRIED.values())
