@@ -104,6 +104,30 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         self._P0 = self.P.reshape(-1, order="F").copy() if self.drift > 0 else None
         self._W = self.theta[:, None].copy()
 
+    def _init_args(self):
+        P0 = self.P if self._P0 is None else self._P0.reshape(self.P.shape, order="F")
+        return dict(
+            coef=self.coef,
+            S=self._S,
+            theta=self.theta,
+            row_weights=self._w,
+            n_joints=self.n_joints,
+            terms=self.terms,
+            center=self.center,
+            forgetting_factor=self.forgetting_factor,
+            rls_init=P0,
+            drift=self.drift,
+        )
+
+    def _state(self):  # theta, P and the coefficients, which rls_step adapts
+        return {**super()._state(), "theta": self.theta, "P": self.P}
+
+    def _set_state(self, state):
+        super()._set_state(state)
+        self._W = np.array(state["theta"], dtype=float)[:, None]
+        self.theta = self._W[:, 0]
+        self.P = np.array(state["P"], dtype=float, order="F")
+
     def regressor(self, q, qd, qdd):
         """The regressor ``d tau / d theta`` at one sample.
 

@@ -27,7 +27,27 @@ from ._frequency import FrequencyBasis
 __all__ = ["PositionEvaluator", "TorqueEvaluator"]
 
 
-class TorqueEvaluator:
+class _Snapshot:
+    """Pickling and ``copy.deepcopy`` rebuild the evaluator from its
+    arguments, then restore what it has adapted: its buffers are views of one
+    another, which both would copy apart (the copy would then compute with
+    buffers that no call fills)."""
+
+    def __getstate__(self):
+        return {"init": self._init_args(), "state": self._state()}
+
+    def __setstate__(self, saved):
+        type(self).__init__(self, **saved["init"])
+        self._set_state(saved["state"])
+
+    def _state(self):
+        return None
+
+    def _set_state(self, state):
+        pass
+
+
+class TorqueEvaluator(_Snapshot):
     """One-sample (and small-batch) inverse dynamics of a fitted model.
 
     Built by :meth:`KBMInverseDynamics.fast_predictor`. Every term (inertia,
@@ -44,7 +64,8 @@ class TorqueEvaluator:
     arrays of ``n_joints`` values each (``predict_rows``: an array of shape
     ``(m, 3 n_joints)``), in the model's units and column order. The
     evaluator is a snapshot: later ``fit`` or ``partial_fit`` calls on the
-    model do not change it.
+    model do not change it. It can be pickled (e.g. to hand it to a control
+    process) and deep-copied: both rebuild it, with what it has adapted.
 
     Parameters
     ----------
@@ -119,6 +140,19 @@ class TorqueEvaluator:
             self._u_grav = u[sl["gravity"].start + 1 : sl["gravity"].stop]
         self._u_qd = u[sl["viscous"]] if "viscous" in sl else None
         self._u_sign = u[sl["coulomb"]].reshape(2, n) if "coulomb" in sl else None
+
+    def _init_args(self):
+        return dict(
+            coef=self.coef, n_joints=self.n_joints, terms=self.terms, center=self.center
+        )
+
+    def _state(self):  # the coefficients, which nlms_step adapts
+        return {"H": self._H, "grouped": self._groups is not None}
+
+    def _set_state(self, state):
+        np.copyto(self._H, state["H"])
+        if not state["grouped"]:
+            self._groups = None
 
     def _support(self):
         """``(k, nb)``: 1 where a slot of ``u`` times an entry of ``b4`` is
@@ -337,7 +371,7 @@ def _prefix_groups(H, basis, k):
     return blocks, [sel for _, sel in parts], order // k, order % k
 
 
-class PositionEvaluator:
+class PositionEvaluator(_Snapshot):
     """One-sample forward kinematics (and its Jacobian) of a fitted model.
 
     Built by :meth:`KBMForwardKinematics.fast_predictor`; no input validation
@@ -386,6 +420,9 @@ class PositionEvaluator:
         self._swap = np.empty(nb)
         self._sign = np.tile([-1.0, 1.0], nb // 2)
         self._WK = np.empty_like(self._W)
+
+    def _init_args(self):
+        return dict(coef=self.coef, center=self.center)
 
     def __call__(self, q):
         """Predicted outputs (e.g. the position) at ``q``.

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._fast import _Snapshot
 from ._paper_map import lagrangian_to_paper
 
 __all__ = ["LagrangianTorqueEvaluator"]
@@ -44,7 +45,7 @@ def _split(m):
     return best[1]
 
 
-class LagrangianTorqueEvaluator:
+class LagrangianTorqueEvaluator(_Snapshot):
     """One-sample inverse dynamics from the Lagrangian parameters.
 
     Built by :meth:`KBMInverseDynamics.fast_predictor` for a Lagrangian model
@@ -99,6 +100,11 @@ class LagrangianTorqueEvaluator:
         self._setup_factors(n, h1, h2)
         self._setup_functions(n, h1, h2)
         self._setup_friction(n)
+
+    def _init_args(self):
+        return dict(
+            theta=self.theta, layout=self.layout, terms=self.terms, center=self.center
+        )
 
     # ---------------------------------------------------------------- setup
     def _setup_factors(self, n, h1, h2):
