@@ -65,7 +65,8 @@ class TorqueEvaluator(_Snapshot):
     ``(m, 3 n_joints)``), in the model's units and column order. The
     evaluator is a snapshot: later ``fit`` or ``partial_fit`` calls on the
     model do not change it. It can be pickled (e.g. to hand it to a control
-    process) and deep-copied: both rebuild it, with what it has adapted.
+    process) and deep-copied: both rebuild it, with what it has adapted. It
+    is not thread-safe (calls share buffers): one evaluator per thread.
 
     Parameters
     ----------
@@ -375,7 +376,10 @@ class PositionEvaluator(_Snapshot):
     """One-sample forward kinematics (and its Jacobian) of a fitted model.
 
     Built by :meth:`KBMForwardKinematics.fast_predictor`; no input validation
-    (``q``: a float64 array of ``n_joints`` angles). A snapshot of the model.
+    (``q``: a float64 array of ``n_joints`` angles; ``predict_rows``: an array
+    of shape ``(m, n_joints)``). A snapshot of the model; not thread-safe
+    (calls share buffers: one evaluator per thread, e.g. by
+    ``copy.deepcopy``).
     It evaluates the map in the frequency basis ``cos(k . theta)``,
     ``sin(k . theta)`` (``|k_j| <= degree / 2``), to which the coefficients
     are mapped exactly: one ``cos`` and one ``sin`` call per sample and a
@@ -438,6 +442,23 @@ class PositionEvaluator(_Snapshot):
             The predicted outputs (e.g. the position, in metres).
         """
         return self._W @ self._basis(q)
+
+    def predict_rows(self, Q):
+        """Predicted outputs of the rows of ``Q`` (a small batch).
+
+        Parameters
+        ----------
+        Q : ndarray of shape (m, n_joints)
+            Float64 joint angles (radians), one configuration per row. Not
+            validated.
+
+        Returns
+        -------
+        Y : ndarray of shape (m, n_outputs)
+            The predicted outputs of each row (e.g. positions, in metres).
+        """
+        B, _ = self._basis.rows(Q)
+        return B @ self._W.T
 
     def jacobian(self, q):
         """Jacobian ``d outputs / d q`` of the fitted map at ``q``.

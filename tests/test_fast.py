@@ -132,6 +132,8 @@ def test_position_evaluator_every_joint_count(n_joints, degree):
             J[:, j] = coef @ db
         np.testing.assert_allclose(ev(q), coef @ b, rtol=0, atol=1e-12)
         np.testing.assert_allclose(ev.jacobian(q), J, rtol=0, atol=1e-11)
+    rows = np.array([ev(q) for q in Q])
+    np.testing.assert_allclose(ev.predict_rows(Q), rows, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="columns"):
         PositionEvaluator(np.zeros((3, 10)), center=np.zeros(2))
 
