@@ -133,27 +133,33 @@ def main():
             theta = np.random.default_rng(0).normal(size=layout.n_params)
             lagrangian = lagrangian_to_paper(theta, layout, terms)
             dense = np.random.default_rng(0).normal(size=lagrangian.shape)
-            for label, coef in (
-                ("dense paper structure", dense),
-                ("Lagrangian structure, folded", lagrangian),
-            ):
-                ev = TorqueEvaluator(coef, n_joints=n, terms=terms, center=0.0)
-                report(
-                    f"  TorqueEvaluator, {label}, 6 joints",
-                    median_seconds(ev, q, qd, qdd),
-                    t_rnea,
-                    "RNEA",
-                )
             fr = ("viscous", "coulomb")
             layout_f = LagrangianLayout(n, friction=fr)
             theta_f = np.random.default_rng(1).normal(size=layout_f.n_params)
-            for label, th, lay, tm in (
-                ("", theta, layout, terms),
-                (", friction", theta_f, layout_f, terms + fr),
+            for label, ev in (
+                (
+                    "TorqueEvaluator, dense paper structure",
+                    TorqueEvaluator(dense, n_joints=n, terms=terms, center=0.0),
+                ),
+                (
+                    "TorqueEvaluator, Lagrangian structure, folded",
+                    TorqueEvaluator(lagrangian, n_joints=n, terms=terms, center=0.0),
+                ),
+                (
+                    "LagrangianTorqueEvaluator",
+                    LagrangianTorqueEvaluator(
+                        theta, layout=layout, terms=terms, center=0.0
+                    ),
+                ),
+                (
+                    "LagrangianTorqueEvaluator, friction",
+                    LagrangianTorqueEvaluator(
+                        theta_f, layout=layout_f, terms=terms + fr, center=0.0
+                    ),
+                ),
             ):
-                ev = LagrangianTorqueEvaluator(th, layout=lay, terms=tm, center=0.0)
                 report(
-                    f"  LagrangianTorqueEvaluator{label}, 6 joints",
+                    f"  {label}, 6 joints",
                     median_seconds(ev, q, qd, qdd),
                     t_rnea,
                     "RNEA",

@@ -27,6 +27,15 @@ def data():
     return X, y, Xt
 
 
+def _assert_equals(ev, X, ref, n):
+    """The evaluator, one sample at a time and by predict_rows, equals ``ref``
+    to 1e-12 of its largest torque."""
+    atol = 1e-12 * np.abs(ref).max()
+    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
+    np.testing.assert_allclose(one, ref, rtol=0, atol=atol)
+    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=atol)
+
+
 SETTINGS = [
     dict(structure=s, basis=b, friction=f)
     for s in ("paper", "lagrangian")
@@ -41,11 +50,7 @@ def test_torque_evaluator_equals_predict(data, kw):
     model = KBMInverseDynamics(gamma=0.6, center=0.2, **kw).fit(X, y)
     ev = model.fast_predictor()
     assert isinstance(ev, TorqueEvaluator)
-    ref = model.predict(Xt)
-    scale = np.abs(ref).max()
-    one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt])
-    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(ev.predict_rows(Xt), ref, rtol=0, atol=1e-12 * scale)
+    _assert_equals(ev, Xt, model.predict(Xt), 3)
 
 
 @pytest.mark.parametrize("structure", ["paper", "lagrangian"])
@@ -303,9 +308,7 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     np.testing.assert_allclose(B.transform(X) @ W.T, ref, rtol=0, atol=1e-12 * scale)
     ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
     assert (ev._groups is not None) == (n == 6)  # 6 joints: zeros worth skipping
-    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
-    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
+    _assert_equals(ev, X, ref, n)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
@@ -326,10 +329,7 @@ def test_dense_torque_evaluator_equals_the_features(n, terms):
     W = rng.standard_normal((n, B.n_output_features_))
     ref = B.transform(X) @ W.T
     ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
-    scale = np.abs(ref).max()
-    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
-    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
+    _assert_equals(ev, X, ref, n)
 
 
 def test_rls_evaluator_learns_the_tool_exactly():
@@ -464,10 +464,7 @@ def test_lagrangian_evaluator_equals_the_regressor(n, terms):
     )
     ref = Y @ theta
     ev = LagrangianTorqueEvaluator(theta, layout=layout, terms=terms, center=center)
-    scale = np.abs(ref).max()
-    one = np.array([ev(x[:n], x[n : 2 * n], x[2 * n :]) for x in X])
-    np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(ev.predict_rows(X), ref, rtol=0, atol=1e-12 * scale)
+    _assert_equals(ev, X, ref, n)
 
 
 def test_fast_predictor_forms():
@@ -482,14 +479,11 @@ def test_fast_predictor_forms():
     model.fit(X, y)
     rng = np.random.default_rng(1)
     Xt = np.hstack([rng.uniform(-4, 4, (30, 5)), rng.uniform(-3, 3, (30, 10))])
-    ref = model.predict(Xt)
-    scale = np.abs(ref).max()
     ev, folded = model.fast_predictor(), model.fast_predictor(form="paper")
     assert isinstance(ev, LagrangianTorqueEvaluator)
     assert isinstance(folded, TorqueEvaluator)
     for e in (ev, folded):
-        one = np.array([e(x[:5], x[5:10], x[10:]) for x in Xt])
-        np.testing.assert_allclose(one, ref, rtol=0, atol=1e-12 * scale)
+        _assert_equals(e, Xt, model.predict(Xt), 5)
     with pytest.raises(ValueError, match="form must be"):
         model.fast_predictor(form="dense")
     paper = KBMInverseDynamics().fit(X[:, [0, 1, 5, 6, 10, 11]][:200], y[:200, :2])
