@@ -195,26 +195,40 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         return pred
 
 
+#: entries of one chunk of Lagrangian columns mapped at once (16 MB)
+_CHUNK_ENTRIES = 2_000_000
+
+
 def build_rls_evaluator(model, *, forgetting_factor, rls_init, drift=0.0):
     """The :class:`RLSTorqueEvaluator` of a fitted Lagrangian ``model``."""
     n = model.n_joints_
-    layout = model.layout_.columns
-    theta = layout.to_fourier(model.coef_, basis=model.basis, gamma=model.gamma_)
+    layout, terms = model.layout_, model.terms_
+    theta = layout.columns.to_fourier(
+        model.coef_, basis=model.basis, gamma=model.gamma_
+    )
     p = theta.size
-
-    # the paper-structure coefficients of every Lagrangian column (exact)
-    Cl = lagrangian_to_paper(np.eye(p), model.layout_, model.terms_)  # (n, pp, p)
-    coef = Cl @ theta
-    ev = TorqueEvaluator(coef, n_joints=n, terms=model.terms_, center=model.center_)
-    F = np.column_stack([ev._fold(Cl[:, :, col]).ravel() for col in range(p)])
-    S = sparse.csc_matrix(F)
+    coef = lagrangian_to_paper(theta, layout, terms)
+    ev = TorqueEvaluator(coef, n_joints=n, terms=terms, center=model.center_)
+    # the folded paper-structure coefficients of every Lagrangian column
+    # (exact), a chunk of columns at a time so that memory stays bounded
+    step = max(1, _CHUNK_ENTRIES // (n * coef.shape[1]))
+    parts = []
+    for a in range(0, p, step):
+        c = min(step, p - a)
+        E = np.zeros((p, c))
+        E[a + np.arange(c), np.arange(c)] = 1.0
+        Cl = lagrangian_to_paper(E, layout, terms)  # (n, p_paper, c)
+        Cl = np.moveaxis(Cl, 2, 0).reshape(c * n, -1)
+        F = ev._fold(Cl, n_out=c * n).reshape(c, -1)  # a row per column
+        parts.append(sparse.csr_matrix(F))
+    S = sparse.vstack(parts).T.tocsc()
     return RLSTorqueEvaluator(
         coef,
         S,
         theta,
         model.output_weights_,
         n_joints=n,
-        terms=model.terms_,
+        terms=terms,
         center=model.center_,
         forgetting_factor=forgetting_factor,
         rls_init=rls_init,

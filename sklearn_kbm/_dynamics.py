@@ -10,7 +10,7 @@ from sklearn.base import clone
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
-from ._base import KBMRegressorBase, in_chunks
+from ._base import RLS_AUTO_MAX, KBMRegressorBase, in_chunks
 from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
 from ._fast import TorqueEvaluator
 from ._features import (
@@ -546,6 +546,10 @@ class KBMInverseDynamics(KBMRegressorBase):
         that one trajectory never excites: ``P`` grows there without bound
         and the steps become ill-conditioned.
 
+        ``P`` is dense, ``p x p``: models of more than 4,096 parameters are
+        refused. At 4 joints (666 parameters) a step takes 0.4-0.8 ms; at
+        5 joints (3,953) the evaluator takes 35 s to build and a step 21 ms.
+
         Measured in the 1 kHz loop of ``closed_loop`` (PUMA 560, Bayesian
         model of 1,000 noisy samples, 2.5 kg tool attached at 3 s; RMS
         tracking error at 5-6 s; the true-model controller: 8.2e-4 rad):
@@ -587,6 +591,15 @@ class KBMInverseDynamics(KBMRegressorBase):
                 "adaptive_predictor needs structure='lagrangian' (its RLS runs on "
                 f"its {self.n_params_} shared parameters); the paper structure's "
                 "evaluator adapts by fast_predictor().nlms_step."
+            )
+        p = self.n_params_
+        if p > RLS_AUTO_MAX:
+            raise ValueError(
+                f"adaptive_predictor keeps RLS's {p} x {p} matrix P "
+                f"({p * p * 8 / 1e9:.1f} GB) and passes over it at every step; it "
+                f"supports at most {RLS_AUTO_MAX} parameters (a Lagrangian model "
+                "of up to 5 joints). Adapt this model by NLMS on the folded "
+                "evaluator, fast_predictor(form='paper').nlms_step, or refit it."
             )
         if not 0.0 < forgetting_factor <= 1.0:
             raise ValueError(

@@ -390,7 +390,7 @@ def _rows(ev, X):
     return np.stack([ev.regressor(x[:n], x[n : 2 * n], x[2 * n :]).copy() for x in X])
 
 
-def test_adaptive_predictor_rejects_bad_settings():
+def test_adaptive_predictor_rejects_bad_settings(monkeypatch):
     robot = load_robot("puma560", n_joints=2)
     X, y = make_inverse_dynamics(robot, 120, random_state=0)
     ridge = KBMInverseDynamics(structure="lagrangian").fit(X, y)
@@ -406,6 +406,44 @@ def test_adaptive_predictor_rejects_bad_settings():
     assert np.array_equal(
         np.diag(ridge.adaptive_predictor().P), np.ones(ridge.n_params_)
     )
+    # a model too large for RLS's dense P is refused, saying why
+    import sklearn_kbm._dynamics as dynamics
+
+    monkeypatch.setattr(dynamics, "RLS_AUTO_MAX", ridge.n_params_ - 1)
+    with pytest.raises(ValueError, match="matrix P .*nlms_step"):
+        ridge.adaptive_predictor()
+
+
+def test_rls_map_built_in_chunks(monkeypatch):
+    """The sparse map from the Lagrangian parameters to the folded
+    coefficients is built a chunk of columns at a time: any chunk size gives
+    the same map, and the map gives the Lagrangian regressor (the
+    definition) at random samples."""
+    import sklearn_kbm._adaptive as adaptive
+    from sklearn_kbm._lagrangian import lagrangian_regressor
+
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    X, y = make_inverse_dynamics(robot, 300, random_state=0)
+    model = KBMInverseDynamics(structure="lagrangian", friction=True).fit(X, y)
+    one = model.adaptive_predictor()
+    monkeypatch.setattr(adaptive, "_CHUNK_ENTRIES", 1000)  # a few columns each
+    many = model.adaptive_predictor()
+    assert (one._S != many._S).nnz == 0
+    n, center = 3, model.center_
+    for x in np.random.default_rng(3).uniform(-3, 3, (5, 9)):
+        Y = lagrangian_regressor(
+            x[None, :n],
+            x[None, n : 2 * n],
+            x[None, 2 * n :],
+            model.layout_,
+            basis="fourier",
+            gamma=0.5,
+            center=center,
+            terms=model.terms_,
+        )[0]
+        np.testing.assert_allclose(
+            many.regressor(x[:n], x[n : 2 * n], x[2 * n :]), Y, rtol=0, atol=1e-12
+        )
 
 
 def test_rls_with_drift_is_the_kalman_filter():
