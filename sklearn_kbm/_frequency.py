@@ -27,8 +27,9 @@ import numpy as np
 
 __all__ = ["FrequencyBasis"]
 
-#: above this many pairs, the complex tensor product is cheaper than cos/sin
-_COMPLEX_FROM = 400
+#: above this many pairs the complex tensor product is cheaper than cos/sin
+#: (measured: 1,094 pairs 18 against 14 us, 1,563 pairs 14 against 19 us)
+_COMPLEX_FROM = 1200
 
 
 def _frequencies(m, D):
@@ -85,7 +86,7 @@ class FrequencyBasis:
         self._buf[0] = 1.0
         self.values = self._buf[: self.size]
         self.head = self._buf[self.size :] if first == 1 else None
-        self._complex = r > _COMPLEX_FROM
+        self._complex = m >= 1 and r > _COMPLEX_FROM
         if self._complex:
             self._setup_complex(m, r)
 
