@@ -274,14 +274,16 @@ class KBMForwardKinematics(KBMRegressorBase):
     def fast_predictor(self) -> PositionEvaluator:
         """A control-rate evaluator of the fitted map and its Jacobian.
 
-        The coefficients are mapped once, exactly, to the Fourier basis; the
-        evaluator does no input validation and is a snapshot of the model
+        The coefficients are mapped once, exactly, to the frequency basis
+        ``cos(k . theta)``, ``sin(k . theta)``; the evaluator does no input
+        validation and is a snapshot of the model
         (see :class:`~sklearn_kbm.PositionEvaluator`).
 
         Returns
         -------
         evaluator : PositionEvaluator
-            ``evaluator(q)`` and ``evaluator.jacobian(q)`` for one sample.
+            ``evaluator(q)`` and ``evaluator.jacobian(q)`` for one sample,
+            ``evaluator.predict_rows(Q)`` for a small batch.
 
         Examples
         --------
