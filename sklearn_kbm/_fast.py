@@ -205,7 +205,8 @@ class TorqueEvaluator(_Snapshot):
             G[:, sl["coulomb"], 0] = np.hstack([pos - neg, pos + neg]) / 2.0
         # then in the frequency basis, exactly
         H = self._basis.from_product(G.reshape(n_out * k, K4))
-        return np.ascontiguousarray(H * np.tile(self._mask, (n_out, 1)))
+        H = H.reshape(n_out, k, -1) * self._mask  # exact zeros off the span
+        return H.reshape(n_out * k, -1)
 
     def __call__(self, q, qd, qdd):
         """Joint torques for one sample.

@@ -142,14 +142,17 @@ class LagrangianTorqueEvaluator(_Snapshot):
         self._G = np.empty(self._gidx.size)
         Grows = self._G[: 5 * row].reshape(row, 5)
         self._df0 = self._G[5 * row : 5 * row + 3]
+
         # stage k multiplies the factor rows of group k into the running
         # tensors (rows of both halves at once): (rows, 5) x (rows, 5**k)
-        cur = Grows[: blocks[0][-1][1] + (1 + len(halves[blocks[0][-1][0]]))]
+        def n_rows(k):  # rows of stage group k (both halves)
+            return sum(len(halves[H]) + 1 for H, _ in blocks[k])
+
+        cur = Grows[: n_rows(0)]
         tens = {H: cur[r0 : r0 + len(halves[H]) + 1] for H, r0 in blocks[0]}
         self._stages = []
         for k in range(1, h1):
-            r0 = blocks[k][0][1]
-            nrows = sum(len(halves[H]) + 1 for H, _ in blocks[k])
+            r0, nrows = blocks[k][0][1], n_rows(k)
             F = Grows[r0 : r0 + nrows]
             out = np.empty((nrows, 5 ** (k + 1)))
             self._stages.append(
@@ -194,7 +197,7 @@ class LagrangianTorqueEvaluator(_Snapshot):
                     members[nxt] = members[L] + members[nxt]
                     continue
             groups.append((L, members[L]))
-        self._groups, base = [], 0
+        specs, base = [], 0  # (Ct, Z, L, slice of the flat output) per group
         out_pos = np.empty((len(funcs), n), dtype=int)  # flat index of [f, d1..]
         for L, rows in sorted(groups, key=lambda g: -g[0]):
             r = len(rows)
@@ -202,7 +205,7 @@ class LagrangianTorqueEvaluator(_Snapshot):
             Ct = np.ascontiguousarray(Ct.transpose(2, 0, 1).reshape(n2, r * L))
             Z = np.empty((1 + h2, r * L))
             size = (1 + h2) * r * (1 + h1)
-            self._groups.append((Ct, Z, L, slice(base, base + size)))
+            specs.append((Ct, Z, L, slice(base, base + size)))
             for k, i in enumerate(rows):
                 # Y[q, k, l]: q along H2 (0: value), l along H1 (0: value)
                 at = base + (np.arange(1 + h2)[:, None] * r + k) * (1 + h1)
@@ -211,7 +214,7 @@ class LagrangianTorqueEvaluator(_Snapshot):
                 out_pos[i, 1 + h1 :] = at[1:, 0]
             base += size
         self._flat = np.empty(base)
-        self._specs = list(self._groups)  # (Ct, Z, L, slice): for predict_rows
+        self._specs = specs  # for predict_rows
         self._groups = [
             (
                 self._B2,
@@ -221,7 +224,7 @@ class LagrangianTorqueEvaluator(_Snapshot):
                 self._B1[:, :L].T,
                 self._flat[sl].reshape(-1, 1 + h1),
             )
-            for Ct, Z, L, sl in self._groups
+            for Ct, Z, L, sl in specs
         ]
         self._out_pos = out_pos
         self._R = np.empty((len(funcs), n))
