@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from sklearn_kbm import KBMInverseDynamics
-from sklearn_kbm._solvers import NormalEquations
+from sklearn_kbm._estimation.least_squares import NormalEquations
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
 
 

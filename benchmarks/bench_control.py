@@ -43,7 +43,7 @@ def median_seconds(fn, *args, n=3000, block=100):
 
 
 def rls_step(W, P, Phi, T, n):
-    from sklearn_kbm._solvers import rls_update
+    from sklearn_kbm._estimation.incremental import rls_update
 
     rls_update(W, P, Phi, T, forgetting_factor=0.999, rows_per_step=n)
 
@@ -57,14 +57,14 @@ def main():
         LagrangianTorqueEvaluator,
         TorqueEvaluator,
     )
+    from sklearn_kbm._estimation.incremental import rls_init_matrix
     from sklearn_kbm._lagrangian import LagrangianLayout
-    from sklearn_kbm._paper_map import lagrangian_to_paper
-    from sklearn_kbm._solvers import rls_init_matrix
     from sklearn_kbm.datasets import (
         load_robot,
         make_forward_kinematics,
         make_inverse_dynamics,
     )
+    from sklearn_kbm.evaluators._paper_map import lagrangian_to_paper
 
     print(f"uptime: {os.popen('uptime').read().strip()}")
     rows = []

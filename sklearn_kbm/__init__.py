@@ -5,12 +5,16 @@ inverse dynamics of serial revolute robots exactly, from the structure of the
 problem (rational Bézier / Fourier tensor-product bases).
 """
 
-from ._adaptive import RLSTorqueEvaluator
+from . import _legacy  # noqa: F401  (the module paths of 0.1.0, for model files)
 from ._dynamics import KBMInverseDynamics
-from ._fast import PositionEvaluator, TorqueEvaluator
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
-from ._lagrangian_fast import LagrangianTorqueEvaluator
+from .evaluators import (
+    LagrangianTorqueEvaluator,
+    PositionEvaluator,
+    RLSTorqueEvaluator,
+    TorqueEvaluator,
+)
 
 __version__ = "0.1.0"
 

@@ -14,17 +14,12 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._basis import joint_factors
-from ._bayes import evidence_maximisation
 from ._columns import GROUPINGS
-from ._solvers import (
-    NormalEquations,
-    nlms_update,
-    rls_init_matrix,
-    rls_update,
-    solve_least_squares,
-    symmetrize_upper,
-)
-from ._sparse import omp_information_criterion
+from ._estimation._linalg import symmetrize_upper
+from ._estimation.evidence import evidence_maximisation
+from ._estimation.incremental import nlms_update, rls_init_matrix, rls_update
+from ._estimation.least_squares import NormalEquations, solve_least_squares
+from ._estimation.matching_pursuit import omp_information_criterion
 from ._warnings import warn_user
 
 #: Design matrices larger than this are never formed whole: the batch fit then

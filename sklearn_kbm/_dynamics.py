@@ -12,7 +12,6 @@ from sklearn.utils.validation import check_array, check_is_fitted
 
 from ._base import RLS_AUTO_MAX, KBMRegressorBase, in_chunks
 from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
-from ._fast import TorqueEvaluator
 from ._features import (
     _CENTER,
     _GAMMA,
@@ -20,11 +19,11 @@ from ._features import (
     check_terms,
     split_joint_columns,
 )
-from ._lagrangian_fast import LagrangianTorqueEvaluator
-from ._paper_map import lagrangian_to_paper
+from .evaluators import LagrangianTorqueEvaluator, TorqueEvaluator
+from .evaluators._paper_map import lagrangian_to_paper
 
 if TYPE_CHECKING:
-    from ._adaptive import RLSTorqueEvaluator
+    from .evaluators import RLSTorqueEvaluator
 from ._lagrangian import LagrangianLayout, inertia_from_params, lagrangian_regressor
 
 __all__ = ["KBMInverseDynamics"]
@@ -619,7 +618,7 @@ class KBMInverseDynamics(KBMRegressorBase):
             raise ValueError(f"rls_init must be > 0; got {rls_init}.")
         if not drift >= 0:
             raise ValueError(f"drift must be >= 0; got {drift}.")
-        from ._adaptive import build_rls_evaluator
+        from .evaluators._rls import build_rls_evaluator
 
         return build_rls_evaluator(
             self, forgetting_factor=forgetting_factor, rls_init=rls_init, drift=drift

@@ -10,8 +10,8 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import KBMRegressorBase, in_chunks
 from ._basis import check_n_columns, tensor_basis
-from ._fast import PositionEvaluator
 from ._features import _CENTER, _GAMMA, BezierFeatures
+from .evaluators import PositionEvaluator
 
 __all__ = ["KBMForwardKinematics"]
 

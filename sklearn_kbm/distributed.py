@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._solvers import NormalEquations
+from ._estimation.least_squares import NormalEquations
 
 __all__ = ["fit_dask"]
 

@@ -15,8 +15,10 @@ __all__ = ["TRUSTED_TYPES", "dump", "load"]
 
 #: The package's types that a saved model may contain.
 TRUSTED_TYPES = [
-    "sklearn_kbm._bayes.DualPosterior",
+    "sklearn_kbm._bayes.DualPosterior",  # the module path of 0.1.0
     "sklearn_kbm._bayes.GaussianPosterior",
+    "sklearn_kbm._estimation.evidence.DualPosterior",
+    "sklearn_kbm._estimation.evidence.GaussianPosterior",
     "sklearn_kbm._columns.ColumnLayout",
     "sklearn_kbm._columns.Segment",
     "sklearn_kbm._dynamics.KBMInverseDynamics",

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from sklearn_kbm import KBMInverseDynamics
+from sklearn_kbm._estimation._linalg import gram
 from sklearn_kbm._lagrangian import LagrangianLayout
-from sklearn_kbm._solvers import gram
 from sklearn_kbm.datasets import figure_eight, load_robot, make_inverse_dynamics
 
 
@@ -192,11 +192,11 @@ def test_rls_from_scratch_equals_ridge():
 def test_blocked_cholesky_equals_lapack(path, monkeypatch):
     from scipy import linalg
 
-    from sklearn_kbm import _solvers
-    from sklearn_kbm._solvers import blocked_cholesky
+    from sklearn_kbm._estimation import _linalg
+    from sklearn_kbm._estimation._linalg import blocked_cholesky
 
     if path == "blocks":
-        monkeypatch.setattr(_solvers, "POTRF_MAX", 0)
+        monkeypatch.setattr(_linalg, "POTRF_MAX", 0)
     rng = np.random.default_rng(0)
     G = rng.normal(size=(700, 600))
     A = G.T @ G

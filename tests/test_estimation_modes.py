@@ -8,8 +8,8 @@ import pytest
 from sklearn.linear_model import BayesianRidge, Ridge
 
 from sklearn_kbm import BezierFeatures, KBMForwardKinematics, KBMInverseDynamics
-from sklearn_kbm._bayes import evidence_maximisation
-from sklearn_kbm._sparse import omp_information_criterion
+from sklearn_kbm._estimation.evidence import evidence_maximisation
+from sklearn_kbm._estimation.matching_pursuit import omp_information_criterion
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
 
 
@@ -267,7 +267,7 @@ def test_gcv_without_eigendecomposition_matches_eigh(noisy_puma, monkeypatch):
     """Beyond EIGH_MAX parameters GCV runs on Cholesky factors (Hutchinson
     traces); forced on a 666-parameter model it picks the alpha of the exact
     eigendecomposition GCV to within one grid step, and predicts alike."""
-    import sklearn_kbm._solvers as solvers
+    import sklearn_kbm._estimation._linalg as solvers
 
     _, X, y, _, (Xe, ye), _ = noisy_puma
     kw = dict(structure="lagrangian", basis="fourier", alpha="auto", solver="normal")
@@ -279,7 +279,7 @@ def test_gcv_without_eigendecomposition_matches_eigh(noisy_puma, monkeypatch):
 
 
 def test_upper_matmul_is_the_symmetric_product(rng):
-    from sklearn_kbm._solvers import upper_matmul
+    from sklearn_kbm._estimation._linalg import upper_matmul
 
     S = rng.normal(size=(53, 53))
     S = S + S.T

@@ -238,15 +238,15 @@ def test_rls_equals_the_ridge_closed_form():
 
 def test_rls_without_symmetric_kernels_is_the_same_update(monkeypatch):
     # beyond EIGH_MAX columns RLS avoids OpenBLAS's symmetric kernels
-    from sklearn_kbm import _solvers
+    from sklearn_kbm._estimation import _linalg, incremental
 
     rng = np.random.default_rng(0)
     Phi, Y = rng.normal(size=(300, 200)), rng.normal(size=(300, 2))
     out = []
-    for limit in (_solvers.EIGH_MAX, 10):
-        monkeypatch.setattr(_solvers, "EIGH_MAX", limit)
-        P = _solvers.rls_init_matrix(200, 5.0)
-        W, P2 = _solvers.rls_update(
+    for limit in (_linalg.EIGH_MAX, 10):
+        monkeypatch.setattr(_linalg, "EIGH_MAX", limit)
+        P = incremental.rls_init_matrix(200, 5.0)
+        W, P2 = incremental.rls_update(
             np.zeros((200, 2)), P, Phi, Y, forgetting_factor=0.99, rows_per_step=3
         )
         assert np.shares_memory(P, P2)
@@ -288,7 +288,7 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     the structural zeros, against the dense product."""
     from sklearn_kbm import InverseDynamicsFeatures
     from sklearn_kbm._lagrangian import LagrangianLayout, lagrangian_regressor
-    from sklearn_kbm._paper_map import lagrangian_to_paper
+    from sklearn_kbm.evaluators._paper_map import lagrangian_to_paper
 
     rng = np.random.default_rng(n)
     terms = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
@@ -419,7 +419,7 @@ def test_rls_map_built_in_chunks(monkeypatch):
     coefficients is built a chunk of columns at a time: any chunk size gives
     the same map, and the map gives the Lagrangian regressor (the
     definition) at random samples."""
-    import sklearn_kbm._adaptive as adaptive
+    import sklearn_kbm.evaluators._rls as adaptive
     from sklearn_kbm._lagrangian import lagrangian_regressor
 
     robot = load_robot("puma560", n_joints=3, friction=True)
@@ -582,7 +582,7 @@ def test_frequency_basis_by_definition(monkeypatch, method, n, max_freq, first):
     ``sin(k . theta)`` of the listed frequencies, by both ways of computing it;
     the map from tensor-product coefficients against the tensor product; and
     the prefix property (the functions of the last t joints come first)."""
-    import sklearn_kbm._frequency as frequency
+    import sklearn_kbm.evaluators._frequency as frequency
     from sklearn_kbm._basis import joint_factors, tensor_from_factors
 
     monkeypatch.setattr(frequency, "_COMPLEX_FROM", 0 if method == "complex" else 10**9)

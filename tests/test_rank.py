@@ -6,8 +6,9 @@ import warnings
 import numpy as np
 import pytest
 
-from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, _solvers
-from sklearn_kbm._solvers import NormalEquations, RankDeficientError
+from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics
+from sklearn_kbm._estimation import _linalg
+from sklearn_kbm._estimation.least_squares import NormalEquations, RankDeficientError
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 
 
@@ -121,7 +122,7 @@ def test_one_sided_velocity_is_named():
 def test_wide_singular_normal_equations_name_the_column(monkeypatch):
     """Beyond EIGH_MAX there is no minimum-norm fallback: the error names
     the first parameter that depends on the ones before it."""
-    monkeypatch.setattr(_solvers, "EIGH_MAX", 10)
+    monkeypatch.setattr(_linalg, "EIGH_MAX", 10)
     rng = np.random.default_rng(0)
     Phi = rng.standard_normal((100, 30))
     Phi[:, 17] = Phi[:, 3] - 2.0 * Phi[:, 9]
@@ -129,7 +130,7 @@ def test_wide_singular_normal_equations_name_the_column(monkeypatch):
     with pytest.raises(RankDeficientError, match="parameter 17 is a combination"):
         ne.solve(0.0, overwrite=True)
     # within EIGH_MAX: the minimum-norm solution and the rank
-    monkeypatch.setattr(_solvers, "EIGH_MAX", 100)
+    monkeypatch.setattr(_linalg, "EIGH_MAX", 100)
     ne = NormalEquations(30, 1).add(Phi, Phi @ np.ones((30, 1)))
     W, _ = ne.solve(0.0)
     assert ne.rank == 29

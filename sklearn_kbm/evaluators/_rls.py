@@ -16,9 +16,10 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import blas
 
-from ._fast import TorqueEvaluator
+from .._estimation._linalg import single_threaded_blas
+from .._estimation.incremental import rls_init_matrix, rls_update
 from ._paper_map import lagrangian_to_paper
-from ._solvers import rls_init_matrix, rls_update, single_threaded_blas
+from ._torque import TorqueEvaluator
 
 __all__ = ["RLSTorqueEvaluator"]
 

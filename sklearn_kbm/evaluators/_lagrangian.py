@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._fast import _Snapshot
 from ._paper_map import lagrangian_to_paper
+from ._snapshot import Snapshot
 
 __all__ = ["LagrangianTorqueEvaluator"]
 
@@ -45,7 +45,7 @@ def _split(m):
     return best[1]
 
 
-class LagrangianTorqueEvaluator(_Snapshot):
+class LagrangianTorqueEvaluator(Snapshot):
     """One-sample inverse dynamics from the Lagrangian parameters.
 
     Built by :meth:`KBMInverseDynamics.fast_predictor` for a Lagrangian model

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import linalg
 from scipy.linalg import lapack
 
-from ._solvers import blocked_cholesky
+from ._linalg import blocked_cholesky
 
 __all__ = [
     "DualPosterior",
