@@ -59,12 +59,12 @@ def main():
     )
     from sklearn_kbm._estimation.incremental import rls_init_matrix
     from sklearn_kbm._lagrangian import LagrangianLayout
+    from sklearn_kbm._paper_map import lagrangian_to_paper
     from sklearn_kbm.datasets import (
         load_robot,
         make_forward_kinematics,
         make_inverse_dynamics,
     )
-    from sklearn_kbm.evaluators._paper_map import lagrangian_to_paper
 
     print(f"uptime: {os.popen('uptime').read().strip()}")
     rows = []

@@ -3,28 +3,20 @@
 from __future__ import annotations
 
 from numbers import Integral
-from typing import TYPE_CHECKING
 
 import numpy as np
-from sklearn.base import clone
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
-from ._base import RLS_AUTO_MAX, KBMRegressorBase, in_chunks
-from ._basis import check_center, check_gamma, check_n_columns, tensor_basis
-from ._features import (
-    _CENTER,
-    _GAMMA,
-    InverseDynamicsFeatures,
-    check_terms,
-    split_joint_columns,
+from ._base import KBMRegressorBase
+from ._basis import check_center, check_gamma
+from ._features import _CENTER, _GAMMA, check_terms, split_joint_columns
+from ._structures import DYNAMICS_STRUCTURES, LagrangianStructure, PaperStructure
+from .evaluators import (
+    LagrangianTorqueEvaluator,
+    RLSTorqueEvaluator,
+    TorqueEvaluator,
 )
-from .evaluators import LagrangianTorqueEvaluator, TorqueEvaluator
-from .evaluators._paper_map import lagrangian_to_paper
-
-if TYPE_CHECKING:
-    from .evaluators import RLSTorqueEvaluator
-from ._lagrangian import LagrangianLayout, inertia_from_params, lagrangian_regressor
 
 __all__ = ["KBMInverseDynamics"]
 
@@ -69,11 +61,17 @@ class KBMInverseDynamics(KBMRegressorBase):
         within ``center +- a`` the best-conditioned part of the basis, which
         helps noise-free least squares on a restricted range. On noisy data it
         does not: ridge extrapolates best in the Fourier basis and worse the
-        larger gamma (measured on the PUMA, +-45 deg, 5 % noise: extrapolation
-        nMSE 0.16 Fourier, 0.55 at 0.5, 5.8 at cos 45 deg); the Bayesian and
-        sparse modes do not depend on gamma (user guide, "Choosing gamma").
+        larger gamma; the Bayesian and sparse modes do not depend on gamma
+        (user guide, "Choosing gamma", with the measurements).
     center : float or array-like of shape (n_joints,), default=0.0
+        Centre (radians) of each joint's basis: the Bézier basis is best
+        conditioned around it, the Fourier basis is a function of
+        ``q - center``.
     basis : {"bezier", "fourier"}, default="bezier"
+        The per-joint functions the coefficients ``coef_`` refer to: rational
+        Bézier, or ``1, cos, sin, cos 2, sin 2`` (the same span, so the same
+        model; the ridge penalty and the NLMS steps are the only things that
+        see the difference).
     alpha : float, "auto" or array-like, default=0.0
         Ridge penalty, used by ``estimation="ridge"`` only; ``"auto"`` selects it by
         generalised cross-validation (one SVD of the design, or one
@@ -120,10 +118,31 @@ class KBMInverseDynamics(KBMRegressorBase):
         joint does not swamp a small one. In the paper structure each joint has
         its own parameters and weighting changes nothing.
     solver : {"auto", "lstsq", "normal"}, default="auto"
-        See :class:`KBMForwardKinematics`.
-    learning_rate, epsilon, incremental, forgetting_factor, rls_init
-        Incremental learning by :meth:`partial_fit`, see
-        :class:`KBMForwardKinematics`.
+        Batch solver of the ridge mode: one LAPACK least squares of the whole
+        design matrix, or normal equations accumulated over chunks of samples
+        (memory independent of the sample count; squares the condition
+        number, which an orthonormal basis over the samples undoes for plain
+        least squares). ``"auto"`` uses ``"lstsq"`` while the design matrix
+        fits in 2 GiB. The Bayesian and sparse modes always work from normal
+        equations.
+    learning_rate : float, default=0.5
+        NLMS step ``mu`` in ``w += mu * e * phi / (epsilon + |phi|^2)``,
+        ``0 < mu < 2``, for :meth:`partial_fit`; taken in Fourier coordinates
+        (whatever ``basis``), one step per torque row. 1 fits each sample
+        exactly; smaller values average noise out.
+    epsilon : float, default=1e-8
+        Regulariser of the NLMS normalisation.
+    incremental : {"auto", "nlms", "rls"}, default="auto"
+        Rule of :meth:`partial_fit`. ``"auto"``: RLS up to 4096 parameters
+        (its ``p x p`` matrix then takes at most 128 MiB; a stream converges
+        as a batch fit does), NLMS beyond.
+    forgetting_factor : float, default=1.0
+        RLS forgetting factor ``lambda`` in (0, 1].
+    rls_init : float or "auto", default="auto"
+        RLS starts from ``P = rls_init * I`` (ridge with ``alpha = 1 /
+        rls_init`` around the current coefficients); ``"auto"`` scales it to
+        the data of the first batch so that a stream from scratch converges
+        to the least-squares fit.
     n_joints : int or None, default=None
         Fix the joint count (X must have ``3 * n_joints`` columns).
 
@@ -242,14 +261,10 @@ class KBMInverseDynamics(KBMRegressorBase):
         self.criterion = criterion
 
     # ------------------------------------------------------------- hooks
-    @property
-    def _rows_per_sample(self):
-        return self.n_joints_ if self.structure == "lagrangian" else 1
-
     def _check_columns(self, X, *, reset):
         split_joint_columns(X, self.n_joints if reset else self.n_joints_)
 
-    def _setup(self, X, Y):
+    def _setup(self, X, Y, *, y_range):
         n = X.shape[1] // 3
         rigid = check_terms(self.terms, _RIGID)
         self.terms_ = rigid + _FRICTION[self.friction]
@@ -267,159 +282,27 @@ class KBMInverseDynamics(KBMRegressorBase):
         self.n_joints_ = n
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
-        if self.structure == "paper":
-            self.features_ = InverseDynamicsFeatures(
-                terms=self.terms_,
-                gamma=self.gamma_,
-                center=self.center_,
-                basis=self.basis,
-            ).fit(X)
-            self.n_params_ = self.features_.n_output_features_
-            self._n_outputs_rows = n
-            self.output_weights_ = np.ones(n)
-            self.__dict__.pop("layout_", None)  # left from a Lagrangian fit
-        else:
-            self.layout_ = LagrangianLayout(n, friction=_FRICTION[self.friction])
-            self.n_params_ = self.layout_.n_params
-            check_n_columns(self.n_params_, 0, f"Lagrangian model of {n} joints")
-            self._n_outputs_rows = 1
-            self.output_weights_ = self._compute_output_weights(Y.reshape(len(Y), n))
-            self.__dict__.pop("features_", None)  # left from a paper-structure fit
-
-    def _compute_output_weights(self, Y):
-        n = Y.shape[1]
-        w = self.output_weights
-        if w is None:
-            return np.ones(n)
-        if isinstance(w, str):  # "auto"
-            span = Y.max(axis=0) - Y.min(axis=0)
-            ok = span > 0
-            ref = span[ok].max() if ok.any() else 1.0
-            # 1/range, scaled so the largest joint keeps weight 1
-            return np.where(ok, ref / np.where(ok, span, 1.0), 1.0)
-        w = np.asarray(w, dtype=float)
-        if w.shape != (n,) or np.any(~np.isfinite(w)) or np.any(w <= 0):
-            raise ValueError(
-                f"output_weights must be 'auto', None or {n} positive finite "
-                f"values (one per joint); got {self.output_weights!r}."
-            )
-        return w
-
-    def _split(self, X):
-        return split_joint_columns(X, self.n_joints_)
-
-    def _design(self, X, basis=None):
-        basis = self.basis if basis is None else basis
-        if self.structure == "paper":
-            return self._paper_features(basis)._transform(X)
-        q, qd, qdd = self._split(X)
-        Y = self._lagrangian(q, qd, qdd, self.terms_, basis=basis)
-        return Y.reshape(-1, self.n_params_)
-
-    def _paper_features(self, basis):
-        """The fitted ``features_``, or its twin in another basis."""
-        if basis == self.basis:
-            return self.features_
-        return (
-            clone(self.features_)
-            .set_params(basis=basis)
-            .fit(np.zeros((1, 3 * self.n_joints_)))
-        )
-
-    def _missing_excitation(self, lo, hi):
-        n = self.n_joints_
-        still = hi <= lo
-        zero = still & (lo == 0)
-        out = [
-            f"joint {j} never moves (q{j} is constant)" for j in range(n) if still[j]
-        ]
-        needs = {"coriolis": "qd", "viscous": "qd", "coulomb": "qd", "inertia": "qdd"}
-        offset = {"qd": n, "qdd": 2 * n}
-        for what in ("qd", "qdd"):
-            terms = [t for t in self.terms_ if needs.get(t) == what]
-            dead = [j for j in range(n) if zero[offset[what] + j]]
-            if terms and dead:
-                names = ", ".join(f"{what}{j}" for j in dead)
-                out.append(
-                    f"{names} always 0, so the {'/'.join(terms)} terms "
-                    f"that multiply {'them' if len(dead) > 1 else 'it'} are unseen"
-                )
-        if "coulomb" in self.terms_:
-            for j in range(n):
-                a, b = lo[n + j], hi[n + j]
-                if not (a == b == 0) and (a >= 0 or b <= 0):
-                    side = "negative" if a >= 0 else "positive"
-                    out.append(
-                        f"qd{j} is never {side}, so the Coulomb friction level "
-                        f"of joint {j} for {side} velocities is unseen"
-                    )
-        return out
-
-    def _joint_angles(self, X):
-        return X[:, : self.n_joints_], self.center_
-
-    def _column_layout(self):
-        if self.structure == "paper":
-            return self.features_.column_layout_
-        return self.layout_.columns
-
-    @property
-    def _gamma_per_joint(self):
-        return self.gamma_
-
-    def _rows_to_outputs(self, V):
-        out = V if self.structure == "paper" else V.reshape(-1, self.n_joints_)
-        return out[:, 0] if self._y_1d else out
-
-    def _lagrangian(self, q, qd, qdd, terms, basis=None):
-        return lagrangian_regressor(
-            q,
-            qd,
-            qdd,
-            self.layout_,
-            basis=self.basis if basis is None else basis,
+        for key in ("features_", "layout_"):  # left from a fit in another structure
+            self.__dict__.pop(key, None)
+        cls = DYNAMICS_STRUCTURES[self.structure]
+        fitted = cls.setup(
+            X,
+            Y,
+            n_joints=n,
+            terms=self.terms_,
             gamma=self.gamma_,
             center=self.center_,
-            terms=terms,
+            basis=self.basis,
+            output_weights=self.output_weights,
+            y_range=y_range,
         )
+        for key, value in fitted.items():
+            setattr(self, key, value)
+        self.n_params_ = self._structure.n_params
 
-    def _target_rows(self, Y):
-        Y = Y.reshape(len(Y), -1)
-        if Y.shape[1] != self.n_joints_:
-            raise ValueError(
-                f"y has {Y.shape[1]} columns; the model has {self.n_joints_} joints."
-            )
-        return Y if self.structure == "paper" else Y.reshape(-1, 1)
-
-    def _row_scale(self, n_rows):
-        if self.structure == "paper":
-            return None
-        return np.tile(self.output_weights_, n_rows // self.n_joints_)
-
-    def _set_W(self, W):
-        self.coef_ = (
-            np.ascontiguousarray(W.T) if self.structure == "paper" else W[:, 0].copy()
-        )
-
-    def _get_W(self):
-        return self.coef_.T if self.structure == "paper" else self.coef_[:, None]
-
-    def _predict_validated(self, X):
-        if self.structure == "paper":
-            out = in_chunks(
-                lambda x: self.features_._transform(x) @ self.coef_.T,
-                X,
-                8 * self.n_params_,
-            )
-        else:
-            n, p = self.n_joints_, self.n_params_
-
-            def block(x):
-                return self._lagrangian(*self._split(x), self.terms_) @ self.coef_
-
-            # the regressor of a sample (n x p) and its basis factors: ~3 n p
-            out = in_chunks(block, X, 3 * 8 * n * p)
-        return out[:, 0] if self._y_1d else out
+    @property
+    def _structure(self) -> PaperStructure | LagrangianStructure:
+        return DYNAMICS_STRUCTURES[self.structure].from_model(self)
 
     # ------------------------------------------------------- components
     def _check_q(self, q, what="q"):
@@ -443,24 +326,23 @@ class KBMInverseDynamics(KBMRegressorBase):
         The model is converted once into explicit Fourier coefficients
         (mapped exactly from any ``basis``). The evaluator does no input
         validation and is a snapshot of the model (see
-        :class:`~sklearn_kbm.TorqueEvaluator`); :meth:`predict` keeps its
-        checks.
+        :mod:`sklearn_kbm.evaluators`); :meth:`predict` keeps its checks.
 
         Parameters
         ----------
         form : {"auto", "paper", "lagrangian"}, default="auto"
-            ``"paper"``: a :class:`~sklearn_kbm.TorqueEvaluator`, the
-            coefficients of the paper's structure ``B_(M,C,h)`` (the
+            ``"paper"``: a :class:`~sklearn_kbm.evaluators.TorqueEvaluator`,
+            the coefficients of the paper's structure ``B_(M,C,h)`` (the
             Lagrangian structure's torques lie in that span, and its
             parameters are mapped onto it exactly by index arithmetic); it
             also adapts by NLMS (``nlms_step``). ``"lagrangian"`` (Lagrangian
             structure, 3 or more joints): a
-            :class:`~sklearn_kbm.LagrangianTorqueEvaluator`, which evaluates
-            ``M``, its gradient and ``dV/dq`` from the Lagrangian parameters
-            directly, with ten times fewer coefficients at 6 joints.
-            ``"auto"``: ``"lagrangian"`` for a Lagrangian model of 5 or more
-            joints (where it is the faster: 2.2x at 6 joints), else
-            ``"paper"``.
+            :class:`~sklearn_kbm.evaluators.LagrangianTorqueEvaluator`, which
+            evaluates ``M``, its gradient and ``dV/dq`` from the Lagrangian
+            parameters directly, with ten times fewer coefficients at 6
+            joints. ``"auto"``: ``"lagrangian"`` for a Lagrangian model of 5
+            or more joints (where it is the faster; user guide,
+            :ref:`control-rate`), else ``"paper"``.
 
         Returns
         -------
@@ -481,33 +363,14 @@ class KBMInverseDynamics(KBMRegressorBase):
         True
         """
         check_is_fitted(self)
-        n = self.n_joints_
         if form not in ("auto", "paper", "lagrangian"):
             raise ValueError(
                 f"form must be 'auto', 'paper' or 'lagrangian'; got {form!r}."
             )
-        if form == "lagrangian" and (self.structure != "lagrangian" or n < 3):
-            raise ValueError(
-                "form='lagrangian' needs a model with structure='lagrangian' and "
-                f"3 or more joints; this one has structure={self.structure!r} and "
-                f"{n} joints."
-            )
-        if self.structure == "paper":
-            W = self._column_layout().to_fourier(
-                self.coef_.T, basis=self.basis, gamma=self._gamma_per_joint
-            )
-            return TorqueEvaluator(
-                W.T, n_joints=n, terms=self.terms_, center=self.center_
-            )
-        theta = self._column_layout().to_fourier(
-            self.coef_, basis=self.basis, gamma=self._gamma_per_joint
-        )
-        if form == "lagrangian" or (form == "auto" and n >= 5):
-            return LagrangianTorqueEvaluator(
-                theta, layout=self.layout_, terms=self.terms_, center=self.center_
-            )
-        coef = lagrangian_to_paper(theta, self.layout_, self.terms_)
-        return TorqueEvaluator(coef, n_joints=n, terms=self.terms_, center=self.center_)
+        chosen = self._structure.default_evaluator(form)
+        if chosen == "lagrangian":
+            return LagrangianTorqueEvaluator(self)
+        return TorqueEvaluator(self)
 
     def adaptive_predictor(
         self,
@@ -520,127 +383,43 @@ class KBMInverseDynamics(KBMRegressorBase):
         """A control-rate evaluator that adapts by RLS (Lagrangian structure).
 
         As :meth:`fast_predictor`, plus ``rls_step(q, qd, qdd, tau)``: one
-        recursive-least-squares step on the model's Lagrangian parameters from
-        a measured sample, with the rows weighted by ``output_weights_``. The
-        Lagrangian columns are mapped once, exactly, to a sparse map into the
-        evaluator's coefficients, so a step costs two passes over the
-        ``p x p`` matrix ``P`` and no Lagrangian design.
-
-        RLS starts from the fitted parameters with ``P`` the covariance of
-        their change. ``rls_init="posterior"`` takes it from the Bayesian fit:
-        ``P = inflation * beta * Sigma`` (``Sigma`` the posterior covariance,
-        ``beta`` the noise precision), so that with ``inflation=1`` and
-        ``forgetting_factor=1`` the RLS steps continue the Bayesian fit
-        exactly (its posterior mean on the batch and the new samples, at the
-        fitted precisions); ``inflation > 1`` lets a changed load (a tool)
-        move the parameters faster, and most in the directions the batch
-        data determined least. ``P = c * I`` (``rls_init=c``) ignores how
-        differently the parameters are determined and scaled.
-
-        To follow a load that changes (a tool picked up), let the parameters
-        drift: ``drift=q`` adds ``q * P0`` to ``P`` after every step (a
-        Kalman filter whose parameters follow a random walk). Exponential
-        forgetting (``forgetting_factor < 1``) also adapts, but it divides
-        ``P`` by ``lambda`` in every direction at every step, also in those
-        that one trajectory never excites: ``P`` grows there without bound
-        and the steps become ill-conditioned.
-
-        ``P`` is dense, ``p x p``: models of more than 4,096 parameters are
-        refused. At 4 joints (666 parameters) a step takes 0.4-0.8 ms; at
-        5 joints (3,953) the evaluator takes 35 s to build and a step 21 ms.
-
-        Measured in the 1 kHz loop of ``closed_loop`` (PUMA 560, Bayesian
-        model of 1,000 noisy samples, 2.5 kg tool attached at 3 s; RMS
-        tracking error at 5-6 s; the true-model controller: 8.2e-4 rad):
-        ``rls_init="posterior"`` with ``drift`` 1e-3 / 1e-2 / 0.02-0.1:
-        1.9e-3 / 9.2e-4 / 8.0e-4 to 8.4e-4 rad; without drift or forgetting:
-        6.0e-3 (the samples without the tool hold the parameters back);
-        forgetting 0.999 / 0.998 / 0.997 instead of drift: 1.5e-3 / 2.1e-3 /
-        1.5e-2, and the last two changed by a factor 2-20 with rounding (two
-        algebraically equal updates of ``P`` gave 9.1e-4 / 8.1e-4).
-        ``rls_init=c`` (``P = c I``) with ``c`` from 0.01 to 100: 1.0e-2 to
-        2.9e-1 rad.
+        recursive-least-squares step on the model's Lagrangian parameters
+        from a measured sample; see
+        :class:`~sklearn_kbm.evaluators.RLSTorqueEvaluator`, which this
+        builds, for the parameters and the user guide
+        (:ref:`control-rate`) for what each setting achieves in a 1 kHz loop.
 
         Parameters
         ----------
         forgetting_factor : float, default=1.0
-            RLS's ``lambda`` in (0, 1]; below 1 old samples fade (see above:
-            ``drift`` tracks a changing load more reliably).
+            RLS's ``lambda`` in (0, 1]; below 1 old samples fade (``drift``
+            tracks a changing load more reliably).
         rls_init : float or {"auto", "posterior"}, default="auto"
             ``P`` at the start: ``"posterior"`` (a model fitted with
-            ``estimation="bayesian"``) as above; a float ``c``:
-            ``P = c * I`` (in Fourier coordinates, with torques scaled by
-            ``output_weights_``); ``"auto"``: ``"posterior"`` where the
-            model has a posterior, else ``1.0``.
+            ``estimation="bayesian"``): ``inflation * beta * Sigma``, the
+            Bayesian fit's posterior covariance; a float ``c``: ``P = c * I``
+            (in Fourier coordinates, with torques scaled by
+            ``output_weights_``); ``"auto"``: ``"posterior"`` where the model
+            has a posterior, else ``1.0``.
         inflation : float, default=100.0
             Factor on the posterior covariance (``rls_init="posterior"``).
         drift : float, default=0.0
             ``P += drift * P0`` after every step (``P0``: ``P`` at the
-            start): the parameters' random walk per step. 0.02-0.1 at 1 kHz
-            for a tool (see above); 0 for a load that does not change.
+            start): the parameters' random walk per step; 0 for a load that
+            does not change.
 
         Returns
         -------
         evaluator : RLSTorqueEvaluator
             ``evaluator(q, qd, qdd)``, ``evaluator.rls_step(q, qd, qdd, tau)``.
         """
-        check_is_fitted(self)
-        if self.structure != "lagrangian":
-            raise ValueError(
-                "adaptive_predictor needs structure='lagrangian' (its RLS runs on "
-                f"its {self.n_params_} shared parameters); the paper structure's "
-                "evaluator adapts by fast_predictor().nlms_step."
-            )
-        p = self.n_params_
-        if p > RLS_AUTO_MAX:
-            raise ValueError(
-                f"adaptive_predictor keeps RLS's {p} x {p} matrix P "
-                f"({p * p * 8 / 1e9:.1f} GB) and passes over it at every step; it "
-                f"supports at most {RLS_AUTO_MAX} parameters (a Lagrangian model "
-                "of up to 5 joints). Adapt this model by NLMS on the folded "
-                "evaluator, fast_predictor(form='paper').nlms_step, or refit it."
-            )
-        if not 0.0 < forgetting_factor <= 1.0:
-            raise ValueError(
-                f"forgetting_factor must be in (0, 1]; got {forgetting_factor}."
-            )
-        if isinstance(rls_init, str):
-            if rls_init not in ("auto", "posterior"):
-                raise ValueError(
-                    f"rls_init must be a positive float, 'auto' or 'posterior'; "
-                    f"got {rls_init!r}."
-                )
-            has = bool(getattr(self, "_posterior", None))
-            if rls_init == "posterior" and not has:
-                self._require_posterior()  # the error that says why
-            rls_init = self._posterior_covariance(inflation) if has else 1.0
-        elif not rls_init > 0:
-            raise ValueError(f"rls_init must be > 0; got {rls_init}.")
-        if not drift >= 0:
-            raise ValueError(f"drift must be >= 0; got {drift}.")
-        from .evaluators._rls import build_rls_evaluator
-
-        return build_rls_evaluator(
-            self, forgetting_factor=forgetting_factor, rls_init=rls_init, drift=drift
+        return RLSTorqueEvaluator(
+            self,
+            forgetting_factor=forgetting_factor,
+            rls_init=rls_init,
+            inflation=inflation,
+            drift=drift,
         )
-
-    def _posterior_covariance(self, inflation):
-        """``inflation * beta * Sigma`` over every parameter (Fourier
-        coordinates); pruned parameters (never excited) get the smallest
-        variance of the others, so that RLS can still move them."""
-        if not inflation > 0:
-            raise ValueError(f"inflation must be > 0; got {inflation}.")
-        (post,) = self._posterior
-        p = self.n_params_
-        P = np.zeros((p, p), order="F")
-        act = post.active
-        if act.size:
-            P[np.ix_(act, act)] = post.covariance() * (inflation * post.noise_precision)
-        d = np.diag(P)
-        floor = d[act].min() if act.size else 1.0
-        missing = np.setdiff1d(np.arange(p), act)
-        P[missing, missing] = floor
-        return P
 
     def inertia_matrix(self, q) -> np.ndarray:
         """Learned joint-space inertia matrix ``M(q)``.
@@ -651,71 +430,65 @@ class KBMInverseDynamics(KBMRegressorBase):
 
         Parameters
         ----------
-        q : array-like of shape (m, n_joints)
+        q : array-like of shape (n_samples, n_joints)
+            Joint angles (radians).
 
         Returns
         -------
-        M : ndarray of shape (m, n_joints, n_joints)
-            Symmetric by construction in the Lagrangian structure.
+        M : ndarray of shape (n_samples, n_joints, n_joints)
+            The inertia matrix at each ``q`` (kg m^2 for revolute joints);
+            symmetric by construction in the Lagrangian structure.
         """
         q = self._check_q(q)
         self._require("inertia")
-        if self.structure == "lagrangian":
-            return inertia_from_params(
-                q,
-                self.coef_,
-                self.layout_,
-                basis=self.basis,
-                gamma=self.gamma_,
-                center=self.center_,
-            )
-        n = self.n_joints_
-        B4 = tensor_basis(
-            q[:, 1:],
-            degree=4,
-            gamma=self.gamma_[1:],
-            center=self.center_[1:],
-            basis=self.basis,
-        )
-        G = self.coef_[:, self.features_.term_slices_["inertia"]].reshape(n, n, -1)
-        return np.einsum("ijk,mk->mij", G, B4)
+        return self._structure.inertia_matrix(q, self.coef_)
 
     def gravity(self, q, return_std=False):
         """Learned gravity torques ``h(q)``.
 
         Parameters
         ----------
-        q : array-like of shape (m, n_joints)
+        q : array-like of shape (n_samples, n_joints)
+            Joint angles (radians).
         return_std : bool, default=False
             Also return the posterior standard deviation of each torque (the
             parameter uncertainty; no sensor noise). Bayesian mode only.
 
         Returns
         -------
-        h : ndarray of shape (m, n_joints)
+        h : ndarray of shape (n_samples, n_joints)
             Learned gravity torques ``h(q)`` [N m].
-        h_std : ndarray of shape (m, n_joints)
-            Only if ``return_std``.
+        h_std : ndarray of shape (n_samples, n_joints)
+            Their standard deviations; only if ``return_std``.
         """
         q = self._check_q(q)
         self._require("gravity")
         return self._component(q, np.zeros_like(q), ("gravity",), return_std)
 
     def coriolis(self, q, qd, return_std=False):
-        """Learned centripetal and Coriolis torques ``C(q, qd) qd``.
+        """Learned centripetal and Coriolis torques, the vector ``C(q, qd) qd``.
+
+        The torques, not the matrix ``C(q, qd)`` (the Robotics Toolbox's
+        ``coriolis`` returns the matrix; Pinocchio's ``computeCoriolisMatrix``
+        too, and its ``nonLinearEffects`` adds gravity): the Lagrangian
+        structure determines ``C qd`` uniquely, while ``C`` itself is defined
+        only up to terms with ``N qd = 0``.
 
         Parameters
         ----------
-        q, qd : array-like of shape (m, n_joints)
+        q : array-like of shape (n_samples, n_joints)
+            Joint angles (radians).
+        qd : array-like of shape (n_samples, n_joints)
+            Joint velocities (radians per second).
         return_std : bool, default=False
             Also return the posterior standard deviation (Bayesian mode).
 
         Returns
         -------
-        c : ndarray of shape (m, n_joints)
+        c : ndarray of shape (n_samples, n_joints)
             Learned Coriolis and centrifugal torques ``C(q, qd) qd`` [N m].
-        c_std : ndarray of shape (m, n_joints)
-            Only if ``return_std``.
+        c_std : ndarray of shape (n_samples, n_joints)
+            Their standard deviations; only if ``return_std``.
         """
         q = self._check_q(q)
         qd = self._check_q(qd, "qd")
@@ -725,18 +498,22 @@ class KBMInverseDynamics(KBMRegressorBase):
     def friction_torque(self, qd, return_std=False):
         """Learned friction torques at velocities ``qd``.
 
+        The name matches :meth:`sklearn_kbm.datasets.Robot.friction_torque`
+        (``friction`` is the parameter that chooses the friction terms).
+
         Parameters
         ----------
-        qd : array-like of shape (m, n_joints)
+        qd : array-like of shape (n_samples, n_joints)
+            Joint velocities (radians per second).
         return_std : bool, default=False
             Also return the posterior standard deviation (Bayesian mode).
 
         Returns
         -------
-        f : ndarray of shape (m, n_joints)
+        f : ndarray of shape (n_samples, n_joints)
             Learned friction torques [N m].
-        f_std : ndarray of shape (m, n_joints)
-            Only if ``return_std``.
+        f_std : ndarray of shape (n_samples, n_joints)
+            Their standard deviations; only if ``return_std``.
         """
         qd = self._check_q(qd, "qd")
         terms = tuple(t for t in ("viscous", "coulomb") if t in self.terms_)
@@ -745,31 +522,12 @@ class KBMInverseDynamics(KBMRegressorBase):
         return self._component(np.zeros_like(qd), qd, terms, return_std)
 
     def _component(self, q, qd, terms, return_std=False):
-        value = self._component_rows(q, qd, terms, self.basis)
+        structure = self._structure
         if not return_std:
-            return value
+            return structure.component(q, qd, terms, self.coef_)
         posterior = self._require_posterior()
-        rows = self._component_rows(q, qd, terms, "fourier", design=True)
-        if self.structure == "lagrangian":
-            var = posterior[0].parameter_variance(rows).reshape(-1, self.n_joints_)
-        else:
-            var = np.column_stack([p.parameter_variance(rows) for p in posterior])
-        return value, np.sqrt(var)
-
-    def _component_rows(self, q, qd, terms, basis, design=False):
-        """The part ``terms`` of the model at ``(q, qd, qdd = 0)``: its design
-        rows (``design=True``) or its torques."""
-        z = np.zeros_like(q)
-        if self.structure == "lagrangian":
-            Y = self._lagrangian(q, qd, z, terms, basis=basis)
-            return Y.reshape(-1, self.n_params_) if design else Y @ self.coef_
-        f = self._paper_features(basis)
-        B = f._transform(np.hstack([q, qd, z]))
-        keep = np.zeros(B.shape[1], dtype=bool)
-        for t in terms:
-            keep[f.term_slices_[t]] = True
-        B[:, ~keep] = 0.0
-        return B if design else B @ self.coef_.T
+        value, rows = structure.component(q, qd, terms, self.coef_, return_design=True)
+        return value, np.sqrt(structure.component_variance(posterior, rows))
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -118,7 +118,7 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n)
+        X : array-like of shape (n_samples, n_joints)
             Joint angles in radians.
         y : None
             Ignored.
@@ -144,11 +144,12 @@ class BezierFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n)
+        X : array-like of shape (n_samples, n_joints)
+            Joint angles in radians, the columns of :meth:`fit`.
 
         Returns
         -------
-        Phi : ndarray of shape (m, (degree + 1) ** n)
+        Phi : ndarray of shape (n_samples, (degree + 1) ** n_joints)
             The tensor-product basis at each sample.
         """
         check_is_fitted(self)
@@ -273,8 +274,15 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         Any non-empty subset of ``"inertia"``, ``"coriolis"``, ``"gravity"``,
         ``"viscous"``, ``"coulomb"``.
     gamma : float or array-like of shape (n_joints,), default=0.5
+        KBM weight ``0 < |gamma| < 1`` of each joint's basis (see
+        :class:`BezierFeatures`); no effect with ``basis="fourier"``.
     center : float or array-like of shape (n_joints,), default=0.0
+        Centre (radians) of each joint's basis: the Bézier basis is best
+        conditioned around it, the Fourier basis is a function of
+        ``q - center``.
     basis : {"bezier", "fourier"}, default="bezier"
+        Per-joint functions: rational Bézier, or ``1, cos, sin, cos 2, sin 2``
+        (the same span).
     n_joints : int or None, default=None
         If given, X must have exactly ``3 * n_joints`` columns; otherwise
         ``n`` is inferred (the column count must be a multiple of 3).
@@ -331,7 +339,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
 
         Parameters
         ----------
-        X : array-like of shape (m, 3 * n_joints)
+        X : array-like of shape (n_samples, 3 * n_joints)
             Columns ``[q, qd, qdd]``.
         y : None
             Ignored.
@@ -371,11 +379,13 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
 
         Parameters
         ----------
-        X : array-like of shape (m, 3 * n_joints)
+        X : array-like of shape (n_samples, 3 * n_joints)
+            Columns ``[q, qd, qdd]``: joint angles (radians), velocities and
+            accelerations.
 
         Returns
         -------
-        B : ndarray of shape (m, p)
+        B : ndarray of shape (n_samples, n_output_features_)
             The paper's coefficient matrix of each sample, one row per sample.
         """
         check_is_fitted(self)

@@ -8,9 +8,10 @@ import numpy as np
 from sklearn.utils._param_validation import Options, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import KBMRegressorBase, in_chunks
+from ._base import KBMRegressorBase
 from ._basis import check_n_columns, tensor_basis
 from ._features import _CENTER, _GAMMA, BezierFeatures
+from ._structures import KinematicsStructure, in_chunks
 from .evaluators import PositionEvaluator
 
 __all__ = ["KBMForwardKinematics"]
@@ -206,15 +207,18 @@ class KBMForwardKinematics(KBMRegressorBase):
         self.max_terms = max_terms
         self.criterion = criterion
 
-    # hooks of KBMRegressorBase
-    def _setup(self, X, Y):
+    # ------------------------------------------------------------- hooks
+    def _setup(self, X, Y, *, y_range=None):
         self.features_ = BezierFeatures(
             degree=self.degree, gamma=self.gamma, center=self.center, basis=self.basis
         ).fit(X)
         self.n_params_ = self.features_.n_output_features_
         self._y_1d = Y.ndim == 1
         self.n_outputs_ = 1 if Y.ndim == 1 else Y.shape[1]
-        self._n_outputs_rows = self.n_outputs_
+
+    @property
+    def _structure(self) -> KinematicsStructure:
+        return KinematicsStructure(self.features_, self.n_outputs_)
 
     def _check_columns(self, X, *, reset):
         if not reset and X.shape[1] != self.features_.n_features_in_:
@@ -222,54 +226,6 @@ class KBMForwardKinematics(KBMRegressorBase):
                 f"X has {X.shape[1]} joint columns, but {type(self).__name__} "
                 f"was fitted with {self.features_.n_features_in_} joints."
             )
-
-    def _design(self, X, basis=None):
-        f = self.features_
-        if basis is None or basis == self.basis:
-            return f._transform(X)
-        check_n_columns(self.n_params_, X.shape[0], "BezierFeatures output")
-        return tensor_basis(
-            X, degree=self.degree, gamma=f.gamma_, center=f.center_, basis=basis
-        )
-
-    def _column_layout(self):
-        return self.features_.column_layout_
-
-    def _joint_angles(self, X):
-        return X, self.features_.center_
-
-    def _missing_excitation(self, lo, hi):
-        return [
-            f"joint {j} never moves (X[:, {j}] is constant)"
-            for j in np.flatnonzero(hi <= lo)
-        ]
-
-    @property
-    def _gamma_per_joint(self):
-        return self.features_.gamma_
-
-    def _rows_to_outputs(self, V):
-        return V[:, 0] if self._y_1d else V
-
-    def _target_rows(self, Y):
-        if Y.ndim == 1:
-            Y = Y[:, None]
-        if Y.shape[1] != self.n_outputs_:
-            raise ValueError(
-                f"y has {Y.shape[1]} output columns, but the model was fitted "
-                f"with {self.n_outputs_}."
-            )
-        return Y
-
-    def _set_W(self, W):
-        self.coef_ = np.ascontiguousarray(W.T)
-
-    def _get_W(self):
-        return self.coef_.T
-
-    def _predict_validated(self, X):
-        out = in_chunks(lambda x: self._design(x) @ self.coef_.T, X, 8 * self.n_params_)
-        return out[:, 0] if self._y_1d else out
 
     def fast_predictor(self) -> PositionEvaluator:
         """A control-rate evaluator of the fitted map and its Jacobian.
@@ -295,22 +251,19 @@ class KBMForwardKinematics(KBMRegressorBase):
         >>> bool(np.allclose(fk(Q[0]), P[0], atol=1e-9))
         True
         """
-        check_is_fitted(self)
-        W = self._column_layout().to_fourier(
-            self.coef_.T, basis=self.basis, gamma=self._gamma_per_joint
-        )
-        return PositionEvaluator(W.T, center=self.features_.center_)
+        return PositionEvaluator(self)
 
     def jacobian(self, X):
         """Exact Jacobian of the learned map from the basis derivatives.
 
         Parameters
         ----------
-        X : array-like of shape (m, n_joints)
+        X : array-like of shape (n_samples, n_joints)
+            Joint angles (radians).
 
         Returns
         -------
-        J : ndarray of shape (m, n_outputs, n_joints)
+        J : ndarray of shape (n_samples, n_outputs, n_joints)
             ``J[s, k, j] = d prediction_k / d theta_j`` at sample ``s``.
         """
         check_is_fitted(self)

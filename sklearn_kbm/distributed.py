@@ -16,28 +16,9 @@ scheduler.
 
 from __future__ import annotations
 
-import numpy as np
-
-from ._estimation.least_squares import NormalEquations
+from ._fit import begin_fit, fit_from_statistics, sample_statistics
 
 __all__ = ["fit_dask"]
-
-
-def _chunk_statistics(estimator, X, y):
-    """Partial normal equations of one chunk (on a worker)."""
-    X, Y = estimator._validate_Xy(X, y, reset=False)
-    ne = NormalEquations(estimator.n_params_, estimator._n_outputs_rows)
-    estimator._accumulate(ne, X, Y)
-    return dict(
-        A=ne.A,
-        B=ne.B,
-        yy=ne.yy,
-        ysum=ne.ysum,
-        n_rows=ne.n_rows,
-        m=X.shape[0],
-        lo=X.min(axis=0),
-        hi=X.max(axis=0),
-    )
 
 
 def _merge(parts):
@@ -47,14 +28,9 @@ def _merge(parts):
     node of the tree, and a fresh ``p x p`` copy costs far more than the sum
     (41 s against 0.8 s for the 4 GB Gram matrix of 6 joints, measured).
     """
-    out = dict(parts[0])
-    for p in parts[1:]:
-        for key in ("A", "B", "yy", "ysum"):
-            out[key] += p[key]
-        out["n_rows"] += p["n_rows"]
-        out["m"] += p["m"]
-        out["lo"] = np.minimum(out["lo"], p["lo"])
-        out["hi"] = np.maximum(out["hi"], p["hi"])
+    out = parts[0]
+    for part in parts[1:]:
+        out.merge(part)
     return out
 
 
@@ -121,36 +97,18 @@ def fit_dask(estimator, X, y, *, split_every: int = 8):
         )
     if y.ndim == 2 and y.numblocks[1] != 1:
         y = y.rechunk({1: -1})
-    estimator._validate_params()
     Xb = X.to_delayed().ravel()
     yb = y.to_delayed().ravel()
     # the set-up (feature layout, row weights) on the client, from the first
     # chunk and the targets' range over all chunks (so that
     # output_weights="auto" is that of fit on all the data)
     X0, y0, y_lo, y_hi = dask.compute(Xb[0], yb[0], y.min(axis=0), y.max(axis=0))
-    X0, Y0 = estimator._validate_Xy(X0, y0, reset=True)
-    Y_aug = np.vstack(
-        [
-            np.reshape(Y0, (len(Y0), -1)),
-            np.reshape(y_lo, (1, -1)),
-            np.reshape(y_hi, (1, -1)),
-        ]
-    )
-    estimator._setup(
-        np.vstack([X0, X0[:1], X0[:1]]), Y_aug if np.ndim(Y0) == 2 else Y_aug[:, 0]
-    )
-    estimator._check_mode_parameters()
-    estimator._check_normal_size()
-    estimator._prepare_normal(X0)  # the solve basis, from the first chunk
-    stats = dask.delayed(_chunk_statistics)
-    level = [stats(estimator, a, b) for a, b in zip(Xb, yb)]
+    _, _, plan = begin_fit(estimator, X0, y0, y_range=(y_lo, y_hi), solver="normal")
+    stats = dask.delayed(sample_statistics)
+    level = [stats(estimator, plan, a, b) for a, b in zip(Xb, yb)]
     merge = dask.delayed(_merge)
     k = max(int(split_every), 2)
     while len(level) > 1:
         level = [merge(level[i : i + k]) for i in range(0, len(level), k)]
     (total,) = dask.compute(level[0])
-    ne = NormalEquations(estimator.n_params_, estimator._n_outputs_rows)
-    ne.A, ne.B, ne.yy, ne.ysum = total["A"], total["B"], total["yy"], total["ysum"]
-    ne.n_rows = total["n_rows"]
-    estimator._warn_if_unexcited(total["lo"], total["hi"])
-    return estimator._store_batch(*estimator._solve_normal(ne, total["m"]), total["m"])
+    return fit_from_statistics(estimator, total)

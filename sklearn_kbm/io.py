@@ -71,10 +71,12 @@ def load(file):
     Parameters
     ----------
     file : str or path-like
+        A file written by :func:`dump`.
 
     Returns
     -------
     model : estimator
+        The saved model, as it was dumped.
 
     Raises
     ------

@@ -21,7 +21,10 @@ def normalized_mean_squared_error(y_true, y_pred, *, multioutput="uniform_averag
 
     Parameters
     ----------
-    y_true, y_pred : array-like of shape (m,) or (m, n_outputs)
+    y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        True targets.
+    y_pred : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        Predictions.
     multioutput : {"uniform_average", "max", "raw_values"}, default="uniform_average"
         Mean over the outputs, the worst output, or one value per output.
 

@@ -2,16 +2,16 @@
 
 The check runs numpydoc's validator on each public object and fails on the
 codes in ``CHECKS``: a missing docstring, parameters that the docstring does
-not document or that the signature does not have, and a missing Returns
-section.
+not document or that the signature does not have, a parameter or return
+value without a description, and a missing Returns section. numpydoc is part
+of the test install: the check always runs.
 """
 
 import importlib
 import inspect
 
 import pytest
-
-validate = pytest.importorskip("numpydoc.validate")
+from numpydoc import validate
 
 MODULES = [
     "sklearn_kbm",
@@ -20,12 +20,14 @@ MODULES = [
     "sklearn_kbm.metrics",
     "sklearn_kbm.io",
     "sklearn_kbm.distributed",
+    "sklearn_kbm.evaluators",
     "sklearn_kbm.experiments",
 ]
 
 #: GL08: no docstring; PR01: parameters not documented; PR02: unknown
-#: parameters documented; RT01: no Returns section.
-CHECKS = {"GL08", "PR01", "PR02", "RT01"}
+#: parameters documented; PR07: a parameter without a description; RT01: no
+#: Returns section; RT03: a return value without a description.
+CHECKS = {"GL08", "PR01", "PR02", "PR07", "RT01", "RT03"}
 
 
 def _is_member(value):
@@ -65,10 +67,7 @@ def test_public_objects_collected():
 
 @pytest.mark.parametrize("name", PUBLIC_OBJECTS, ids=PUBLIC_OBJECTS)
 def test_docstring(name):
-    try:
-        result = validate.validate(name)
-    except Exception as exc:  # pragma: no cover - numpydoc cannot read it
-        pytest.skip(f"numpydoc cannot validate {name}: {exc!r}")
+    result = validate.validate(name)
     errors = [
         f"{code}: {message}" for code, message in result["errors"] if code in CHECKS
     ]

@@ -73,7 +73,9 @@ def test_torque_evaluator_is_a_snapshot_and_rejects_wrong_coefficients(data):
     model.partial_fit(X[:5], y[:5] + 1.0)
     np.testing.assert_array_equal(ev(Xt[0, :3], Xt[0, 3:6], Xt[0, 6:]), before)
     with pytest.raises(ValueError, match="columns"):
-        TorqueEvaluator(np.zeros((3, 10)), n_joints=3, terms=("gravity",), center=0.0)
+        TorqueEvaluator._from_arrays(
+            np.zeros((3, 10)), n_joints=3, terms=("gravity",), center=0.0
+        )
 
 
 def test_torque_evaluator_against_the_robot():
@@ -115,7 +117,7 @@ def test_position_evaluator_every_joint_count(n_joints, degree):
     rng = np.random.default_rng(n_joints + degree)
     center = rng.uniform(-1, 1, n_joints)
     coef = rng.normal(size=(3, (degree + 1) ** n_joints))
-    ev = PositionEvaluator(coef, center=center)
+    ev = PositionEvaluator._from_arrays(coef, center=center)
     assert ev.degree == degree
     Q = rng.uniform(-4, 4, (20, n_joints))
 
@@ -140,7 +142,7 @@ def test_position_evaluator_every_joint_count(n_joints, degree):
     rows = np.array([ev(q) for q in Q])
     np.testing.assert_allclose(ev.predict_rows(Q), rows, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="columns"):
-        PositionEvaluator(np.zeros((3, 10)), center=np.zeros(2))
+        PositionEvaluator._from_arrays(np.zeros((3, 10)), center=np.zeros(2))
 
 
 def test_position_evaluator_of_a_degree_4_model():
@@ -288,7 +290,7 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     the structural zeros, against the dense product."""
     from sklearn_kbm import InverseDynamicsFeatures
     from sklearn_kbm._lagrangian import LagrangianLayout, lagrangian_regressor
-    from sklearn_kbm.evaluators._paper_map import lagrangian_to_paper
+    from sklearn_kbm._paper_map import lagrangian_to_paper
 
     rng = np.random.default_rng(n)
     terms = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
@@ -306,7 +308,7 @@ def test_lagrangian_to_paper_equals_the_regressor(n):
     B = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center).fit(X)
     scale = np.abs(ref).max()
     np.testing.assert_allclose(B.transform(X) @ W.T, ref, rtol=0, atol=1e-12 * scale)
-    ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
+    ev = TorqueEvaluator._from_arrays(W, n_joints=n, terms=terms, center=center)
     assert (ev._groups is not None) == (n == 6)  # 6 joints: zeros worth skipping
     _assert_equals(ev, X, ref, n)
 
@@ -328,7 +330,7 @@ def test_dense_torque_evaluator_equals_the_features(n, terms):
     B = InverseDynamicsFeatures(basis="fourier", terms=terms, center=center).fit(X)
     W = rng.standard_normal((n, B.n_output_features_))
     ref = B.transform(X) @ W.T
-    ev = TorqueEvaluator(W, n_joints=n, terms=terms, center=center)
+    ev = TorqueEvaluator._from_arrays(W, n_joints=n, terms=terms, center=center)
     _assert_equals(ev, X, ref, n)
 
 
@@ -407,9 +409,9 @@ def test_adaptive_predictor_rejects_bad_settings(monkeypatch):
         np.diag(ridge.adaptive_predictor().P), np.ones(ridge.n_params_)
     )
     # a model too large for RLS's dense P is refused, saying why
-    import sklearn_kbm._dynamics as dynamics
+    from sklearn_kbm._estimation import incremental
 
-    monkeypatch.setattr(dynamics, "RLS_AUTO_MAX", ridge.n_params_ - 1)
+    monkeypatch.setattr(incremental, "RLS_MAX_PARAMS", ridge.n_params_ - 1)
     with pytest.raises(ValueError, match="matrix P .*nlms_step"):
         ridge.adaptive_predictor()
 
@@ -501,7 +503,9 @@ def test_lagrangian_evaluator_equals_the_regressor(n, terms):
         q, qd, qdd, layout, basis="fourier", gamma=0.5, center=center, terms=terms
     )
     ref = Y @ theta
-    ev = LagrangianTorqueEvaluator(theta, layout=layout, terms=terms, center=center)
+    ev = LagrangianTorqueEvaluator._from_arrays(
+        theta, layout=layout, terms=terms, center=center
+    )
     _assert_equals(ev, X, ref, n)
 
 

@@ -75,9 +75,9 @@ def test_orthonormal_solve_basis_maps_exactly():
     X, y = make_inverse_dynamics(robot, 300, q_range=0.8, random_state=0)
     model = KBMInverseDynamics(structure="lagrangian", basis="fourier").fit(X, y)
     layout = model._column_layout()
-    from sklearn_kbm._base import _orthonormal_maps
+    from sklearn_kbm._estimation.least_squares import orthonormal_maps
 
-    maps = _orthonormal_maps(layout, X[:, :3], model.center_)
+    maps = orthonormal_maps(layout, X[:, :3], model.center_)
     assert len(maps) == 2 * 3  # degrees 2 and 4, every joint
     Phi = model._design(X[:50], basis="fourier")
     w = np.random.default_rng(0).standard_normal(model.n_params_)

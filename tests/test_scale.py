@@ -5,7 +5,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, _base
+from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, _structures
 from sklearn_kbm.datasets import (
     load_robot,
     make_forward_kinematics,
@@ -32,7 +32,7 @@ def test_paper_predict_in_bounded_memory(puma4, monkeypatch):
     Xt, yt = make_inverse_dynamics(puma4, 3000, random_state=1)
     model = KBMInverseDynamics(structure="paper", basis="fourier").fit(X, y)
     whole = model.predict(Xt)  # 3000 x 1831 features at once: 44 MB
-    monkeypatch.setattr(_base, "PREDICT_CHUNK_BYTES", 2**20)
+    monkeypatch.setattr(_structures, "PREDICT_CHUNK_BYTES", 2**20)
     peak = _peak_bytes(lambda: model.predict(Xt))
     np.testing.assert_allclose(model.predict(Xt), whole, rtol=1e-12, atol=1e-12)
     # the blocks of 1 MiB and their basis factors, not the 44 MB design
@@ -46,7 +46,7 @@ def test_fk_predict_and_jacobian_in_bounded_memory(monkeypatch):
     Qt, Pt = make_forward_kinematics(robot, 3000, random_state=1)
     model = KBMForwardKinematics(basis="fourier").fit(Q, P)
     whole, J = model.predict(Qt), model.jacobian(Qt[:400])
-    monkeypatch.setattr(_base, "PREDICT_CHUNK_BYTES", 2**16)
+    monkeypatch.setattr(_structures, "PREDICT_CHUNK_BYTES", 2**16)
     peak = _peak_bytes(lambda: model.predict(Qt))
     np.testing.assert_allclose(model.predict(Qt), whole, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(model.jacobian(Qt[:400]), J, rtol=1e-12, atol=1e-14)

@@ -9,7 +9,12 @@ from scipy.linalg import blas
 from . import _linalg
 from ._linalg import single_threaded_blas
 
-__all__ = ["nlms_update", "rls_init_matrix", "rls_update"]
+__all__ = ["RLS_MAX_PARAMS", "nlms_update", "rls_init_matrix", "rls_update"]
+
+#: Most parameters RLS adapts (``incremental="auto"`` takes NLMS beyond, the
+#: evaluators refuse RLS beyond): its dense ``P`` then takes at most 128 MiB,
+#: and every step passes over it twice.
+RLS_MAX_PARAMS = 4096
 
 
 def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_step=1):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
+from .._basis import joint_factors
 from . import _linalg
 from ._linalg import (
     NotPositiveDefinite,
@@ -30,6 +31,8 @@ from ._linalg import (
 __all__ = [
     "NormalEquations",
     "RankDeficientError",
+    "orthonormal_maps",
+    "ridge_from_normal_equations",
     "solve_least_squares",
 ]
 
@@ -147,6 +150,31 @@ class NormalEquations:
         self.yy += np.sum(Y**2, axis=0)
         self.ysum += np.sum(Y, axis=0)
         self.n_rows += Phi.shape[0]
+        return self
+
+    def merge(self, other: NormalEquations) -> NormalEquations:
+        """Add the statistics of other rows (``other``) into these, in place.
+
+        Parameters
+        ----------
+        other : NormalEquations
+            Statistics of the same columns and outputs.
+
+        Returns
+        -------
+        self : NormalEquations
+            The sum.
+        """
+        if other.A.shape != self.A.shape or other.B.shape != self.B.shape:
+            raise ValueError(
+                f"cannot merge normal equations of {other.B.shape} into "
+                f"{self.B.shape} (parameters, outputs)."
+            )
+        self.A += other.A
+        self.B += other.B
+        self.yy += other.yy
+        self.ysum += other.ysum
+        self.n_rows += other.n_rows
         return self
 
     def _y_scale(self):
@@ -346,3 +374,71 @@ class RankDeficientError(linalg.LinAlgError):
             f"Use alpha > 0 or estimation='bayesian'."
         )
         self.n_params, self.column = n_params, column
+
+
+def ridge_from_normal_equations(ne: NormalEquations, alpha, *, layout=None, maps=None):
+    """Ridge (or least squares) from accumulated normal equations.
+
+    Parameters
+    ----------
+    ne : NormalEquations
+        The statistics; ``ne.A`` is overwritten by the factorisation.
+    alpha : float, "auto" or array-like
+        As for :func:`solve_least_squares`.
+    layout : ColumnLayout or None
+        The column description (with ``maps``).
+    maps : dict or None
+        Per-joint orthonormal maps of :func:`orthonormal_maps` in which the
+        statistics were accumulated; the solution (and the undetermined
+        directions) are mapped back to Fourier coordinates.
+
+    Returns
+    -------
+    W : ndarray of shape (p, k)
+        The solution.
+    alpha : float
+        The penalty used.
+    rank : int
+        Numerical rank of the normal equations (``p`` where not examined).
+    null_space : ndarray of shape (p, p - rank) or None
+        Orthonormal basis of the undetermined directions.
+    """
+    W, alpha = ne.solve(alpha, overwrite=True)
+    null = ne.null_space
+    if maps:  # back to Fourier coefficients (and directions)
+        W = layout.map_coefficients(W, maps)
+        if null is not None:
+            null = np.linalg.qr(layout.map_coefficients(null, maps))[0]
+    return W, alpha, ne.rank, null
+
+
+def orthonormal_maps(layout, Q, center, max_samples=20_000):
+    """Per ``(degree, joint)``: the upper-triangular ``T`` for which the
+    functions ``f_j(theta) @ T`` of joint ``j`` (``f_j``: its Fourier
+    functions) are orthonormal over the angles ``Q[:, j] - center[j]``
+    (at most ``max_samples`` of them, evenly strided). Joints whose functions
+    are dependent over the samples keep the Fourier ones.
+
+    Plain least squares from normal equations is solved in these bases: the
+    Gram matrix of Fourier functions on a range like +-45 deg has a condition
+    number near 1e17 (the squared one of the design), which no factorisation
+    survives; in the orthonormal basis it is that of the design's
+    correlations. The coefficients are mapped back exactly (the bases span
+    the same functions).
+    """
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape[0] > max_samples:
+        Q = Q[:: -(-Q.shape[0] // max_samples)]
+    maps = {}
+    degrees = {seg.degree for seg in layout.segments if seg.joints}
+    for d in degrees:
+        F, _ = joint_factors(Q, degree=d, gamma=0.5, center=center, basis="fourier")
+        for j in range(Q.shape[1]):
+            G = F[:, j].T @ F[:, j] / len(F)
+            try:
+                R = linalg.cholesky(G, lower=False)
+            except linalg.LinAlgError:
+                continue
+            if np.linalg.cond(R) < 1e6:  # else dependent: keep Fourier
+                maps[(d, j)] = linalg.solve_triangular(R, np.eye(d + 1))
+    return maps

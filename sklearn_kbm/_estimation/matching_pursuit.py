@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-__all__ = ["SparseResult", "omp_information_criterion"]
+__all__ = ["SparseResult", "omp_information_criterion", "pursuit_per_output"]
 
 #: Residual sums of squares below this fraction of ``t^T t`` are rounding:
 #: ``t^T t - b_S^T w_S`` cancels to about this level.
@@ -144,3 +144,53 @@ def omp_information_criterion(
     support = np.zeros(p, dtype=bool)
     support[S[:best_k]] = True
     return SparseResult(coef, support, np.asarray(scores), n_iter, np.asarray(S))
+
+
+def pursuit_per_output(A, normal, *, max_terms, criterion):
+    """Matching pursuit of every output of symmetric normal equations.
+
+    Parameters
+    ----------
+    A : ndarray of shape (p, p)
+        Symmetric ``Phi^T Phi`` (both triangles).
+    normal : NormalEquations
+        Its ``B``, ``yy`` and ``n_rows`` (one column of ``B`` per output).
+    max_terms : int or None
+        Longest path.
+    criterion : {"bic", "aic"}
+        The information criterion.
+
+    Returns
+    -------
+    W : ndarray of shape (p, k)
+        The sparse solutions.
+    info : dict
+        The fitted attributes of the sparse mode (``alpha_``, ``support_``,
+        ``n_nonzero_coefs_``, ``scores_``, ``n_iter_``).
+    """
+    k = normal.B.shape[1]
+    fits = [
+        omp_information_criterion(
+            A,
+            normal.B[:, j],
+            normal.yy[j],
+            normal.n_rows,
+            max_terms=max_terms,
+            criterion=criterion,
+        )
+        for j in range(k)
+    ]
+    single = k == 1
+    support = np.array([f.support for f in fits])
+
+    def one(values):
+        return values[0] if single else values
+
+    info = {
+        "alpha_": 0.0,
+        "support_": one(support),
+        "n_nonzero_coefs_": one(support.sum(axis=1)),
+        "scores_": fits[0].scores if single else [f.scores for f in fits],
+        "n_iter_": one(np.array([f.n_iter for f in fits])),
+    }
+    return np.column_stack([f.coef for f in fits]), info

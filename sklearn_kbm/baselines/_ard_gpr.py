@@ -87,12 +87,18 @@ class ARDGaussianProcessRegressor(GaussianProcessRegressor):
         Parameters
         ----------
         theta : array-like of shape (n_kernel_params,) or None
+            Log-transformed kernel hyper-parameters; None: those of the
+            fitted ``kernel_`` (the parent's cached value).
         eval_gradient : bool, default=False
+            Also return the gradient with respect to ``theta``.
         clone_kernel : bool, default=True
+            Evaluate on a copy of the kernel (False: ``kernel_``'s own
+            hyper-parameters are set to ``theta``).
 
         Returns
         -------
         log_likelihood : float
+            Log marginal likelihood of the training data at ``theta``.
         log_likelihood_gradient : ndarray of shape (n_kernel_params,)
             Only if ``eval_gradient``.
         """

@@ -49,12 +49,15 @@ class PerOutputRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n_features)
-        y : array-like of shape (m, n_outputs)
+        X : array-like of shape (n_samples, n_features)
+            Training inputs.
+        y : array-like of shape (n_samples, n_outputs)
+            Training targets, one clone per column.
 
         Returns
         -------
         self : PerOutputRegressor
+            The fitted model.
         """
         y = np.asarray(y)
         Y = y.reshape(len(y), -1)
@@ -68,14 +71,18 @@ class PerOutputRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n_features)
+        X : array-like of shape (n_samples, n_features)
+            Inputs.
         return_std : bool, default=False
+            Also return each output's predictive standard deviation (the
+            clones must support ``return_std``).
 
         Returns
         -------
-        y : ndarray of shape (m, n_outputs)
-        y_std : ndarray of shape (m, n_outputs)
-            Only if ``return_std``.
+        y : ndarray of shape (n_samples, n_outputs)
+            The predictions.
+        y_std : ndarray of shape (n_samples, n_outputs)
+            Their standard deviations; only if ``return_std``.
         """
         if not return_std:
             return np.column_stack([e.predict(X) for e in self.estimators_])
@@ -116,6 +123,8 @@ def make_gpr(
     n_features : int
         Number of inputs (one length scale each).
     n_restarts_optimizer : int, default=2
+        Random restarts of the likelihood optimiser, besides the start at the
+        initial values.
     length_scale : float, default=1.0
         Initial length scale (standardised units).
     noise_level : float, default=1e-2
@@ -123,6 +132,7 @@ def make_gpr(
     per_output : bool, default=False
         One GPR per output column (:class:`PerOutputRegressor`).
     random_state : int or None
+        Seed of the optimiser's random restarts.
 
     Returns
     -------

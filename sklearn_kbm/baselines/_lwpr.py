@@ -38,22 +38,36 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
     init_alpha : float, default=50.0
         Initial learning rate of the distance metric.
     w_gen : float, default=0.1
+        A sample that activates no field above ``w_gen`` creates a new field
+        centred on it.
     w_prune : float, default=1.0
+        Of two fields that a sample activates above ``w_prune``, the wider
+        one is pruned.
     penalty : float, default=1e-6
+        Weight of the penalty on large distance metrics in the leave-one-out
+        cost (smoothness).
     diag_only : bool, default=True
         Adapt only the diagonal of ``D``.
     update_d : bool, default=True
+        Adapt the distance metrics (False: every field keeps ``init_d``).
     meta : bool, default=False
         Meta-learn the rates (incremental delta-bar-delta).
     meta_rate : float, default=250.0
+        Learning rate of the meta-learned rates (``meta=True``).
     init_lambda, final_lambda, tau_lambda : float, default=0.999, 0.99999, 0.9999
         Forgetting factor schedule.
     add_threshold : float, default=0.5
+        A projection is added while the leave-one-out error of the last one
+        falls below ``add_threshold`` times that of the one before.
     init_s2 : float, default=1e-10
+        Initial sufficient statistic of the projections' variances (a
+        regulariser of the first updates).
     norm_in : "std", None or array-like of shape (n_features,), default="std"
         Inputs are divided by ``norm_in`` (``"std"``: their standard deviation
         at the first fit), as the reference library's ``norm_in``.
     norm_out : "std", None or array-like of shape (n_outputs,), default="std"
+        Targets are divided by ``norm_out`` (``"std"``: their standard
+        deviation at the first fit), as the reference library's ``norm_out``.
     n_epochs : int, default=3
         Shuffled passes over the data in :meth:`fit`.
     random_state : int, RandomState or None, default=None
@@ -215,12 +229,15 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n_features)
-        y : array-like of shape (m,) or (m, n_outputs)
+        X : array-like of shape (n_samples, n_features)
+            Training inputs.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            Training targets.
 
         Returns
         -------
         self : LWPRRegressor
+            The fitted model.
         """
         X, Y = self._validate(X, y, reset=True)
         self._setup(X, Y)
@@ -235,12 +252,15 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n_features)
-        y : array-like of shape (m,) or (m, n_outputs)
+        X : array-like of shape (n_samples, n_features)
+            New inputs, in the order they arrive.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            Their targets.
 
         Returns
         -------
         self : LWPRRegressor
+            The updated model.
         """
         first = not hasattr(self, "submodels_")
         X, Y = self._validate(X, y, reset=first)
@@ -254,11 +274,13 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, n_features)
+        X : array-like of shape (n_samples, n_features)
+            Inputs.
 
         Returns
         -------
-        y : ndarray of shape (m,) or (m, n_outputs)
+        y : ndarray of shape (n_samples,) or (n_samples, n_outputs)
+            The predictions.
         """
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, dtype=np.float64)

@@ -465,6 +465,8 @@ def load_robot(
     Returns
     -------
     robot : Robot
+        The arm on Pinocchio: inverse dynamics, inertia matrix, gravity,
+        Coriolis, forward kinematics and Jacobians of its ``n_joints`` joints.
 
     Examples
     --------

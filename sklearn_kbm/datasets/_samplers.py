@@ -100,7 +100,10 @@ def make_inverse_dynamics(
     Parameters
     ----------
     robot : Robot
+        The arm whose torques are computed (Pinocchio's RNEA plus its
+        friction).
     n_samples : int
+        Number of samples drawn.
     q_range, qd_range, qdd_range : float, (low, high), (n, 2) array or "limits"
         Sampling ranges (rad, rad/s, rad/s^2); a scalar is a half-width.
     noise : float, default=0.0

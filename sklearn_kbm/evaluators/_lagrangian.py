@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._paper_map import lagrangian_to_paper
-from ._snapshot import Snapshot
+from .._paper_map import lagrangian_to_paper
+from ._snapshot import Snapshot, fitted_structure
 
 __all__ = ["LagrangianTorqueEvaluator"]
 
@@ -48,43 +48,61 @@ def _split(m):
 class LagrangianTorqueEvaluator(Snapshot):
     """One-sample inverse dynamics from the Lagrangian parameters.
 
-    Built by :meth:`KBMInverseDynamics.fast_predictor` for a Lagrangian model
-    of 5 or more joints, where it is cheaper than the folded
-    :class:`TorqueEvaluator`. The same contract: no input validation, and a
+    Built from a fitted Lagrangian :class:`~sklearn_kbm.KBMInverseDynamics`
+    of 3 or more joints (also by its
+    :meth:`~sklearn_kbm.KBMInverseDynamics.fast_predictor`, which chooses it
+    from 5 joints, where it is cheaper than the folded
+    :class:`TorqueEvaluator`). The same contract: no input validation, and a
     snapshot of the model.
 
     Parameters
     ----------
-    theta : ndarray of shape (p,)
-        The Lagrangian parameters in Fourier coordinates (copied).
-    layout : LagrangianLayout
-        Their layout (3 or more joints).
-    terms : tuple of str
-        The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
-        "viscous", "coulomb")``.
-    center : float or ndarray of shape (n_joints,)
-        The angle (radians) that each joint's Fourier factors are centred on.
+    model : KBMInverseDynamics
+        A fitted model with ``structure="lagrangian"`` and 3 or more joints.
 
     Attributes
     ----------
     theta : ndarray of shape (p,)
-        The parameters.
+        The Lagrangian parameters in Fourier coordinates.
+    layout : LagrangianLayout
+        Their layout.
+    terms : tuple of str
+        The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
+        "viscous", "coulomb")``.
+    center : ndarray of shape (n_joints,)
+        The angle (radians) that each joint's Fourier factors are centred on.
 
     Examples
     --------
     >>> import numpy as np
     >>> from sklearn_kbm import KBMInverseDynamics
     >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> from sklearn_kbm.evaluators import LagrangianTorqueEvaluator
     >>> robot = load_robot("puma560", n_joints=3)
     >>> X, y = make_inverse_dynamics(robot, 200, random_state=0)
     >>> model = KBMInverseDynamics(structure="lagrangian").fit(X, y)
-    >>> ev = model.fast_predictor(form="lagrangian")
+    >>> ev = LagrangianTorqueEvaluator(model)
     >>> tau = ev(X[0, :3], X[0, 3:6], X[0, 6:])
     >>> bool(np.allclose(tau, model.predict(X[:1])[0], rtol=1e-10, atol=1e-10))
     True
     """
 
-    def __init__(self, theta, *, layout, terms, center):
+    def __init__(self, model):
+        structure = fitted_structure(model, type(self).__name__)
+        if not structure.shared_parameters or structure.n_joints < 3:
+            raise ValueError(
+                "form='lagrangian' needs a model with structure='lagrangian' and "
+                f"3 or more joints; this one has structure={model.structure!r} and "
+                f"{structure.n_joints} joints."
+            )
+        self._build(
+            structure.fourier_parameters(model.coef_),
+            layout=structure.layout,
+            terms=structure.terms,
+            center=structure.center,
+        )
+
+    def _build(self, theta, *, layout, terms, center):
         n = layout.n_joints
         if n < 3:
             raise ValueError(f"needs 3 or more joints; got {n}.")

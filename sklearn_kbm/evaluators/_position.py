@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._frequency import FrequencyBasis
-from ._snapshot import Snapshot
+from ._snapshot import Snapshot, fitted_structure
 
 __all__ = ["PositionEvaluator"]
 
@@ -13,7 +13,9 @@ __all__ = ["PositionEvaluator"]
 class PositionEvaluator(Snapshot):
     """One-sample forward kinematics (and its Jacobian) of a fitted model.
 
-    Built by :meth:`KBMForwardKinematics.fast_predictor`; no input validation
+    Built from a fitted :class:`~sklearn_kbm.KBMForwardKinematics` (also by
+    its :meth:`~sklearn_kbm.KBMForwardKinematics.fast_predictor`); no input
+    validation
     (``q``: a float64 array of ``n_joints`` angles; ``predict_rows``: an array
     of shape ``(m, n_joints)``). A snapshot of the model; not thread-safe
     (calls share buffers: one evaluator per thread, e.g. by
@@ -26,23 +28,44 @@ class PositionEvaluator(Snapshot):
 
     Parameters
     ----------
-    coef : array-like of shape (n_outputs, (degree + 1) ** n_joints)
-        Fourier coefficients of the map: output ``i`` is ``coef[i]`` times
-        the tensor product over the joints of ``[1, cos, sin(, cos 2, sin
-        2)](q_j - center_j)`` (joint 0 most significant).
-    center : array-like of shape (n_joints,)
-        The angle (radians) that each joint's factors are centred on; its
-        length sets ``n_joints``. Copied.
+    model : KBMForwardKinematics
+        A fitted model (any basis, degree 2 or 4, any estimation mode); its
+        coefficients are mapped exactly.
 
     Attributes
     ----------
     coef : ndarray of shape (n_outputs, (degree + 1) ** n_joints)
-        The coefficients it was built from (a copy).
+        Fourier coefficients of the map: output ``i`` is ``coef[i]`` times
+        the tensor product over the joints of ``[1, cos, sin(, cos 2, sin
+        2)](q_j - center_j)`` (joint 0 most significant).
+    center : ndarray of shape (n_joints,)
+        The angle (radians) that each joint's factors are centred on.
     degree : int
         The degree of each joint's factors (2 or 4), from ``coef``'s width.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm import KBMForwardKinematics
+    >>> from sklearn_kbm.evaluators import PositionEvaluator
+    >>> Q = np.random.default_rng(0).uniform(-2, 2, size=(30, 2))
+    >>> P = np.c_[np.cos(Q[:, 0]) + np.cos(Q.sum(1)), np.sin(Q[:, 0]) + np.sin(Q.sum(1))]
+    >>> ev = PositionEvaluator(KBMForwardKinematics().fit(Q, P))
+    >>> bool(np.allclose(ev(Q[0]), P[0], atol=1e-12))
+    True
     """
 
-    def __init__(self, coef, *, center):
+    def __init__(self, model):
+        structure = fitted_structure(model, type(self).__name__)
+        if not hasattr(structure, "degree"):
+            raise TypeError(
+                f"PositionEvaluator needs a fitted KBMForwardKinematics; got "
+                f"{type(model).__name__}."
+            )
+        W = structure.to_fourier(structure.solution(model.coef_))
+        self._build(W.T, center=structure.center)
+
+    def _build(self, coef, *, center):
         self.coef = np.array(coef, dtype=float)
         self.center = np.asarray(center, dtype=float).copy()
         n = self.center.shape[0]

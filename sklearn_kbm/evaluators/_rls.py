@@ -16,9 +16,11 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import blas
 
+from .._estimation import incremental
 from .._estimation._linalg import single_threaded_blas
 from .._estimation.incremental import rls_init_matrix, rls_update
-from ._paper_map import lagrangian_to_paper
+from .._paper_map import lagrangian_to_paper
+from ._snapshot import fitted_structure
 from ._torque import TorqueEvaluator
 
 __all__ = ["RLSTorqueEvaluator"]
@@ -27,44 +29,58 @@ __all__ = ["RLSTorqueEvaluator"]
 class RLSTorqueEvaluator(TorqueEvaluator):
     """A :class:`TorqueEvaluator` that adapts by recursive least squares.
 
-    Built by :meth:`KBMInverseDynamics.adaptive_predictor` (Lagrangian
-    structure). ``rls_step(q, qd, qdd, tau)`` takes one RLS step on the
-    model's Lagrangian parameters from a measured sample and returns the
-    prediction before it; ``__call__`` and ``predict_rows`` use the adapted
-    parameters. No input validation, as for :class:`TorqueEvaluator`.
+    Built from a fitted Lagrangian :class:`~sklearn_kbm.KBMInverseDynamics`
+    (also by its :meth:`~sklearn_kbm.KBMInverseDynamics.adaptive_predictor`).
+    ``rls_step(q, qd, qdd, tau)`` takes one RLS step on the model's
+    Lagrangian parameters from a measured sample, with the rows weighted by
+    the model's ``output_weights_``, and returns the prediction before it;
+    ``__call__`` and ``predict_rows`` use the adapted parameters. No input
+    validation, as for :class:`TorqueEvaluator`. The Lagrangian columns are
+    mapped once, exactly, to a sparse map into the evaluator's coefficients,
+    so a step costs two passes over the ``p x p`` matrix ``P`` and no
+    Lagrangian design.
+
+    RLS starts from the fitted parameters with ``P`` the covariance of their
+    change. ``rls_init="posterior"`` takes it from the Bayesian fit:
+    ``P = inflation * beta * Sigma`` (``Sigma`` the posterior covariance,
+    ``beta`` the noise precision), so that with ``inflation=1`` and
+    ``forgetting_factor=1`` the RLS steps continue the Bayesian fit exactly
+    (its posterior mean on the batch and the new samples, at the fitted
+    precisions); ``inflation > 1`` lets a changed load (a tool) move the
+    parameters faster, and most in the directions the batch data determined
+    least. ``P = c * I`` (``rls_init=c``) ignores how differently the
+    parameters are determined and scaled.
+
+    To follow a load that changes (a tool picked up), let the parameters
+    drift: ``drift=q`` adds ``q * P0`` to ``P`` after every step (a Kalman
+    filter whose parameters follow a random walk). Exponential forgetting
+    (``forgetting_factor < 1``) also adapts, but it divides ``P`` by
+    ``lambda`` in every direction at every step, also in those that one
+    trajectory never excites: ``P`` grows there without bound and the steps
+    become ill-conditioned. What each setting achieves in a 1 kHz loop is
+    measured in the user guide (:ref:`control-rate`).
+
+    ``P`` is dense, ``p x p``: models of more than 4,096 parameters (a
+    Lagrangian model of more than 5 joints) are refused.
 
     Parameters
     ----------
-    coef : ndarray of shape (n_joints, p_paper)
-        Fourier coefficients of the paper's structure ``B_(M,C,h)`` with
-        ``terms`` that ``theta`` maps to (as for :class:`TorqueEvaluator`).
-    S : scipy.sparse matrix of shape (n_joints * k * K4, p)
-        The exact linear map ``H = S theta`` from the Lagrangian parameters
-        to the evaluator's internal (folded) coefficient array.
-    theta : array-like of shape (p,)
-        The model's Lagrangian parameters, in Fourier coordinates (copied).
-    row_weights : array-like of shape (n_joints,)
-        Weight of each joint's torque in the RLS steps (the model's
-        ``output_weights_``).
-    n_joints : int
-        Number of joints.
-    terms : tuple of str
-        The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
-        "viscous", "coulomb")``.
-    center : float or ndarray of shape (n_joints,)
-        The angle (radians) that each joint's Fourier factors are centred on.
-    forgetting_factor : float
+    model : KBMInverseDynamics
+        A fitted model with ``structure="lagrangian"``.
+    forgetting_factor : float, default=1.0
         RLS's ``lambda`` in (0, 1]; below 1 old samples fade.
-    rls_init : float or ndarray of shape (p, p)
-        ``P`` at the start (``rls_init * I`` for a float): the covariance of
-        the parameters' change.
+    rls_init : float or {"auto", "posterior"}, default="auto"
+        ``P`` at the start: ``"posterior"`` (a model fitted with
+        ``estimation="bayesian"``) as above; a float ``c``: ``P = c * I``
+        (in Fourier coordinates, with torques scaled by ``output_weights_``);
+        ``"auto"``: ``"posterior"`` where the model has a posterior, else
+        ``1.0``.
+    inflation : float, default=100.0
+        Factor on the posterior covariance (``rls_init="posterior"``).
     drift : float, default=0.0
-        After each step ``P += drift * P0`` (``P0`` the initial ``P``): the
-        parameters follow a random walk of covariance ``drift * P0`` per
-        step (a Kalman filter), so that the filter keeps adapting to a load
-        that changes, with ``P`` bounded (exponential forgetting instead
-        divides ``P`` by ``lambda`` in every direction, also those the
-        trajectory does not excite).
+        ``P += drift * P0`` after every step (``P0``: ``P`` at the start):
+        the parameters' random walk per step; 0 for a load that does not
+        change.
 
     Attributes
     ----------
@@ -72,9 +88,73 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         The adapted Lagrangian parameters, in Fourier coordinates.
     P : ndarray of shape (p, p)
         RLS's inverse information matrix (upper triangle; Fortran order).
+    forgetting_factor : float
+        RLS's ``lambda``.
+    drift : float
+        The random-walk factor.
     """
 
     def __init__(
+        self,
+        model,
+        *,
+        forgetting_factor: float = 1.0,
+        rls_init: float | str = "auto",
+        inflation: float = 100.0,
+        drift: float = 0.0,
+    ):
+        structure = fitted_structure(model, type(self).__name__)
+        if not structure.shared_parameters:
+            raise ValueError(
+                "adaptive_predictor needs structure='lagrangian' (its RLS runs on "
+                f"its {structure.n_params} shared parameters); the paper structure's "
+                "evaluator adapts by fast_predictor().nlms_step."
+            )
+        p = structure.n_params
+        if p > incremental.RLS_MAX_PARAMS:
+            raise ValueError(
+                f"adaptive_predictor keeps RLS's {p} x {p} matrix P "
+                f"({p * p * 8 / 1e9:.1f} GB) and passes over it at every step; it "
+                f"supports at most {incremental.RLS_MAX_PARAMS} parameters (a Lagrangian model "
+                "of up to 5 joints). Adapt this model by NLMS on the folded "
+                "evaluator, fast_predictor(form='paper').nlms_step, or refit it."
+            )
+        if not 0.0 < forgetting_factor <= 1.0:
+            raise ValueError(
+                f"forgetting_factor must be in (0, 1]; got {forgetting_factor}."
+            )
+        if isinstance(rls_init, str):
+            if rls_init not in ("auto", "posterior"):
+                raise ValueError(
+                    f"rls_init must be a positive float, 'auto' or 'posterior'; "
+                    f"got {rls_init!r}."
+                )
+            has = bool(getattr(model, "_posterior", None))
+            if rls_init == "posterior" and not has:
+                model._require_posterior()  # the error that says why
+            rls_init = (
+                posterior_covariance(model._posterior, p, inflation) if has else 1.0
+            )
+        elif not rls_init > 0:
+            raise ValueError(f"rls_init must be > 0; got {rls_init}.")
+        if not drift >= 0:
+            raise ValueError(f"drift must be >= 0; got {drift}.")
+        theta = structure.fourier_parameters(model.coef_)
+        coef = lagrangian_to_paper(theta, structure.layout, structure.terms)
+        self._build(
+            coef,
+            _lagrangian_map(coef, structure),
+            theta,
+            structure.output_weights,
+            n_joints=structure.n_joints,
+            terms=structure.terms,
+            center=structure.center,
+            forgetting_factor=forgetting_factor,
+            rls_init=rls_init,
+            drift=drift,
+        )
+
+    def _build(
         self,
         coef,
         S,
@@ -88,7 +168,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         rls_init,
         drift=0.0,
     ):
-        super().__init__(coef, n_joints=n_joints, terms=terms, center=center)
+        super()._build(coef, n_joints=n_joints, terms=terms, center=center)
         self._S = S.tocsr()  # (n * k * K4, p)
         kK = self._k * self._nb
         # per output i, the transposed block of its rows: Y[i] = St_i z
@@ -200,18 +280,17 @@ class RLSTorqueEvaluator(TorqueEvaluator):
 _CHUNK_ENTRIES = 2_000_000
 
 
-def build_rls_evaluator(model, *, forgetting_factor, rls_init, drift=0.0):
-    """The :class:`RLSTorqueEvaluator` of a fitted Lagrangian ``model``."""
-    n = model.n_joints_
-    layout, terms = model.layout_, model.terms_
-    theta = layout.columns.to_fourier(
-        model.coef_, basis=model.basis, gamma=model.gamma_
+def _lagrangian_map(coef, structure):
+    """The sparse map ``S`` from the Lagrangian parameters (Fourier
+    coordinates) to the folded coefficients of the :class:`TorqueEvaluator`
+    of ``coef``: the folded paper-structure coefficients of every Lagrangian
+    column (exact), a chunk of columns at a time so that memory stays
+    bounded."""
+    n, layout, terms = structure.n_joints, structure.layout, structure.terms
+    p = structure.n_params
+    ev = TorqueEvaluator._from_arrays(
+        coef, n_joints=n, terms=terms, center=structure.center
     )
-    p = theta.size
-    coef = lagrangian_to_paper(theta, layout, terms)
-    ev = TorqueEvaluator(coef, n_joints=n, terms=terms, center=model.center_)
-    # the folded paper-structure coefficients of every Lagrangian column
-    # (exact), a chunk of columns at a time so that memory stays bounded
     step = max(1, _CHUNK_ENTRIES // (n * coef.shape[1]))
     parts = []
     for a in range(0, p, step):
@@ -222,16 +301,23 @@ def build_rls_evaluator(model, *, forgetting_factor, rls_init, drift=0.0):
         Cl = np.moveaxis(Cl, 2, 0).reshape(c * n, -1)
         F = ev._fold(Cl, n_out=c * n).reshape(c, -1)  # a row per column
         parts.append(sparse.csr_matrix(F))
-    S = sparse.vstack(parts).T.tocsc()
-    return RLSTorqueEvaluator(
-        coef,
-        S,
-        theta,
-        model.output_weights_,
-        n_joints=n,
-        terms=terms,
-        center=model.center_,
-        forgetting_factor=forgetting_factor,
-        rls_init=rls_init,
-        drift=drift,
-    )
+    return sparse.vstack(parts).T.tocsc()
+
+
+def posterior_covariance(posterior, p, inflation):
+    """``inflation * beta * Sigma`` over every parameter (Fourier
+    coordinates) of a one-output Bayesian fit; pruned parameters (never
+    excited) get the smallest variance of the others, so that RLS can still
+    move them."""
+    if not inflation > 0:
+        raise ValueError(f"inflation must be > 0; got {inflation}.")
+    (post,) = posterior
+    P = np.zeros((p, p), order="F")
+    act = post.active
+    if act.size:
+        P[np.ix_(act, act)] = post.covariance() * (inflation * post.noise_precision)
+    d = np.diag(P)
+    floor = d[act].min() if act.size else 1.0
+    missing = np.setdiff1d(np.arange(p), act)
+    P[missing, missing] = floor
+    return P

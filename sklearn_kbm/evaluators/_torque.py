@@ -23,7 +23,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from ._frequency import FrequencyBasis
-from ._snapshot import Snapshot
+from ._snapshot import Snapshot, fitted_structure
 
 __all__ = ["TorqueEvaluator"]
 
@@ -31,7 +31,9 @@ __all__ = ["TorqueEvaluator"]
 class TorqueEvaluator(Snapshot):
     """One-sample (and small-batch) inverse dynamics of a fitted model.
 
-    Built by :meth:`KBMInverseDynamics.fast_predictor`. Every term (inertia,
+    Built from a fitted :class:`~sklearn_kbm.KBMInverseDynamics` of either
+    structure (also by its :meth:`~sklearn_kbm.KBMInverseDynamics.fast_predictor`).
+    Every term (inertia,
     Coriolis, gravity, friction) is folded into one coefficient array ``G``
     so that a call is: the frequency basis ``b4``, i.e. ``cos(k . theta)``
     and ``sin(k . theta)`` of joints 2..n (``|k_j| <= 2``: one ``cos`` and
@@ -51,25 +53,46 @@ class TorqueEvaluator(Snapshot):
 
     Parameters
     ----------
+    model : KBMInverseDynamics
+        A fitted model (paper or Lagrangian structure, any basis, any
+        estimation mode); its coefficients are mapped exactly.
+
+    Attributes
+    ----------
     coef : ndarray of shape (n_joints, p)
         Fourier coefficients of the paper's structure ``B_(M,C,h)`` with
-        ``terms``.
+        ``terms`` that it was built from (:meth:`nlms_step` adapts an internal
+        copy).
     n_joints : int
         Number of joints.
     terms : tuple of str
         The fitted terms, a subset of ``("inertia", "coriolis", "gravity",
         "viscous", "coulomb")`` in the order of ``coef``'s column blocks.
-    center : float or ndarray of shape (n_joints,)
+    center : ndarray of shape (n_joints,)
         The angle (radians) that each joint's Fourier factors are centred on.
 
-    Attributes
-    ----------
-    coef : ndarray of shape (n_joints, p)
-        The coefficients it was built from (:meth:`nlms_step` adapts an
-        internal copy).
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm import KBMInverseDynamics
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> from sklearn_kbm.evaluators import TorqueEvaluator
+    >>> X, y = make_inverse_dynamics(load_robot("puma560", n_joints=3), 300, random_state=0)
+    >>> ev = TorqueEvaluator(KBMInverseDynamics(structure="lagrangian").fit(X, y))
+    >>> bool(np.allclose(ev(X[0, :3], X[0, 3:6], X[0, 6:]), y[0], atol=1e-8))
+    True
     """
 
-    def __init__(self, coef, *, n_joints, terms, center):
+    def __init__(self, model):
+        structure = fitted_structure(model, type(self).__name__)
+        self._build(
+            structure.paper_coefficients(model.coef_),
+            n_joints=structure.n_joints,
+            terms=structure.terms,
+            center=structure.center,
+        )
+
+    def _build(self, coef, *, n_joints, terms, center):
         n = int(n_joints)
         self.n_joints = n
         self.terms = tuple(terms)
@@ -225,10 +248,18 @@ class TorqueEvaluator(Snapshot):
 
         Parameters
         ----------
-        q, qd, qdd, tau : ndarray of shape (n_joints,)
+        q : ndarray of shape (n_joints,)
+            Float64 joint angles (radians). Not validated.
+        qd : ndarray of shape (n_joints,)
+            Joint velocities (radians per second).
+        qdd : ndarray of shape (n_joints,)
+            Joint accelerations (radians per second squared).
+        tau : ndarray of shape (n_joints,)
+            The measured joint torques (N m).
         learning_rate : float, default=1.0
             ``mu`` in (0, 2); 1 fits this sample exactly.
         epsilon : float, default=1e-8
+            Regulariser of the normalisation ``epsilon + |phi|^2``.
 
         Returns
         -------
