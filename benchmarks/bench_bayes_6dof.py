@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from sklearn_kbm import KBMInverseDynamics
-from sklearn_kbm._estimation.least_squares import NormalEquations
+from sklearn_kbm._fit import begin_fit, fit_from_statistics, sample_statistics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
 
 
@@ -70,21 +70,21 @@ def main(n_samples=10_000, ridge=True):
         return
 
     # ridge, alpha on a held-out set: the same weighted Fourier design
-    ridge = KBMInverseDynamics(structure="lagrangian", basis="fourier", solver="normal")
-    Xr, Yr = ridge._validate_Xy(X, y, reset=True)
-    ridge._setup(Xr, Yr)
-    ne = NormalEquations(ridge.n_params_, 1)
+    ridge = KBMInverseDynamics(
+        structure="lagrangian", basis="fourier", solver="normal", alpha=1.0
+    )
+    Xr, Yr, plan = begin_fit(ridge, X, y, solver="normal")
     t0 = time.perf_counter()
-    ridge._accumulate(ne, Xr, Yr)
+    stats = sample_statistics(ridge, plan, Xr, Yr, validate=False)
     acc_s = time.perf_counter() - t0
+    ne = stats.normal
     A0 = ne.A.copy()
     scale = float(np.max(np.diag(A0)))
     best = None
     for rel in (1e-12, 1e-10, 1e-8, 1e-6, 1e-4):
         ne.A[...] = A0
         t0 = time.perf_counter()
-        W, _ = ne.solve(rel * scale, overwrite=True)
-        ridge._store_batch(W, {"alpha_": rel * scale}, n_samples)
+        fit_from_statistics(ridge.set_params(alpha=rel * scale), stats)
         val = nmse(ridge.predict(Xv), yv)
         print(
             f"ridge alpha {rel:.0e} x max diag: validation nMSE {val:.3e} "
@@ -92,8 +92,8 @@ def main(n_samples=10_000, ridge=True):
             flush=True,
         )
         if best is None or val < best[0]:
-            best = (val, rel, W)
-    ridge._store_batch(best[2], {"alpha_": best[1] * scale}, n_samples)
+            best = (val, rel, ridge.coef_.copy())
+    ridge.coef_, ridge.alpha_ = best[2], best[1] * scale
     pe = ridge.predict(Xe)
     print(
         f"ridge (held-out alpha {best[1]:.0e} x max diag, accumulation {acc_s:.0f} s): "

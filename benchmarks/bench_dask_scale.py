@@ -29,8 +29,9 @@ import psutil
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from sklearn_kbm import KBMInverseDynamics
+from sklearn_kbm._fit import begin_fit, chunk_samples, sample_statistics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
-from sklearn_kbm.distributed import _chunk_statistics, _merge, fit_dask
+from sklearn_kbm.distributed import _merge, fit_dask
 
 LOG_SAMPLES = 3_600_000  # one hour at 1 kHz
 PAPER = dict(structure="paper")
@@ -119,26 +120,24 @@ def on_cluster(files, workers, repeat):
     return dict(t=t, model=model, start=start, blas=blas, base=base, peak=peak, own=own)
 
 
-def chunk_cost(model, X, y):
+def chunk_cost(model, plan, X, y):
     """Single-threaded seconds: one chunk's statistics, one merge of two as
     fit_dask does (in place into the first operand; here ``s`` with itself,
     the same cost) and one plain add in place."""
     with threadpool_limits(limits=1):
         t0 = time.perf_counter()
-        s = _chunk_statistics(model, X, y)
+        s = sample_statistics(model, plan, X, y)
         t1 = time.perf_counter()
         out = _merge([s, s])
         t2 = time.perf_counter()
-        out["A"] += s["A"]
+        out.normal.A += s.normal.A
         return t1 - t0, t2 - t1, time.perf_counter() - t2
 
 
 def prepared(structure, X, y):
     model = KBMInverseDynamics(structure=structure)
-    Xv, Yv = model._validate_Xy(X, y, reset=True)
-    model._setup(Xv, Yv)
-    model._check_normal_size()
-    return model
+    _, _, plan = begin_fit(model, X, y, solver="normal")
+    return model, plan
 
 
 def hours(sec):
@@ -148,8 +147,8 @@ def hours(sec):
 def project(name, X, y, structure):
     """Accumulation / N + the tree: log2(N) adds of two p x p matrices (in place),
     and as fit_dask does it: a merge (fresh copy + add) per chunk and tree level."""
-    model = prepared(structure, X, y)
-    t_chunk, t_merge, t_add = chunk_cost(model, X, y)
+    model, plan = prepared(structure, X, y)
+    t_chunk, t_merge, t_add = chunk_cost(model, plan, X, y)
     m, t = len(X), t_chunk / len(X)
     say(
         f"{name} (p = {model.n_params_}): chunk of {m} samples {t_chunk:.2f} s = "
@@ -212,9 +211,9 @@ def dask_section(files, n, repeat):
 
 def six_dof():
     X, y = make_inverse_dynamics(load_robot("puma560", n_joints=6), 500, random_state=0)
-    model = prepared("lagrangian", X, y)
+    model, _ = prepared("lagrangian", X, y)
     p = model.n_params_  # 23,189
-    m = model._chunk_samples()  # one design block of _accumulate
+    m = chunk_samples(model)  # one design block of sample_statistics
     gram = 8 * p * p
     need = 2 * gram + 3 * 8 * 6 * m * p  # A, its merge copy, design and its map
     avail = psutil.virtual_memory().available

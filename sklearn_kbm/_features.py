@@ -34,6 +34,9 @@ class _ColumnLayoutMixin:
 
     @property
     def column_layout_(self) -> ColumnLayout:
+        """The description of the output columns: each column's block, the
+        joints its basis functions depend on, their harmonic orders, and the
+        exact change between the Bézier and Fourier coefficients."""
         check_is_fitted(self)
         cached = self.__dict__.get("_column_layout")
         if cached is None or cached.segments != self._segments:

@@ -323,3 +323,18 @@ def test_any_urdf_path():
     ref = load_robot("ur3", n_joints=3)
     X, tau = make_inverse_dynamics(ref, 5, random_state=0)
     assert np.abs(robot.inverse_dynamics(X) - tau).max() == 0
+
+
+def test_friction_torque_and_its_deprecated_name():
+    """``Robot.friction_torque`` is viscous plus signed Coulomb friction
+    (closed form from the robot's coefficients); the old name warns and
+    gives the same."""
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    qd = np.array([[0.5, -0.2, 0.0], [-1.0, 0.3, 2.0]])
+    coul = np.where(
+        qd > 0, robot.coulomb[:, 0], np.where(qd < 0, robot.coulomb[:, 1], 0.0)
+    )
+    np.testing.assert_allclose(robot.friction_torque(qd), robot.viscous * qd + coul)
+    with pytest.warns(FutureWarning, match="friction_torque"):
+        old = robot.friction(qd)
+    np.testing.assert_array_equal(old, robot.friction_torque(qd))

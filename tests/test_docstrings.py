@@ -50,10 +50,18 @@ def _public_objects():
             qualname = f"{module_name}.{name}"
             names.append(qualname)
             if inspect.isclass(obj):
-                for attr, value in vars(obj).items():
-                    if attr.startswith("_") or not _is_member(value):
+                # its own members and those it inherits from the package's
+                # classes (fit, predict, the components), each once
+                seen = set()
+                for klass in inspect.getmro(obj):
+                    if not klass.__module__.startswith("sklearn_kbm"):
                         continue
-                    names.append(f"{qualname}.{attr}")
+                    for attr, value in vars(klass).items():
+                        if attr.startswith("_") or attr in seen:
+                            continue
+                        seen.add(attr)
+                        if _is_member(value):
+                            names.append(f"{qualname}.{attr}")
     return names
 
 

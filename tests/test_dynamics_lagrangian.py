@@ -80,7 +80,7 @@ def test_friction_learned_exactly():
     exact = _lag(friction=True).fit(X, y)
     assert np.abs(exact.predict(Xt) - yt).max() / np.abs(yt).max() < 1e-9
     qd = Xt[:, 3:6]
-    assert np.abs(exact.friction_torque(qd) - robot.friction(qd)).max() < 1e-9
+    assert np.abs(exact.friction_torque(qd) - robot.friction_torque(qd)).max() < 1e-9
     rigid = _lag(friction=False).fit(X, y)
     assert np.abs(rigid.predict(Xt) - yt).max() > 1e-2
     # viscous only cannot explain Coulomb friction, and vice versa

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -217,8 +218,12 @@ class Robot:
             )
         return Q
 
-    def friction(self, Qd) -> np.ndarray:
+    def friction_torque(self, Qd) -> np.ndarray:
         """Joint-side friction torques ``viscous * qd + coulomb(sign(qd))``.
+
+        The same name as the learned models'
+        :meth:`~sklearn_kbm.KBMInverseDynamics.friction_torque` (``friction``
+        is their parameter).
 
         Parameters
         ----------
@@ -237,6 +242,27 @@ class Robot:
             Qd > 0, self.coulomb[:, 0], np.where(Qd < 0, self.coulomb[:, 1], 0.0)
         )
         return self.viscous * Qd + coul
+
+    def friction(self, Qd) -> np.ndarray:
+        """Deprecated name of :meth:`friction_torque` (removed in 0.3).
+
+        Parameters
+        ----------
+        Qd : array-like of shape (m, n_joints) or (n_joints,)
+            Joint velocities (radians per second), one row per sample.
+
+        Returns
+        -------
+        tau : ndarray of shape (m, n_joints)
+            Friction torques (N m), as :meth:`friction_torque`.
+        """
+        warnings.warn(
+            "Robot.friction is renamed Robot.friction_torque (the name of the "
+            "learned models' method); friction will be removed in 0.3.",
+            FutureWarning,
+            stacklevel=2,
+        )
+        return self.friction_torque(Qd)
 
     # ------------------------------------------------------------ dynamics
     def inverse_dynamics(self, X) -> np.ndarray:
@@ -259,7 +285,7 @@ class Robot:
         tau = np.empty_like(Q)
         for s in range(Q.shape[0]):
             tau[s] = pin.rnea(self.model, self.data, self.config(Q[s]), Qd[s], Qdd[s])
-        return tau + self.friction(Qd)
+        return tau + self.friction_torque(Qd)
 
     def inertia_matrix(self, Q) -> np.ndarray:
         """Joint-space inertia matrices ``M(q)`` (CRBA, armature included).
