@@ -8,9 +8,12 @@ structure object (:mod:`._structures`).
 
 from __future__ import annotations
 
+import math
+import threading
 from numbers import Integral, Real
 
 import numpy as np
+from sklearn import get_config
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -34,6 +37,12 @@ STD_CHUNK_ROWS = 4096
 #: squared feature value of the first batch; RLS then equals ridge with an
 #: ``alpha`` of ``1e-6`` times the per-sample scale (a negligible bias).
 RLS_AUTO_SCALE = 1e6
+
+#: ``predict`` of at most this many samples runs the model's control-rate
+#: evaluator (built once per set of coefficients, in Fourier coordinates;
+#: equal to the design's predictions to rounding) instead of building the
+#: design: a controller calling ``predict`` once per step pays microseconds.
+SMALL_BATCH_ROWS = 16
 
 #: Fitted attributes that only some estimation modes set.
 _MODE_ATTRIBUTES = (
@@ -182,9 +191,13 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         y_std : ndarray of the same shape
             Their standard deviations; only if ``return_std``.
         """
-        check_is_fitted(self)
+        if "coef_" not in self.__dict__:  # (the full check costs microseconds)
+            check_is_fitted(self)
         X = self._check_X(X, reset=False)
-        y = self._outputs(self._structure.predict(X, self.coef_))
+        if X.shape[0] <= SMALL_BATCH_ROWS:
+            y = self._outputs(self._small_batch_predict(X))
+        else:
+            y = self._outputs(self._structure.predict(X, self.coef_))
         if not return_std:
             return y
         return y, self._predict_std(X)
@@ -214,11 +227,52 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         """
         return super().score(X, y, sample_weight=sample_weight)
 
+    def __getstate__(self):
+        state = super().__getstate__()
+        state.pop("_small_batch", None)  # a cache (with a lock): rebuilt on use
+        return state
+
     # ------------------------------------------------------------ internals
     def _check_X(self, X, *, reset):
+        if not reset and self._is_valid_float_matrix(X):
+            # what validate_data checks, for the input it would pass through
+            # unchanged (the full path for anything else: its errors, its
+            # conversions, its feature-name checks)
+            self._check_columns(X, reset=False)
+            return X
         X = validate_data(self, X, reset=reset, dtype=np.float64)
         self._check_columns(X, reset=reset)
         return X
+
+    def _is_valid_float_matrix(self, X):
+        """Whether ``X`` is an input that ``validate_data(reset=False,
+        dtype=float64)`` accepts and returns as it is: a plain 2-D float64
+        ndarray with samples, the fitted number of columns, finite values
+        (unless scikit-learn's ``assume_finite``), for an estimator fitted
+        without feature names."""
+        return (
+            type(X) is np.ndarray
+            and X.dtype == np.float64
+            and X.ndim == 2
+            and X.shape[0] > 0
+            and X.shape[1] == getattr(self, "n_features_in_", -1)
+            and not hasattr(self, "feature_names_in_")
+            and (get_config()["assume_finite"] or math.isfinite(X.sum()))
+        )
+
+    def _small_batch_predict(self, X):
+        """Predictions of a few validated samples by the control-rate
+        evaluator of the current coefficients (cached; rebuilt when ``coef_``
+        is replaced or changed in place)."""
+        coef = self.coef_
+        key = float(coef.sum())
+        cache = self.__dict__.get("_small_batch")
+        if cache is None or cache[0] is not coef or cache[1] != key:
+            cache = (coef, key, self.fast_predictor(), threading.Lock())
+            self._small_batch = cache
+        _, _, evaluator, lock = cache
+        with lock:  # evaluators share buffers between calls
+            return self._structure.evaluate(evaluator, X)
 
     def _validate_Xy(self, X, y, *, reset):
         X, y = validate_data(

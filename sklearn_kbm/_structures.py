@@ -144,6 +144,14 @@ class KinematicsStructure(_Structure):
         """Predictions ``(m, n_outputs)`` of validated ``X``, in bounded memory."""
         return in_chunks(lambda x: self.design(x) @ coef.T, X, 8 * self.n_params)
 
+    @staticmethod
+    def evaluate(evaluator, X):
+        """Predictions ``(m, n_outputs)`` of a few samples by a
+        :class:`~sklearn_kbm.evaluators.PositionEvaluator`."""
+        if X.shape[0] == 1:
+            return evaluator(X[0])[None, :]
+        return evaluator.predict_rows(X)
+
 
 class _DynamicsStructure(_Structure):
     """What both inverse-dynamics structures share: ``X = [q, qd, qdd]``."""
@@ -158,6 +166,14 @@ class _DynamicsStructure(_Structure):
     def split(self, X):
         """``q, qd, qdd`` of a validated ``X``."""
         return split_joint_columns(X, self.n_joints)
+
+    def evaluate(self, evaluator, X):
+        """Torques ``(m, n_joints)`` of a few samples by a torque evaluator."""
+        if X.shape[0] == 1:
+            n = self.n_joints
+            x = X[0]
+            return evaluator(x[:n], x[n : 2 * n], x[2 * n :])[None, :]
+        return evaluator.predict_rows(X)
 
     def joint_angles(self, X):
         """The joint angles of ``X`` and the joints' centres."""
