@@ -139,21 +139,25 @@ def main():
             for label, ev in (
                 (
                     "TorqueEvaluator, dense paper structure",
-                    TorqueEvaluator(dense, n_joints=n, terms=terms, center=0.0),
+                    TorqueEvaluator._from_arrays(
+                        dense, n_joints=n, terms=terms, center=0.0
+                    ),
                 ),
                 (
                     "TorqueEvaluator, Lagrangian structure, folded",
-                    TorqueEvaluator(lagrangian, n_joints=n, terms=terms, center=0.0),
+                    TorqueEvaluator._from_arrays(
+                        lagrangian, n_joints=n, terms=terms, center=0.0
+                    ),
                 ),
                 (
                     "LagrangianTorqueEvaluator",
-                    LagrangianTorqueEvaluator(
+                    LagrangianTorqueEvaluator._from_arrays(
                         theta, layout=layout, terms=terms, center=0.0
                     ),
                 ),
                 (
                     "LagrangianTorqueEvaluator, friction",
-                    LagrangianTorqueEvaluator(
+                    LagrangianTorqueEvaluator._from_arrays(
                         theta_f, layout=layout_f, terms=terms + fr, center=0.0
                     ),
                 ),

@@ -388,8 +388,9 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
 
         Returns
         -------
-        B : ndarray of shape (n_samples, n_output_features_)
-            The paper's coefficient matrix of each sample, one row per sample.
+        B : ndarray of shape (n_samples, n_params)
+            The paper's coefficient matrix of each sample, one row per sample
+            (``n_params = n_output_features_`` columns).
         """
         check_is_fitted(self)
         return self._transform(validate_data(self, X, dtype=np.float64, reset=False))

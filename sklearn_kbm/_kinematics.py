@@ -233,7 +233,7 @@ class KBMForwardKinematics(KBMRegressorBase):
         The coefficients are mapped once, exactly, to the frequency basis
         ``cos(k . theta)``, ``sin(k . theta)``; the evaluator does no input
         validation and is a snapshot of the model
-        (see :class:`~sklearn_kbm.PositionEvaluator`).
+        (see :class:`~sklearn_kbm.evaluators.PositionEvaluator`).
 
         Returns
         -------

@@ -41,9 +41,9 @@ def closed_loop(
     tool multiplies the wrist's inertia by 60), stable at 1 kHz for both. The plant is
     Pinocchio's ABA (semi-implicit Euler at ``dt``); the
     feed-forward is ``evaluator(q_ref, qd_ref, qdd_ref)`` (a
-    :class:`~sklearn_kbm.TorqueEvaluator`), the true inverse dynamics of the
+    :class:`~sklearn_kbm.evaluators.TorqueEvaluator`), the true inverse dynamics of the
     current plant (``true_model=True``), or none (PD only). With
-    ``adapt="rls"`` (an :class:`~sklearn_kbm.RLSTorqueEvaluator`) or
+    ``adapt="rls"`` (an :class:`~sklearn_kbm.evaluators.RLSTorqueEvaluator`) or
     ``adapt="nlms"`` the evaluator takes one step per control step from the
     measured ``(q, qd, qdd, tau)`` (the joint-torque sensor of the paper's
     set-up, noise-free here).
@@ -69,7 +69,7 @@ def closed_loop(
         The PD loop's bandwidth ``w`` (rad/s).
     adapt : {False, "rls", "nlms"}, default=False
         Online adaptation of ``evaluator`` at every step: by
-        ``evaluator.rls_step`` (an :class:`~sklearn_kbm.RLSTorqueEvaluator`)
+        ``evaluator.rls_step`` (an :class:`~sklearn_kbm.evaluators.RLSTorqueEvaluator`)
         or by ``evaluator.nlms_step``; False: none.
     learning_rate : float, default=0.3
         The NLMS step's learning rate (``adapt="nlms"`` only).
