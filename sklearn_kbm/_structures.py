@@ -1,5 +1,8 @@
 """One object per model structure: what differs between the KBM models.
 
+(Over 500 lines on purpose: the three structures implement one interface,
+which reads best side by side; each class is under 200 lines.)
+
 A KBM model is a linear system ``Phi(X) W = T`` whose rows, column layout and
 coefficient shapes depend on its structure:
 

@@ -32,3 +32,28 @@ def test_skops_file_of_0_1_0_loads_and_predicts_the_same():
     from sklearn_kbm.io import load
 
     _check(load(DATA / "models.skops"))
+
+
+def test_evaluator_pickles_of_0_1_0_load_and_compute_the_same():
+    """Evaluators of 0.1.0 (built by its fast_predictor / adaptive_predictor,
+    the RLS one after three steps) load from their old module paths and
+    compute what they computed; the RLS one keeps adapting."""
+    expected = np.load(DATA / "evaluators.npz")
+    with open(DATA / "evaluators.pkl", "rb") as f:
+        evaluators = pickle.load(f)
+    X = expected["X"]
+    for name in ("torque", "lagrangian", "rls"):
+        np.testing.assert_allclose(
+            evaluators[name].predict_rows(X), expected[name], rtol=0, atol=1e-12
+        )
+    np.testing.assert_allclose(
+        evaluators["position"].predict_rows(expected["Q"]),
+        expected["position"],
+        rtol=0,
+        atol=1e-12,
+    )
+    rls = evaluators["rls"]
+    x = X[5]
+    before = rls(x[:3], x[3:6], x[6:]).copy()
+    rls.rls_step(x[:3], x[3:6], x[6:], before + 1.0)
+    assert np.abs(rls(x[:3], x[3:6], x[6:]) - before).max() > 1e-3

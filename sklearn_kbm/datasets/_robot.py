@@ -1,4 +1,9 @@
-"""Robot: a serial revolute arm on Pinocchio, with vectorised dynamics and kinematics."""
+"""Robot: a serial revolute arm on Pinocchio, with vectorised dynamics and kinematics.
+
+(Over 500 lines: the Robot class and its two loaders, the PUMA 560 from its
+Robotics Toolbox parameters and the URDF arms of example-robot-data, share the
+checks of a serial revolute chain; splitting them would scatter those.)
+"""
 
 from __future__ import annotations
 
