@@ -25,13 +25,18 @@ from ._estimation.incremental import (
     rls_init_matrix,
     rls_update,
 )
-from ._fit import begin_fit, fit_from_statistics, sample_statistics
+from ._fit import (
+    FIT_MAX_BYTES,
+    begin_fit,
+    chunk_samples,
+    fit_from_statistics,
+    sample_statistics,
+)
 
-#: Largest normal-equations matrix (``p x p`` float64) a fit may allocate.
-NORMAL_MAX_BYTES = 16 * 2**30
-
-#: Design rows evaluated at once for predictive standard deviations.
+#: Design rows evaluated at once for predictive standard deviations (at most
+#: ``STD_CHUNK_BYTES`` of design).
 STD_CHUNK_ROWS = 4096
+STD_CHUNK_BYTES = 64 * 2**20
 
 #: ``rls_init="auto"``: ``P = RLS_AUTO_SCALE / s * I`` with ``s`` the mean
 #: squared feature value of the first batch; RLS then equals ridge with an
@@ -346,19 +351,6 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 f"each): a sparse model cannot have more terms than equations."
             )
 
-    def _check_normal_size(self):
-        """Refuse, before allocating, normal equations beyond NORMAL_MAX_BYTES."""
-        p = self.n_params_
-        if (self.estimation != "ridge" or self.solver == "normal") and (
-            8 * p * p > NORMAL_MAX_BYTES
-        ):
-            raise ValueError(
-                f"estimation={self.estimation!r} with {p} parameters needs "
-                f"{8 * p * p / 2**30:.1f} GiB of normal equations, more than the "
-                f"limit of {NORMAL_MAX_BYTES / 2**30:.0f} GiB; use fewer joints "
-                f"(or estimation='ridge' with solver='lstsq')."
-            )
-
     def _store_batch(self, W, info, m):
         self._set_W(W)
         for key in _MODE_ATTRIBUTES:  # left from a fit in another mode
@@ -388,7 +380,8 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     def _predict_std(self, X):
         posterior = self._require_posterior()
         structure = self._structure
-        step = max(1, STD_CHUNK_ROWS // structure.rows_per_sample)
+        rows = min(STD_CHUNK_ROWS, max(1, STD_CHUNK_BYTES // (8 * self.n_params_)))
+        step = max(1, rows // structure.rows_per_sample)
         parts = []
         for a in range(0, X.shape[0], step):
             Phi = structure.design(X[a : a + step], basis="fourier")
@@ -405,38 +398,64 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         return np.sqrt(self._outputs(np.concatenate(parts)))
 
     def _incremental_update(self, X, Y):
+        """NLMS or RLS steps over the samples in order, a chunk of design rows
+        at a time (memory independent of the batch size)."""
         structure = self._structure
         W = self._get_W().copy()
         method = self.incremental
         if method == "auto":
             method = "rls" if self.n_params_ <= RLS_MAX_PARAMS else "nlms"
+        step = chunk_samples(self)
+        chunks = [slice(a, a + step) for a in range(0, X.shape[0], step)]
         if method == "nlms":
             # one normalised step per equation (row): invariant to row weights;
             # in Fourier coordinates, where the features are orthogonal over
             # the circle and the steps converge (in Bezier ones they crawl)
-            Phi, T = self._weighted_rows(X, Y, basis="fourier")
             W = structure.to_fourier(W)
-            nlms_update(
-                W, Phi, T, learning_rate=self.learning_rate, epsilon=self.epsilon
-            )
+            for sl in chunks:
+                Phi, T = self._weighted_rows(X[sl], Y[sl], basis="fourier")
+                nlms_update(
+                    W, Phi, T, learning_rate=self.learning_rate, epsilon=self.epsilon
+                )
             W = structure.from_fourier(W)
         else:  # rls
-            Phi, T = self._weighted_rows(X, Y)
             P = getattr(self, "_P", None)
             if P is None:
-                init = self.rls_init
-                if isinstance(init, str):  # "auto": scale-aware
-                    s = float(np.mean(np.sum(Phi * Phi, axis=1))) / Phi.shape[1]
-                    init = RLS_AUTO_SCALE / s if s > 0 else RLS_AUTO_SCALE
-                P = rls_init_matrix(Phi.shape[1], init)
-            W, self._P = rls_update(
-                W,
-                P,
-                Phi,
-                T,
-                forgetting_factor=self.forgetting_factor,
-                rows_per_step=structure.rows_per_sample,
-            )
+                P = rls_init_matrix(self.n_params_, self._rls_init_value(X, Y, chunks))
+            for sl in chunks:
+                Phi, T = self._weighted_rows(X[sl], Y[sl])
+                W, P = rls_update(
+                    W,
+                    P,
+                    Phi,
+                    T,
+                    forgetting_factor=self.forgetting_factor,
+                    rows_per_step=structure.rows_per_sample,
+                )
+            self._P = P
         self._set_W(W)
         self.n_samples_seen_ += X.shape[0]
         return self
+
+    def _rls_init_value(self, X, Y, chunks):
+        """RLS's initial ``P = value * I``; refuses a ``P`` beyond the limit of
+        a fit's arrays before allocating it."""
+        p = self.n_params_
+        if 8.0 * p * p > FIT_MAX_BYTES:
+            raise ValueError(
+                f"incremental='rls' keeps a {p} x {p} matrix "
+                f"({8.0 * p * p / 2**30:.1f} GiB), more than the limit of "
+                f"{FIT_MAX_BYTES / 2**30:.0f} GiB; use incremental='nlms' (or "
+                f"'auto', which takes NLMS beyond {RLS_MAX_PARAMS} parameters)."
+            )
+        init = self.rls_init
+        if not isinstance(init, str):
+            return init
+        # "auto": scale-aware, from the mean squared feature value of the batch
+        total, rows = 0.0, 0
+        for sl in chunks:
+            Phi, _ = self._weighted_rows(X[sl], Y[sl])
+            total += float(np.sum(Phi * Phi))
+            rows += Phi.shape[0]
+        s = total / max(rows, 1) / p
+        return RLS_AUTO_SCALE / s if s > 0 else RLS_AUTO_SCALE

@@ -41,7 +41,9 @@ __all__ = [
     "LSTSQ_MAX_BYTES",
     "FitPlan",
     "FitStatistics",
+    "FIT_MAX_BYTES",
     "begin_fit",
+    "check_fit_size",
     "chunk_samples",
     "fit_from_statistics",
     "make_plan",
@@ -51,6 +53,11 @@ __all__ = [
 #: Design matrices larger than this are never formed whole: the batch fit then
 #: accumulates normal equations over chunks of samples (``solver="auto"``).
 LSTSQ_MAX_BYTES = 2 * 2**30
+
+#: Largest float64 array a fit allocates: the ``p x p`` normal equations, or
+#: the design kept whole (counted three times: the design, its weighted copy
+#: and LAPACK's copy). Larger fits are refused before anything is allocated.
+FIT_MAX_BYTES = 16 * 2**30
 
 #: Size of one chunk of design rows on the normal-equations path (at least
 #: ``CHUNK_MIN_ROWS`` rows). Small enough for the allocator to reuse the
@@ -165,9 +172,10 @@ def begin_fit(estimator, X, y, *, y_range=None, whole=False, solver=None):
         y_range = (np.min(Y, axis=0), np.max(Y, axis=0))
     estimator._setup(X, Y, y_range=y_range)
     estimator._check_mode_parameters()
-    estimator._check_normal_size()
     n_samples = X.shape[0] if whole else None
-    return X, Y, make_plan(estimator, X, n_samples=n_samples, solver=solver)
+    plan = make_plan(estimator, X, n_samples=n_samples, solver=solver)
+    check_fit_size(estimator, plan, n_samples)
+    return X, Y, plan
 
 
 def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
@@ -331,3 +339,72 @@ def chunk_samples(estimator) -> int:
     rps = estimator._structure.rows_per_sample
     rows = max(CHUNK_BYTES // (8 * estimator.n_params_), CHUNK_MIN_ROWS)
     return max(rows // rps, 1)
+
+
+def check_fit_size(estimator, plan, n_samples=None):
+    """Refuse, before allocating, a fit whose arrays exceed ``FIT_MAX_BYTES``,
+    saying how large they are and what fits instead.
+
+    Parameters
+    ----------
+    estimator : KBMForwardKinematics or KBMInverseDynamics
+        Set up (its parameter count known).
+    plan : FitPlan
+        The fit's plan (its solver).
+    n_samples : int or None
+        Number of samples, where known (the design kept whole).
+    """
+    p = estimator.n_params_
+    rps = estimator._structure.rows_per_sample
+    name = type(estimator).__name__
+    limit = FIT_MAX_BYTES / 2**30
+    # samples whose design (three copies) fits in the limit
+    m_max = int(FIT_MAX_BYTES // (3 * 8 * p * rps))
+    determined = -(-p // rps)  # samples that determine every parameter
+    lstsq_alt = (
+        f"estimation='ridge' with solver='lstsq', which keeps the design "
+        f"instead and fits it for at most {m_max} samples"
+    )
+    if m_max <= 0:
+        lstsq_alt = "no solver of this package fits its design in the limit either"
+    elif m_max < determined:
+        lstsq_alt += (
+            f" (fewer than the {determined} that determine every parameter: a "
+            f"minimum-norm fit)"
+        )
+    if plan.solver == "normal" or estimator.estimation != "ridge":
+        need = 8.0 * p * p
+        if need > FIT_MAX_BYTES:
+            how = (
+                f"estimation={estimator.estimation!r}"
+                if estimator.estimation != "ridge"
+                else f"estimation='ridge' on normal equations (solver="
+                f"{estimator.solver!r}"
+                + (
+                    ", chosen for this many samples"
+                    if estimator.solver == "auto"
+                    else ""
+                )
+                + ")"
+            )
+            raise ValueError(
+                f"{name} with {how} and {p} parameters needs {need / 2**30:.1f} "
+                f"GiB of normal equations ({p} x {p} float64), more than the "
+                f"limit of {limit:.0f} GiB; use fewer joints, or {lstsq_alt}."
+            )
+    if plan.solver == "lstsq" and n_samples is not None:
+        need = 3 * 8.0 * n_samples * rps * p
+        if need > FIT_MAX_BYTES:
+            raise ValueError(
+                f"{name} with solver='lstsq' keeps the design of {n_samples} "
+                f"samples ({n_samples * rps} rows x {p} parameters): "
+                f"{need / 2**30:.1f} GiB with its copies, more than the limit of "
+                f"{limit:.0f} GiB; use at most {m_max} samples"
+                + (
+                    f", or solver='normal' ({8.0 * p * p / 2**30:.1f} GiB of "
+                    "normal equations, any number of samples)"
+                    if 8.0 * p * p <= FIT_MAX_BYTES
+                    else ""
+                )
+                + "."
+            )
