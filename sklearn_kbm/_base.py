@@ -110,9 +110,8 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             The fitted estimator.
         """
         X, Y, plan = begin_fit(self, X, y, whole=True)
-        return fit_from_statistics(
-            self, sample_statistics(self, plan, X, Y, validate=False)
-        )
+        stats = sample_statistics(self, plan, X, Y, validate=False)
+        return fit_from_statistics(self, stats, data=(X, Y))
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit_batches(self, batches):

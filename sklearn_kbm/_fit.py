@@ -217,21 +217,35 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     if stats is None:
         normal = NormalEquations(estimator.n_params_, estimator._structure.n_columns)
         stats = FitStatistics(plan, 0, lo, hi, normal)
-    structure = estimator._structure
-    layout = structure.column_layout if plan.maps else None
-    step = chunk_samples(estimator)
-    for a in range(0, X.shape[0], step):
-        sl = slice(a, a + step)
-        Phi, T = estimator._weighted_rows(X[sl], y[sl], basis=plan.basis)
-        if plan.maps:
-            Phi = layout.map_design(Phi, plan.maps)
+    for Phi, T in _solve_rows(estimator, plan, X, y):
         stats.normal.add(Phi, T)
     stats.n_samples += X.shape[0]
     stats.x_min, stats.x_max = np.minimum(stats.x_min, lo), np.maximum(stats.x_max, hi)
     return stats
 
 
-def fit_from_statistics(estimator, stats):
+def _solve_rows(estimator, plan, X, Y):
+    """The weighted design rows and targets of validated samples in the
+    coordinates of the solve, a chunk of samples at a time."""
+    layout = estimator._structure.column_layout if plan.maps else None
+    step = chunk_samples(estimator)
+    for a in range(0, X.shape[0], step):
+        sl = slice(a, a + step)
+        Phi, T = estimator._weighted_rows(X[sl], Y[sl], basis=plan.basis)
+        if plan.maps:
+            Phi = layout.map_design(Phi, plan.maps)
+        yield Phi, T
+
+
+def _normal_residual(estimator, plan, X, Y, W):
+    """``Phi^T (T - Phi W)`` over the samples, in the coordinates of the solve."""
+    G = np.zeros_like(W)
+    for Phi, T in _solve_rows(estimator, plan, X, Y):
+        G += Phi.T @ (T - Phi @ W)
+    return G
+
+
+def fit_from_statistics(estimator, stats, *, data=None):
     """Estimate the parameters from the statistics and store them.
 
     Parameters
@@ -240,6 +254,11 @@ def fit_from_statistics(estimator, stats):
         Set up by :func:`begin_fit`.
     stats : FitStatistics
         Of all the samples.
+    data : (X, Y) or None
+        The validated samples, where they are at hand (:meth:`fit`): plain
+        least squares on normal equations is then refined by their exact
+        residuals (see
+        :func:`~._estimation.least_squares.ridge_from_normal_equations`).
 
     Returns
     -------
@@ -259,11 +278,18 @@ def fit_from_statistics(estimator, stats):
         diag.warn_if_rank_deficient(m, plan.basis, **report)
         info = {"alpha_": alpha, "n_iter_": 1}
     elif estimator.estimation == "ridge":
+        residual = None
+        if data is not None:
+
+            def residual(W):
+                return _normal_residual(estimator, plan, *data, W)
+
         W, alpha, rank, null = ridge_from_normal_equations(
             stats.normal,
             estimator._check_alpha(),
             layout=structure.column_layout,
             maps=plan.maps,
+            residual=residual,
         )
         if alpha == 0.0:
             diag.warn_if_rank_deficient(m, plan.basis, rank, null)

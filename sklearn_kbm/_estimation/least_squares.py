@@ -177,6 +177,26 @@ class NormalEquations:
         self.n_rows += other.n_rows
         return self
 
+    def correction(self, G: np.ndarray) -> np.ndarray:
+        """``A^-1 G`` from the factor of the last full-rank least-squares
+        solve (Jacobi-scaled Cholesky): one step of iterative refinement with
+        the residual ``G = Phi^T (T - Phi W)`` of the data.
+
+        Parameters
+        ----------
+        G : ndarray of shape (p, k)
+            The residual of the normal equations at the current solution.
+
+        Returns
+        -------
+        dW : ndarray of shape (p, k)
+            The correction to add to the solution.
+        """
+        U, s, live = self.factor
+        dW = s[:, None] * _solve_upper(U, s[:, None] * G)
+        dW[~live] = 0.0
+        return dW
+
     def _y_scale(self):
         v = self.yy - self.ysum**2 / max(self.n_rows, 1)
         return np.where(v > 0, v, 1.0)
@@ -263,6 +283,7 @@ class NormalEquations:
         A, B = self.A, self.B
         p = A.shape[0]
         self.rank, self.null_space = p, None
+        self.factor = None
         if isinstance(alpha, str) or np.ndim(alpha) > 0:
             if p > _linalg.EIGH_MAX:
                 return self._gcv_by_cholesky(alpha)
@@ -343,6 +364,7 @@ class NormalEquations:
         if not bad.size:
             W = s[:, None] * _solve_upper(U, sB)
             W[~live] = 0.0
+            self.factor = (U, s, live)  # for refinement steps
             self.rank = int(live.sum())
             self.null_space = np.eye(p)[:, ~live] if self.rank < p else None
             if np.all(np.isfinite(W)):
@@ -376,7 +398,14 @@ class RankDeficientError(linalg.LinAlgError):
         self.n_params, self.column = n_params, column
 
 
-def ridge_from_normal_equations(ne: NormalEquations, alpha, *, layout=None, maps=None):
+#: Most steps of iterative refinement of plain least squares on normal
+#: equations (each: one pass over the data for the residual).
+REFINE_MAX_STEPS = 3
+
+
+def ridge_from_normal_equations(
+    ne: NormalEquations, alpha, *, layout=None, maps=None, residual=None
+):
     """Ridge (or least squares) from accumulated normal equations.
 
     Parameters
@@ -391,6 +420,14 @@ def ridge_from_normal_equations(ne: NormalEquations, alpha, *, layout=None, maps
         Per-joint orthonormal maps of :func:`orthonormal_maps` in which the
         statistics were accumulated; the solution (and the undetermined
         directions) are mapped back to Fourier coordinates.
+    residual : callable or None
+        ``residual(W)``: ``Phi^T (T - Phi W)`` from the data themselves, in
+        the coordinates of the statistics. Given for plain least squares
+        (``alpha=0``) on a full-rank system, the solution is refined with it
+        (at most ``REFINE_MAX_STEPS`` steps, each with the same factor):
+        normal equations square the condition number of the design, and the
+        exact residual of the data brings the error back to that of the
+        design itself (Björck's corrected semi-normal equations).
 
     Returns
     -------
@@ -404,6 +441,16 @@ def ridge_from_normal_equations(ne: NormalEquations, alpha, *, layout=None, maps
         Orthonormal basis of the undetermined directions.
     """
     W, alpha = ne.solve(alpha, overwrite=True)
+    if residual is not None and alpha == 0.0 and getattr(ne, "factor", None):
+        size, last = np.linalg.norm(W), np.inf
+        for _ in range(REFINE_MAX_STEPS):
+            dW = ne.correction(residual(W))
+            W = W + dW
+            step = np.linalg.norm(dW)
+            # converged to rounding, or no longer contracting (the noise floor)
+            if not step > 4 * np.finfo(float).eps * size or step > 0.5 * last:
+                break
+            last = step
     null = ne.null_space
     if maps:  # back to Fourier coefficients (and directions)
         W = layout.map_coefficients(W, maps)
