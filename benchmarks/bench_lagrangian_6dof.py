@@ -40,6 +40,7 @@ def main(n_samples=5000, basis="default"):
     pred_s = time.perf_counter() - t0
     err = np.abs(pred - yt).max()
     rel = err / np.abs(yt).max()
+    nmse = float(np.mean(np.mean((pred - yt) ** 2, axis=0) / np.var(yt, axis=0)))
     M_err = np.abs(
         model.inertia_matrix(Xt[:100, :6]) - robot.inertia_matrix(Xt[:100, :6])
     ).max()
@@ -48,6 +49,7 @@ def main(n_samples=5000, basis="default"):
     print(f"parameters            {model.n_params_}")
     print(f"max torque error N m  {err:.3e}")
     print(f"relative error        {rel:.3e}")
+    print(f"test nMSE             {nmse:.3e}  (goal <= 1e-14)")
     print(f"max inertia error     {M_err:.3e}")
     print(f"fit seconds           {fit_s:.1f}")
     print(f"predict s per sample  {pred_s / len(Xt):.2e}")
@@ -57,6 +59,7 @@ def main(n_samples=5000, basis="default"):
         n_params=model.n_params_,
         max_error=err,
         relative_error=rel,
+        nmse=nmse,
         fit_seconds=fit_s,
         peak_rss_gib=peak_rss_gib(),
     )

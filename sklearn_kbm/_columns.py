@@ -172,10 +172,31 @@ class ColumnLayout:
         raise IndexError(f"column {column} of {self.n_params}")
 
     def describe(self, null_space, n_terms: int = 3) -> str:
-        """The columns that weigh most in the directions ``null_space`` (p x k)."""
+        """The columns that weigh most in the directions ``null_space`` (p x k).
+
+        The weights are rotation-invariant (the squared row norms of an
+        orthonormal basis of the directions). Undetermined directions are
+        often a tensor product (one joint's functions undetermined, times
+        anything in the others), whose weights tie exactly; ties, to 1e-9,
+        list first the terms that involve the most joints (so that the joints
+        involved show), then the lower columns: rounding does not decide."""
         weight = np.sum(np.asarray(null_space) ** 2, axis=1)
-        top = np.argsort(weight)[::-1][:n_terms]
-        return ", ".join(f"'{self.term(c)}'" for c in top if weight[c] > 0)
+        if not weight.size or weight.max() <= 0:
+            return ""
+        rounded = np.round(weight / weight.max(), 9)
+        # every column tied with the n_terms-th largest weight (or above)
+        threshold = np.sort(rounded)[::-1][min(n_terms, rounded.size) - 1]
+        pool = np.flatnonzero(rounded >= threshold)[:5000]
+        names = {int(c): self.term(c) for c in pool}
+
+        def joints_named(c):
+            return names[c].split(": ", 1)[1].count("q")
+
+        top = sorted(
+            (int(c) for c in pool if weight[c] > 0),
+            key=lambda c: (-rounded[c], -joints_named(c), c),
+        )[:n_terms]
+        return ", ".join(f"'{names[c]}'" for c in top)
 
     # ---------------------------------------------------- change of basis
     def to_fourier(self, W, *, basis, gamma) -> np.ndarray:

@@ -42,9 +42,9 @@ def fit_dask(estimator, X, y, *, split_every: int = 8):
     estimator : KBMForwardKinematics or KBMInverseDynamics
         Unfitted or fitted; it is refitted (every ``estimation`` mode, row
         weights and friction as in :meth:`fit`).
-    X : dask.array.Array of shape (m, n_features)
+    X : dask.array.Array of shape (n_samples, n_features)
         Chunked along the samples only (one column chunk).
-    y : dask.array.Array of shape (m,) or (m, n_outputs)
+    y : dask.array.Array of shape (n_samples,) or (n_samples, n_outputs)
         With the same row chunks as ``X``.
     split_every : int, default=8
         Fan-in of the tree that sums the partial normal equations.

@@ -123,11 +123,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, 3 * n_joints)
+        X : array-like of shape (n_samples, 3 * n_joints)
             Rows ``[q, qd, qdd]``: joint angles (radians), velocities
             (radians per second) and accelerations (radians per second
             squared) of ``robot``'s joints.
-        y : array-like of shape (m, n_joints)
+        y : array-like of shape (n_samples, n_joints)
             Measured joint torques (N m); 1-D for a one-joint robot.
 
         Returns
@@ -168,13 +168,13 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (m, 3 * n_joints)
+        X : array-like of shape (n_samples, 3 * n_joints)
             Rows ``[q, qd, qdd]`` (radians, radians per second, radians per
             second squared).
 
         Returns
         -------
-        y : ndarray of shape (m, n_joints) or (m,)
+        y : ndarray of shape (n_samples, n_joints) or (n_samples,)
             Predicted joint torques (N m); 1-D when the model was fitted on a
             1-D ``y``.
         """

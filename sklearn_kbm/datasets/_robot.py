@@ -232,12 +232,12 @@ class Robot:
 
         Parameters
         ----------
-        Qd : array-like of shape (m, n_joints) or (n_joints,)
+        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint velocities (radians per second), one row per sample.
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             Friction torques (N m): ``coulomb[:, 0]`` where ``qd > 0``,
             ``coulomb[:, 1]`` where ``qd < 0`` and none at rest, plus the
             viscous part.
@@ -253,12 +253,12 @@ class Robot:
 
         Parameters
         ----------
-        Qd : array-like of shape (m, n_joints) or (n_joints,)
+        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint velocities (radians per second), one row per sample.
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             Friction torques (N m), as :meth:`friction_torque`.
         """
         warnings.warn(
@@ -275,14 +275,14 @@ class Robot:
 
         Parameters
         ----------
-        X : array-like of shape (m, 3 * n_joints)
+        X : array-like of shape (n_samples, 3 * n_joints)
             Rows ``[q, qd, qdd]``: joint angles (radians), velocities
             (radians per second) and accelerations (radians per second
             squared).
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             Joint torques (N m).
         """
         pin = self._pin
@@ -297,12 +297,12 @@ class Robot:
 
         Parameters
         ----------
-        Q : array-like of shape (m, n_joints) or (n_joints,)
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
 
         Returns
         -------
-        M : ndarray of shape (m, n_joints, n_joints)
+        M : ndarray of shape (n_samples, n_joints, n_joints)
             The symmetric inertia matrix of each sample (kg m^2).
         """
         pin = self._pin
@@ -318,12 +318,12 @@ class Robot:
 
         Parameters
         ----------
-        Q : array-like of shape (m, n_joints) or (n_joints,)
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             Gravity torques (N m).
         """
         pin = self._pin
@@ -340,14 +340,14 @@ class Robot:
 
         Parameters
         ----------
-        Q : array-like of shape (m, n_joints) or (n_joints,)
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
         Qd : array-like of the shape of ``Q``
             Joint velocities (radians per second).
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             Centripetal and Coriolis torques (N m).
         """
         pin = self._pin
@@ -393,7 +393,7 @@ class Robot:
 
         Parameters
         ----------
-        Q : array-like of shape (m, n_joints) or (n_joints,)
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
         frame : str, optional
             Frame name; default ``end_frame``.
@@ -402,9 +402,9 @@ class Robot:
 
         Returns
         -------
-        P : ndarray of shape (m, 3)
+        P : ndarray of shape (n_samples, 3)
             Position of the frame's origin in the world frame (metres).
-        R : ndarray of shape (m, 3, 3)
+        R : ndarray of shape (n_samples, 3, 3)
             Rotation of the frame in the world frame. Only with
             ``rotation=True``.
         """
@@ -424,14 +424,14 @@ class Robot:
 
         Parameters
         ----------
-        Q : array-like of shape (m, n_joints) or (n_joints,)
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
         frame : str, optional
             Frame name; default ``end_frame``.
 
         Returns
         -------
-        J : ndarray of shape (m, 6, n_joints)
+        J : ndarray of shape (n_samples, 6, n_joints)
             The frame's Jacobian at its origin, in axes aligned with the world
             frame: the three linear-velocity rows first (metres per radian),
             then the three angular-velocity rows.

@@ -344,13 +344,13 @@ class LagrangianTorqueEvaluator(Snapshot):
 
         Parameters
         ----------
-        X : ndarray of shape (m, 3 * n_joints)
+        X : ndarray of shape (n_samples, 3 * n_joints)
             Float64 rows ``[q, qd, qdd]``: joint angles (radians), velocities
             and accelerations. Not validated.
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             The predicted joint torques of each row.
         """
         n, m = self.n_joints, X.shape[0]

@@ -109,13 +109,13 @@ class PositionEvaluator(Snapshot):
 
         Parameters
         ----------
-        Q : ndarray of shape (m, n_joints)
+        Q : ndarray of shape (n_samples, n_joints)
             Float64 joint angles (radians), one configuration per row. Not
             validated.
 
         Returns
         -------
-        Y : ndarray of shape (m, n_outputs)
+        Y : ndarray of shape (n_samples, n_outputs)
             The predicted outputs of each row (e.g. positions, in metres).
         """
         B, _ = self._basis.rows(Q)

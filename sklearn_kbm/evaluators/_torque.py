@@ -301,14 +301,14 @@ class TorqueEvaluator(Snapshot):
 
         Parameters
         ----------
-        X : ndarray of shape (m, 3 * n_joints)
+        X : ndarray of shape (n_samples, 3 * n_joints)
             Float64 rows ``[q, qd, qdd]``: joint angles (radians), velocities
             and accelerations, in the model's units and column order. Not
             validated.
 
         Returns
         -------
-        tau : ndarray of shape (m, n_joints)
+        tau : ndarray of shape (n_samples, n_joints)
             The predicted joint torques of each row (the model's torque units,
             e.g. N m).
         """
