@@ -11,6 +11,7 @@ from ._base import KBMRegressorBase
 from ._basis import check_center, check_gamma
 from ._components import DynamicsComponentsMixin
 from ._features import _CENTER, _GAMMA, check_terms, split_joint_columns
+from ._forward import ForwardDynamicsMixin
 from ._structures import DYNAMICS_STRUCTURES, LagrangianStructure, PaperStructure
 from .evaluators import (
     LagrangianTorqueEvaluator,
@@ -29,7 +30,9 @@ _FRICTION = {
 }
 
 
-class KBMInverseDynamics(DynamicsComponentsMixin, KBMRegressorBase):
+class KBMInverseDynamics(
+    ForwardDynamicsMixin, DynamicsComponentsMixin, KBMRegressorBase
+):
     r"""Kinematic Bézier Map of the inverse dynamics ``Q = M qdd + C qd + h``.
 
     Two structures share this API:

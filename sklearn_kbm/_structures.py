@@ -334,6 +334,13 @@ class PaperStructure(_DynamicsStructure):
         G = coef[:, self.features.term_slices_["inertia"]].reshape(n, n, -1)
         return np.einsum("ijk,mk->mij", G, B4)
 
+    def potential(self, q, coef):
+        """The paper's structure has no potential: refused."""
+        raise ValueError(
+            "potential_energy needs structure='lagrangian': the paper's structure "
+            "learns the gravity torques, not a potential."
+        )
+
     def paper_coefficients(self, coef):
         """``(n_joints, p)`` Fourier coefficients of ``B_(M,C,h)``."""
         return self.to_fourier(coef.T).T
@@ -497,6 +504,15 @@ class LagrangianStructure(_DynamicsStructure):
             gamma=self.gamma,
             center=self.center,
         )
+
+    def potential(self, q, coef):
+        """The learned potential ``V(q)`` (up to a constant: its basis has no
+        constant function)."""
+        start, stop = self.layout.gravity
+        Phi = tensor_basis(
+            q, degree=2, gamma=self.gamma, center=self.center, basis=self.basis
+        )
+        return Phi[:, 1:] @ coef[start:stop]
 
     def fourier_parameters(self, coef):
         """The shared parameters ``theta`` in Fourier coordinates."""
