@@ -1,9 +1,11 @@
 """Robot data on Pinocchio: the PUMA 560, example-robot-data arms, samplers,
-the paper's noise model, interpolation/extrapolation regions and the figure-eight.
+the paper's noise model, interpolation/extrapolation regions and the figure-eight;
+and measured joint logs (``read_joint_log``, ``inverse_dynamics_from_log``).
 
 Importing this module does not import Pinocchio; :func:`load_robot` does.
 """
 
+from ._logs import JointLog, inverse_dynamics_from_log, read_joint_log
 from ._robot import Robot, example_robot_data_dir, list_robots, load_robot
 from ._samplers import (
     make_forward_kinematics,
@@ -14,13 +16,16 @@ from ._samplers import (
 from ._trajectory import figure_eight
 
 __all__ = [
+    "JointLog",
     "Robot",
     "example_robot_data_dir",
     "figure_eight",
+    "inverse_dynamics_from_log",
     "list_robots",
     "load_robot",
     "make_forward_kinematics",
     "make_inverse_dynamics",
     "paper_regions",
+    "read_joint_log",
     "sample_ranges",
 ]

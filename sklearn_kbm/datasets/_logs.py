@@ -1,0 +1,301 @@
+"""Measured joint logs: from a log file to ``X = [q, qd, qdd]``, ``y`` and
+trajectory ``groups``.
+
+A log of a real arm has positions, usually velocities, torques, and no
+accelerations; it holds trajectories, not independent samples. The
+accelerations (and the velocities, where missing) come from a zero-phase
+Savitzky-Golay derivative filter applied to each trajectory on its own (never
+across a boundary), on a uniform time grid (an irregular one is resampled
+first), with the filter's edges trimmed. ``groups`` keeps each sample's
+trajectory, so that ``GroupKFold`` never tests on a trajectory it trained on:
+neighbouring samples of a 1 kHz log are nearly the same sample, and random
+splits of them leak.
+"""
+
+from __future__ import annotations
+
+import csv
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["JointLog", "inverse_dynamics_from_log", "read_joint_log"]
+
+#: Default length of the derivative filter's window, in seconds.
+WINDOW_SECONDS = 0.02
+
+#: Relative spread of the time steps beyond which a trajectory is resampled.
+IRREGULAR_DT = 0.01
+
+
+@dataclass
+class JointLog:
+    """A measured log of a serial arm (checked: shapes, finite values).
+
+    Parameters
+    ----------
+    t : array-like of shape (n_samples,)
+        Time stamps (seconds), increasing within each trajectory.
+    q : array-like of shape (n_samples, n_joints)
+        Joint angles (radians).
+    tau : array-like of shape (n_samples, n_joints)
+        Joint torques (N m, joint side).
+    qd : array-like of shape (n_samples, n_joints) or None, default=None
+        Measured joint velocities (radians per second), if logged.
+    trajectory : array-like of shape (n_samples,) or None, default=None
+        Trajectory label of each sample; None: one trajectory.
+
+    Attributes
+    ----------
+    t : ndarray of shape (n_samples,)
+        Time stamps (seconds), increasing within each trajectory.
+    q : ndarray of shape (n_samples, n_joints)
+        Joint angles (radians).
+    tau : ndarray of shape (n_samples, n_joints)
+        Joint torques (N m).
+    qd : ndarray of shape (n_samples, n_joints) or None
+        Measured joint velocities (radians per second), if logged.
+    trajectory : ndarray of shape (n_samples,)
+        Trajectory label of each sample (one trajectory: all zero).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    qd: np.ndarray | None = None
+    trajectory: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float).reshape(-1)
+        self.q = np.atleast_2d(np.asarray(self.q, dtype=float))
+        self.tau = np.atleast_2d(np.asarray(self.tau, dtype=float))
+        if self.qd is not None:
+            self.qd = np.atleast_2d(np.asarray(self.qd, dtype=float))
+        if self.trajectory is None:
+            self.trajectory = np.zeros(self.t.size, dtype=int)
+        self.trajectory = np.asarray(self.trajectory).reshape(-1)
+        m, n = self.q.shape
+        for name in ("t", "tau", "qd", "trajectory"):
+            a = getattr(self, name)
+            if a is not None and a.shape[0] != m:
+                raise ValueError(
+                    f"the log's {name} has {a.shape[0]} rows and q has {m}: every "
+                    "array needs one row per sample."
+                )
+        for name in ("tau", "qd"):
+            a = getattr(self, name)
+            if a is not None and a.shape[1] != n:
+                raise ValueError(
+                    f"the log's {name} has {a.shape[1]} columns and q has {n}: one "
+                    "column per joint."
+                )
+        for name in ("t", "q", "qd", "tau"):
+            a = getattr(self, name)
+            if a is not None and not np.all(np.isfinite(a)):
+                row = int(np.flatnonzero(~np.isfinite(a).reshape(m, -1).all(1))[0])
+                raise ValueError(
+                    f"the log's {name} has a NaN or infinite value at row {row}: "
+                    "drop or repair those samples first."
+                )
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (columns of ``q``)."""
+        return self.q.shape[1]
+
+
+def read_joint_log(path) -> JointLog:
+    """Read a joint log from a NumPy ``.npz`` or a ``.csv`` file.
+
+    The layout: ``t`` (seconds); ``q``, ``tau`` and optionally ``qd``, one
+    column per joint; optionally ``trajectory`` (a label per sample). In a
+    ``.npz`` file these are arrays of those names (``q`` of shape
+    ``(n_samples, n_joints)``); in a ``.csv`` file a header row names the
+    columns ``t``, ``q0 .. q{n-1}``, ``qd0 ..`` (optional), ``tau0 ..`` and
+    ``trajectory`` (optional), in any order.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    log : JointLog
+        The log, checked (shapes, finite values).
+    """
+    path = Path(path)
+    if path.suffix == ".npz":
+        with np.load(path) as f:
+            data = {k: f[k] for k in f.files}
+    elif path.suffix == ".csv":
+        data = _read_csv(path)
+    else:
+        raise ValueError(
+            f"{path.name}: a joint log is a .npz or a .csv file (see "
+            "read_joint_log for the layout)."
+        )
+    missing = [k for k in ("t", "q", "tau") if k not in data]
+    if missing:
+        raise ValueError(
+            f"{path.name} has no {', '.join(missing)}; a joint log needs t, q and "
+            f"tau (and may have qd and trajectory); found {sorted(data)}."
+        )
+    return JointLog(
+        t=data["t"],
+        q=data["q"],
+        tau=data["tau"],
+        qd=data.get("qd"),
+        trajectory=data.get("trajectory"),
+    )
+
+
+def _read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = [h.strip() for h in rows[0]], rows[1:]
+    values = np.array(body, dtype=float)
+    col = {h: i for i, h in enumerate(header)}
+    data = {}
+    for key in ("t", "trajectory"):
+        if key in col:
+            data[key] = values[:, col[key]]
+    for key in ("q", "qd", "tau"):
+        names = []
+        while f"{key}{len(names)}" in col:
+            names.append(f"{key}{len(names)}")
+        if names:
+            data[key] = values[:, [col[h] for h in names]]
+    return data
+
+
+def _window(dt, window, polyorder):
+    if window is None:
+        window = int(round(WINDOW_SECONDS / dt))
+    window = max(int(window), polyorder + 2)
+    return window + 1 - window % 2  # odd
+
+
+def inverse_dynamics_from_log(
+    log: JointLog, *, window=None, polyorder: int = 3, trim: bool = True, every: int = 1
+):
+    """``X = [q, qd, qdd]``, torques ``y`` and trajectory ``groups`` of a log.
+
+    Per trajectory: resampled onto a uniform time grid where its time steps
+    vary by more than 1 %; accelerations by a zero-phase Savitzky-Golay
+    derivative of the velocities (velocities and accelerations from the
+    positions where no velocities were logged); the first and last
+    ``window // 2`` samples trimmed, where the filter sees only one side.
+
+    Parameters
+    ----------
+    log : JointLog
+        The measured log (see :func:`read_joint_log`).
+    window : int or None, default=None
+        Filter window in samples (odd, at least ``polyorder + 2``); None:
+        about 20 ms of samples at the log's rate.
+    polyorder : int, default=3
+        Degree of the filter's local polynomial: a trajectory that is such a
+        polynomial in time is differentiated exactly.
+    trim : bool, default=True
+        Drop the samples within half a window of a trajectory's ends.
+    every : int, default=1
+        Keep every ``every``-th sample after filtering (a 1 kHz log holds
+        far more samples than information).
+
+    Returns
+    -------
+    X : ndarray of shape (n_samples_out, 3 * n_joints)
+        ``[q, qd, qdd]``.
+    y : ndarray of shape (n_samples_out, n_joints)
+        Joint torques.
+    groups : ndarray of shape (n_samples_out,)
+        Trajectory label of each sample, for ``GroupKFold`` and
+        ``cross_val_score(..., groups=groups)``.
+    report : dict
+        What was done: ``rate_hz``, ``window``, ``polyorder``,
+        ``velocities`` (``"logged"`` or ``"from positions"``), ``resampled``
+        (trajectory labels), ``trimmed`` and ``kept`` sample counts,
+        ``n_trajectories``.
+    """
+    from scipy.signal import savgol_filter
+
+    if int(every) < 1:
+        raise ValueError(f"every must be a positive integer; got {every}.")
+    still = np.ptp(log.q, axis=0) == 0
+    if still.any():
+        raise ValueError(
+            f"joint {int(np.flatnonzero(still)[0])} never moves in this log: no "
+            "model can learn its terms; drop the joint (and its torque) or log a "
+            "trajectory that moves it."
+        )
+    peak = float(np.abs(log.tau).max())
+    if peak > 1e4 or peak < 1e-3:
+        warnings.warn(
+            f"the largest torque of the log is {peak:.3g}: an arm's joint torques "
+            "are usually between 1e-3 and 1e4 N m; check the units (mN m, motor "
+            "side without the reduction ratio?).",
+            UserWarning,
+            stacklevel=2,
+        )
+    labels = list(dict.fromkeys(log.trajectory.tolist()))  # in order of appearance
+    parts, report_resampled, dts = [], [], []
+    trimmed = 0
+    for label in labels:
+        rows = np.flatnonzero(log.trajectory == label)
+        t = log.t[rows]
+        steps = np.diff(t)
+        if steps.size == 0 or np.any(steps <= 0):
+            bad = rows[1:][steps <= 0]
+            where = f" at row {int(bad[0])}" if bad.size else ""
+            raise ValueError(
+                f"time does not increase within trajectory {label!r}{where}: sort "
+                "the log by time, or label its trajectories."
+            )
+        q, tau = log.q[rows], log.tau[rows]
+        qd = None if log.qd is None else log.qd[rows]
+        dt = float(np.median(steps))
+        if np.ptp(steps) > IRREGULAR_DT * dt:
+            grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
+
+            def on_grid(a, t=t, grid=grid):
+                return np.column_stack([np.interp(grid, t, c) for c in a.T])
+
+            q, tau = on_grid(q), on_grid(tau)
+            qd = None if qd is None else on_grid(qd)
+            report_resampled.append(label)
+        w = _window(dt, window, polyorder)
+        if q.shape[0] < w + (w - 1 if trim else 0):
+            raise ValueError(
+                f"trajectory {label!r} has {q.shape[0]} samples; the derivative "
+                f"filter needs at least {w + (w - 1 if trim else 0)} (a window of "
+                f"{w}{' and its trimmed edges' if trim else ''})."
+            )
+        kw = dict(window_length=w, polyorder=polyorder, delta=dt, axis=0, mode="interp")
+        if qd is None:
+            qd = savgol_filter(q, deriv=1, **kw)
+            qdd = savgol_filter(q, deriv=2, **kw)
+        else:
+            qdd = savgol_filter(qd, deriv=1, **kw)
+        keep = slice(w // 2, q.shape[0] - w // 2) if trim else slice(None)
+        trimmed += q.shape[0] - len(range(*keep.indices(q.shape[0])))
+        block = np.hstack([q, qd, qdd])[keep][::every]
+        parts.append((block, tau[keep][::every], np.full(len(block), label)))
+        dts.append((dt, w))
+    X = np.concatenate([p[0] for p in parts])
+    y = np.concatenate([p[1] for p in parts])
+    groups = np.concatenate([p[2] for p in parts])
+    rate = 1.0 / float(np.median([d for d, _ in dts]))
+    report = dict(
+        rate_hz=rate,
+        window=sorted({w for _, w in dts}),
+        polyorder=polyorder,
+        velocities="logged" if log.qd is not None else "from positions",
+        resampled=report_resampled,
+        trimmed=trimmed,
+        kept=int(X.shape[0]),
+        n_trajectories=len(labels),
+    )
+    return X, y, groups, report

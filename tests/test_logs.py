@@ -1,0 +1,179 @@
+"""Measured-log data path: derivatives against closed forms, trajectory
+boundaries, resampling, file round trips, errors; a simulated arm's log to a
+model exact against Pinocchio."""
+
+import numpy as np
+import pytest
+from sklearn.model_selection import GroupKFold, cross_val_score
+
+from sklearn_kbm import KBMInverseDynamics
+from sklearn_kbm.datasets import (
+    JointLog,
+    inverse_dynamics_from_log,
+    load_robot,
+    read_joint_log,
+)
+
+
+def _cubic(t, n=2, seed=0):
+    """q = a + b t + c t^2 + d t^3 per joint, with its exact derivatives."""
+    a, b, c, d = np.random.default_rng(seed).normal(size=(4, n))
+    q = a + b * t[:, None] + c * t[:, None] ** 2 + d * t[:, None] ** 3
+    qd = b + 2 * c * t[:, None] + 3 * d * t[:, None] ** 2
+    qdd = 2 * c + 6 * d * t[:, None]
+    return q, qd, qdd
+
+
+def test_cubic_trajectories_are_differentiated_exactly():
+    """A cubic Savitzky-Golay filter differentiates a cubic exactly (to
+    rounding), from logged velocities and from positions alone; the edges
+    are trimmed by half a window."""
+    t = np.arange(500) * 1e-3
+    q, qd, qdd = _cubic(t)
+    tau = np.ones_like(q)
+    for logged in (qd, None):
+        X, y, groups, report = inverse_dynamics_from_log(
+            JointLog(t=t, q=q, qd=logged, tau=tau)
+        )
+        w = report["window"][0]
+        assert w == 21  # 20 ms at 1 kHz, odd
+        keep = slice(w // 2, 500 - w // 2)
+        np.testing.assert_allclose(X[:, :2], q[keep], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(X[:, 2:4], qd[keep], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(X[:, 4:], qdd[keep], rtol=0, atol=1e-6)
+        assert report["trimmed"] == w - 1 and report["kept"] == 500 - (w - 1)
+        assert np.all(groups == 0)
+
+
+def test_trajectories_are_filtered_apart():
+    """Two trajectories back to back (a jump between them): each comes out as
+    it does alone, labelled by its trajectory."""
+    t = np.arange(300) * 1e-3
+    q1, qd1, _ = _cubic(t, seed=1)
+    q2, qd2, _ = _cubic(t, seed=2)
+    q2 += 5.0
+    log = JointLog(
+        t=np.r_[t, t],
+        q=np.vstack([q1, q2]),
+        qd=np.vstack([qd1, qd2]),
+        tau=np.ones((600, 2)),
+        trajectory=np.r_[np.zeros(300), np.ones(300)],
+    )
+    X, _, groups, report = inverse_dynamics_from_log(log)
+    alone = [
+        inverse_dynamics_from_log(JointLog(t=t, q=a, qd=b, tau=np.ones((300, 2))))[0]
+        for a, b in ((q1, qd1), (q2, qd2))
+    ]
+    np.testing.assert_array_equal(X, np.vstack(alone))
+    assert report["n_trajectories"] == 2
+    np.testing.assert_array_equal(np.unique(groups), [0.0, 1.0])
+
+
+def test_irregular_time_is_resampled():
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.8e-3, 1.2e-3, 400))
+    q = np.c_[0.5 + 2.0 * t, -1.0 + 0.3 * t]  # linear: interpolation is exact
+    X, _, _, report = inverse_dynamics_from_log(JointLog(t=t, q=q, tau=np.ones_like(q)))
+    assert report["resampled"] == [0]
+    np.testing.assert_allclose(X[:, 2:4], np.broadcast_to([2.0, 0.3], (len(X), 2)))
+    np.testing.assert_allclose(X[:, 4:], 0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_files_round_trip(tmp_path, suffix):
+    t = np.arange(50) * 0.01
+    q, qd, _ = _cubic(t, n=3)
+    tau, traj = q * 2.0, (t > 0.25).astype(float)
+    path = tmp_path / f"log{suffix}"
+    if suffix == ".npz":
+        np.savez(path, t=t, q=q, qd=qd, tau=tau, trajectory=traj)
+    else:
+        header = (
+            ["t"]
+            + [f"q{j}" for j in range(3)]
+            + [f"qd{j}" for j in range(3)]
+            + [f"tau{j}" for j in range(3)]
+            + ["trajectory"]
+        )
+        rows = np.column_stack([t, q, qd, tau, traj])
+        np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="")
+    log = read_joint_log(path)
+    for name, ref in (
+        ("t", t),
+        ("q", q),
+        ("qd", qd),
+        ("tau", tau),
+        ("trajectory", traj),
+    ):
+        np.testing.assert_allclose(getattr(log, name), ref, rtol=1e-15)
+
+
+def test_logs_that_cannot_work_are_refused(tmp_path):
+    t = np.arange(100) * 1e-3
+    q, qd, _ = _cubic(t)
+    bad = q.copy()
+    bad[37, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN or infinite value at row 37"):
+        JointLog(t=t, q=bad, tau=q)
+    with pytest.raises(
+        ValueError, match="does not increase within trajectory 0 at row 50"
+    ):
+        inverse_dynamics_from_log(JointLog(t=np.r_[t[:50], t[:50]], q=q, tau=q))
+    with pytest.raises(ValueError, match="needs at least 41"):
+        inverse_dynamics_from_log(JointLog(t=t[:30], q=q[:30], tau=q[:30]))
+    still = q.copy()
+    still[:, 1] = 0.2
+    with pytest.raises(ValueError, match="joint 1 never moves"):
+        inverse_dynamics_from_log(JointLog(t=t, q=still, tau=q))
+    with pytest.warns(UserWarning, match="check the units"):
+        inverse_dynamics_from_log(JointLog(t=t, q=q, tau=q * 1e6))
+    with pytest.raises(ValueError, match="has no tau"):
+        np.savez(tmp_path / "x.npz", t=t, q=q)
+        read_joint_log(tmp_path / "x.npz")
+
+
+def test_a_simulated_arms_log_gives_an_exact_model():
+    """Sinusoidal trajectories of the 3-joint PUMA logged at 1 kHz (positions,
+    velocities, Pinocchio's torques); the accelerations from the filter, the
+    model fitted on three trajectories predicts the fourth's true torques."""
+    robot = load_robot("puma560", n_joints=3)
+    t = np.arange(2000) * 1e-3
+    logs = []
+    for k in range(4):
+        rng = np.random.default_rng(k)
+        amp, w, phase = (
+            rng.uniform(0.3, 1.0, 3),
+            rng.uniform(1, 4, 3),
+            rng.uniform(0, 6, 3),
+        )
+        q = amp * np.sin(w * t[:, None] + phase)
+        qd = amp * w * np.cos(w * t[:, None] + phase)
+        qdd = -amp * w**2 * np.sin(w * t[:, None] + phase)
+        tau = robot.inverse_dynamics(np.hstack([q, qd, qdd]))
+        logs.append((q, qd, qdd, tau))
+    log = JointLog(
+        t=np.tile(t, 4),
+        q=np.vstack([a[0] for a in logs]),
+        qd=np.vstack([a[1] for a in logs]),
+        tau=np.vstack([a[3] for a in logs]),
+        trajectory=np.repeat(np.arange(4), len(t)),
+    )
+    X, y, groups, _ = inverse_dynamics_from_log(log, every=5)
+    w = 21
+    true_qdd = np.vstack([a[2][w // 2 : len(t) - w // 2][::5] for a in logs])
+    assert np.abs(X[:, 6:] - true_qdd).max() < 1e-5 * np.abs(true_qdd).max()
+    train = groups != 3
+    model = KBMInverseDynamics(structure="lagrangian").fit(X[train], y[train])
+    Xt = np.hstack([logs[3][0], logs[3][1], logs[3][2]])
+    err = np.mean((model.predict(Xt) - logs[3][3]) ** 2, axis=0) / np.var(
+        logs[3][3], axis=0
+    )
+    assert err.max() < 1e-8
+    scores = cross_val_score(
+        KBMInverseDynamics(structure="lagrangian"),
+        X,
+        y,
+        groups=groups,
+        cv=GroupKFold(4),
+    )
+    assert np.all(scores > 0.99)
