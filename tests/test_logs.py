@@ -177,3 +177,60 @@ def test_a_simulated_arms_log_gives_an_exact_model():
         cv=GroupKFold(4),
     )
     assert np.all(scores > 0.99)
+
+
+@pytest.mark.parametrize("ros", [1, 2])
+def test_ros_bag_round_trip(tmp_path, ros):
+    """A bag of JointState messages written here (joints listed in a
+    different order in every other message, as drivers may) reads back to the
+    same t, q, qd, tau; through the filter it gives what the arrays give."""
+    pytest.importorskip("rosbags")
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.ROS2_HUMBLE)
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    t = 1.5 + np.arange(200) * 1e-3
+    q, qd, _ = _cubic(t - 1.5, n=3, seed=4)
+    tau = 10.0 * q
+    names = ["shoulder", "elbow", "wrist"]
+    if ros == 1:
+        from rosbags.rosbag1 import Writer
+
+        path, serialize = tmp_path / "log.bag", store.serialize_ros1
+        writer = Writer(path)
+    else:
+        from rosbags.rosbag2 import Writer
+
+        path, serialize = tmp_path / "log_bag", store.serialize_cdr
+        writer = Writer(path, version=8)
+    with writer:
+        conn = writer.add_connection(
+            "/joint_states", "sensor_msgs/msg/JointState", typestore=store
+        )
+        for k in range(len(t)):
+            order = [0, 1, 2] if k % 2 == 0 else [2, 0, 1]
+            sec = int(t[k])
+            stamp = Time(sec=sec, nanosec=int(round((t[k] - sec) * 1e9)))
+            head = dict(stamp=stamp, frame_id="")
+            if ros == 1:
+                head["seq"] = k
+            msg = JointState(
+                header=Header(**head),
+                name=[names[j] for j in order],
+                position=q[k, order],
+                velocity=qd[k, order],
+                effort=tau[k, order],
+            )
+            writer.write(conn, int(t[k] * 1e9), serialize(msg, JointState.__msgtype__))
+    log = read_joint_log(path)
+    np.testing.assert_allclose(log.t, t, rtol=0, atol=1e-9)
+    for name, ref in (("q", q), ("qd", qd), ("tau", tau)):
+        np.testing.assert_array_equal(getattr(log, name), ref)
+    X, y, groups, _ = inverse_dynamics_from_log(log)
+    X_ref, y_ref, _, _ = inverse_dynamics_from_log(JointLog(t=t, q=q, qd=qd, tau=tau))
+    np.testing.assert_allclose(X, X_ref, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(y, y_ref)
+    with pytest.raises(ValueError, match="no JointState topic '/other'"):
+        read_joint_log(path, topic="/other")

@@ -106,8 +106,8 @@ class JointLog:
         return self.q.shape[1]
 
 
-def read_joint_log(path) -> JointLog:
-    """Read a joint log from a NumPy ``.npz`` or a ``.csv`` file.
+def read_joint_log(path, *, topic=None, joint_names=None) -> JointLog:
+    """Read a joint log from a NumPy ``.npz`` or ``.csv`` file, or a ROS bag.
 
     The layout: ``t`` (seconds); ``q``, ``tau`` and optionally ``qd``, one
     column per joint; optionally ``trajectory`` (a label per sample). In a
@@ -116,10 +116,24 @@ def read_joint_log(path) -> JointLog:
     columns ``t``, ``q0 .. q{n-1}``, ``qd0 ..`` (optional), ``tau0 ..`` and
     ``trajectory`` (optional), in any order.
 
+    A ROS 1 bag (``.bag``) or a ROS 2 bag (its folder) is read with the
+    pure-Python ``rosbags`` package (``pip install "sklearn_kbm[ros]"``): the
+    ``sensor_msgs/JointState`` messages of one topic, their header stamps as
+    ``t``, ``position``, ``velocity`` (where logged) and ``effort`` as ``q``,
+    ``qd`` and ``tau``, each message's values mapped to the columns by joint
+    name (so messages may list the joints in any order). A bag is one
+    trajectory.
+
     Parameters
     ----------
     path : str or path-like
-        The file.
+        The file (or a ROS 2 bag's folder).
+    topic : str or None, default=None
+        Bags: the JointState topic; None: the only one (an error if there are
+        several, naming them).
+    joint_names : sequence of str or None, default=None
+        Bags: the joints, in the order of the columns; None: those of the
+        first message.
 
     Returns
     -------
@@ -127,6 +141,8 @@ def read_joint_log(path) -> JointLog:
         The log, checked (shapes, finite values).
     """
     path = Path(path)
+    if path.is_dir() or path.suffix in (".bag", ".db3", ".mcap"):
+        return _read_bag(path, topic=topic, joint_names=joint_names)
     if path.suffix == ".npz":
         with np.load(path) as f:
             data = {k: f[k] for k in f.files}
@@ -299,3 +315,55 @@ def inverse_dynamics_from_log(
         n_trajectories=len(labels),
     )
     return X, y, groups, report
+
+
+def _read_bag(path, *, topic, joint_names):
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "reading ROS bags needs rosbags: pip install rosbags "
+            '(or "sklearn_kbm[ros]")'
+        ) from exc
+    with AnyReader([Path(path)]) as reader:
+        states = [
+            c for c in reader.connections if c.msgtype.endswith("JointState")
+        ]
+        topics = sorted({c.topic for c in states})
+        if topic is None:
+            if len(topics) != 1:
+                raise ValueError(
+                    f"{Path(path).name} has {len(topics)} JointState topics "
+                    f"{topics}; choose one with topic=."
+                )
+            topic = topics[0]
+        chosen = [c for c in states if c.topic == topic]
+        if not chosen:
+            raise ValueError(
+                f"{Path(path).name} has no JointState topic {topic!r}; it has "
+                f"{topics}."
+            )
+        t, q, qd, tau = [], [], [], []
+        index = None
+        for connection, _, raw in reader.messages(connections=chosen):
+            msg = reader.deserialize(raw, connection.msgtype)
+            names = list(msg.name)
+            if index is None:
+                joint_names = list(joint_names or names)
+            missing = [j for j in joint_names if j not in names]
+            if missing:
+                raise ValueError(
+                    f"a JointState message of {topic!r} has no joint {missing[0]!r} "
+                    f"(it has {names})."
+                )
+            index = [names.index(j) for j in joint_names]
+            stamp = msg.header.stamp
+            t.append(stamp.sec + 1e-9 * getattr(stamp, "nanosec", 0))
+            q.append(np.asarray(msg.position)[index])
+            tau.append(np.asarray(msg.effort)[index])
+            vel = np.asarray(msg.velocity)
+            qd.append(vel[index] if vel.size else None)
+    if not t:
+        raise ValueError(f"{Path(path).name}: no JointState message on {topic!r}.")
+    velocities = None if any(v is None for v in qd) else np.array(qd)
+    return JointLog(t=np.array(t), q=np.array(q), tau=np.array(tau), qd=velocities)
