@@ -179,8 +179,8 @@ def test_a_simulated_arms_log_gives_an_exact_model():
     assert np.all(scores > 0.99)
 
 
-@pytest.mark.parametrize("ros", [1, 2])
-def test_ros_bag_round_trip(tmp_path, ros):
+@pytest.mark.parametrize("ros, stamped", [(1, True), (2, True), (2, False)])
+def test_ros_bag_round_trip(tmp_path, ros, stamped):
     """A bag of JointState messages written here (joints listed in a
     different order in every other message, as drivers may) reads back to the
     same t, q, qd, tau; through the filter it gives what the arrays give."""
@@ -213,6 +213,8 @@ def test_ros_bag_round_trip(tmp_path, ros):
             order = [0, 1, 2] if k % 2 == 0 else [2, 0, 1]
             sec = int(t[k])
             stamp = Time(sec=sec, nanosec=int(round((t[k] - sec) * 1e9)))
+            if not stamped:  # an unstamped header: the bag's time is used
+                stamp = Time(sec=0, nanosec=0)
             head = dict(stamp=stamp, frame_id="")
             if ros == 1:
                 head["seq"] = k

@@ -121,8 +121,8 @@ def read_joint_log(path, *, topic=None, joint_names=None) -> JointLog:
     ``sensor_msgs/JointState`` messages of one topic, their header stamps as
     ``t``, ``position``, ``velocity`` (where logged) and ``effort`` as ``q``,
     ``qd`` and ``tau``, each message's values mapped to the columns by joint
-    name (so messages may list the joints in any order). A bag is one
-    trajectory.
+    name (so messages may list the joints in any order); where every header
+    stamp is zero, the bag's own time stamps. A bag is one trajectory.
 
     Parameters
     ----------
@@ -326,9 +326,7 @@ def _read_bag(path, *, topic, joint_names):
             '(or "sklearn_kbm[ros]")'
         ) from exc
     with AnyReader([Path(path)]) as reader:
-        states = [
-            c for c in reader.connections if c.msgtype.endswith("JointState")
-        ]
+        states = [c for c in reader.connections if c.msgtype.endswith("JointState")]
         topics = sorted({c.topic for c in states})
         if topic is None:
             if len(topics) != 1:
@@ -340,12 +338,11 @@ def _read_bag(path, *, topic, joint_names):
         chosen = [c for c in states if c.topic == topic]
         if not chosen:
             raise ValueError(
-                f"{Path(path).name} has no JointState topic {topic!r}; it has "
-                f"{topics}."
+                f"{Path(path).name} has no JointState topic {topic!r}; it has {topics}."
             )
-        t, q, qd, tau = [], [], [], []
+        t, received, q, qd, tau = [], [], [], [], []
         index = None
-        for connection, _, raw in reader.messages(connections=chosen):
+        for connection, stamp_ns, raw in reader.messages(connections=chosen):
             msg = reader.deserialize(raw, connection.msgtype)
             names = list(msg.name)
             if index is None:
@@ -359,6 +356,7 @@ def _read_bag(path, *, topic, joint_names):
             index = [names.index(j) for j in joint_names]
             stamp = msg.header.stamp
             t.append(stamp.sec + 1e-9 * getattr(stamp, "nanosec", 0))
+            received.append(1e-9 * stamp_ns)
             q.append(np.asarray(msg.position)[index])
             tau.append(np.asarray(msg.effort)[index])
             vel = np.asarray(msg.velocity)
@@ -366,4 +364,6 @@ def _read_bag(path, *, topic, joint_names):
     if not t:
         raise ValueError(f"{Path(path).name}: no JointState message on {topic!r}.")
     velocities = None if any(v is None for v in qd) else np.array(qd)
+    if not any(t):  # drivers that leave the header unstamped: the bag's times
+        t = received
     return JointLog(t=np.array(t), q=np.array(q), tau=np.array(tau), qd=velocities)
