@@ -369,6 +369,7 @@ class NormalEquations:
             self.null_space = np.eye(p)[:, ~live] if self.rank < p else None
             if np.all(np.isfinite(W)):
                 return W
+            self.factor = None  # its memory is reused below
             bad = np.array([0])
         if not backup:
             raise RankDeficientError(p, int(bad[0]))
