@@ -420,9 +420,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         else:  # rls
             P = getattr(self, "_P", None)
             if P is None:
-                P = rls_init_matrix(self.n_params_, self._rls_init_value(X, Y, chunks))
+                self._check_rls_size()
             for sl in chunks:
                 Phi, T = self._weighted_rows(X[sl], Y[sl])
+                if P is None:
+                    init = self._rls_init_value(X, Y, chunks, Phi)
+                    P = rls_init_matrix(self.n_params_, init)
                 W, P = rls_update(
                     W,
                     P,
@@ -436,9 +439,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         self.n_samples_seen_ += X.shape[0]
         return self
 
-    def _rls_init_value(self, X, Y, chunks):
-        """RLS's initial ``P = value * I``; refuses a ``P`` beyond the limit of
-        a fit's arrays before allocating it."""
+    def _check_rls_size(self):
+        """Refuse, before allocating, an RLS ``P`` beyond the limit of a fit's
+        arrays."""
         p = self.n_params_
         if 8.0 * p * p > FIT_MAX_BYTES:
             raise ValueError(
@@ -447,13 +450,23 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
                 f"{FIT_MAX_BYTES / 2**30:.0f} GiB; use incremental='nlms' (or "
                 f"'auto', which takes NLMS beyond {RLS_MAX_PARAMS} parameters)."
             )
+
+    def _rls_init_value(self, X, Y, chunks, first):
+        """RLS's initial ``P = value * I`` (``first``: the design rows of the
+        first chunk)."""
+        p = self.n_params_
         init = self.rls_init
         if not isinstance(init, str):
             return init
         # "auto": scale-aware, from the mean squared feature value of the batch
+        # (a second pass over the design only for a batch of several chunks)
+        parts = (
+            [first]
+            if len(chunks) == 1
+            else (self._weighted_rows(X[sl], Y[sl])[0] for sl in chunks)
+        )
         total, rows = 0.0, 0
-        for sl in chunks:
-            Phi, _ = self._weighted_rows(X[sl], Y[sl])
+        for Phi in parts:
             total += float(np.sum(Phi * Phi))
             rows += Phi.shape[0]
         s = total / max(rows, 1) / p

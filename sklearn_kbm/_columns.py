@@ -184,19 +184,11 @@ class ColumnLayout:
         if not weight.size or weight.max() <= 0:
             return ""
         rounded = np.round(weight / weight.max(), 9)
-        # every column tied with the n_terms-th largest weight (or above)
-        threshold = np.sort(rounded)[::-1][min(n_terms, rounded.size) - 1]
-        pool = np.flatnonzero(rounded >= threshold)[:5000]
-        names = {int(c): self.term(c) for c in pool}
-
-        def joints_named(c):
-            return names[c].split(": ", 1)[1].count("q")
-
-        top = sorted(
-            (int(c) for c in pool if weight[c] > 0),
-            key=lambda c: (-rounded[c], -joints_named(c), c),
-        )[:n_terms]
-        return ", ".join(f"'{names[c]}'" for c in top)
+        n_joints = np.array([bin(int(mask)).count("1") for mask in self.joints])
+        # by weight, then joints involved, then column (lexsort: last key first)
+        order = np.lexsort((np.arange(weight.size), -n_joints, -rounded))
+        top = [c for c in order[:n_terms] if weight[c] > 0]
+        return ", ".join(f"'{self.term(c)}'" for c in top)
 
     # ---------------------------------------------------- change of basis
     def to_fourier(self, W, *, basis, gamma) -> np.ndarray:

@@ -204,8 +204,7 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     if validate:
         X, y = estimator._validate_Xy(X, y, reset=False)
     lo, hi = X.min(axis=0), X.max(axis=0)
-    keep_design = plan.solver == "lstsq" and estimator.estimation != "sparse"
-    if keep_design:
+    if plan.solver == "lstsq":  # the design is kept
         if out is not None:
             raise ValueError("statistics that keep the design cannot be merged.")
         Phi, T = estimator._weighted_rows(X, y, basis=plan.basis)
@@ -349,12 +348,13 @@ def make_plan(estimator, X, *, n_samples=None, solver=None):
     ):
         basis = estimator.basis
     solver = solver or estimator.solver
-    if solver == "auto":
+    if estimator.estimation == "sparse":  # the pursuit runs on normal equations
+        solver = "normal"
+    elif solver == "auto":
         small = rows is not None and rows * p * 8 <= LSTSQ_MAX_BYTES
         solver = "lstsq" if small else "normal"
     maps = None
-    normal = solver == "normal" or estimator.estimation == "sparse"
-    if normal and estimator._plain_least_squares and basis == "fourier":
+    if solver == "normal" and estimator._plain_least_squares and basis == "fourier":
         maps = orthonormal_maps(structure.column_layout, *structure.joint_angles(X))
     return FitPlan(basis, solver, maps)
 
@@ -404,14 +404,12 @@ def check_fit_size(estimator, plan, n_samples=None):
             how = (
                 f"estimation={estimator.estimation!r}"
                 if estimator.estimation != "ridge"
-                else f"estimation='ridge' on normal equations (solver="
-                f"{estimator.solver!r}"
+                else "estimation='ridge' on normal equations"
                 + (
-                    ", chosen for this many samples"
-                    if estimator.solver == "auto"
-                    else ""
+                    f" (solver={estimator.solver!r})"
+                    if estimator.solver == "normal"
+                    else " (chosen for this fit)"
                 )
-                + ")"
             )
             raise ValueError(
                 f"{name} with {how} and {p} parameters needs {need / 2**30:.1f} "

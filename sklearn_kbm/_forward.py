@@ -8,7 +8,6 @@ term (Coriolis, gravity, friction): so ``qdd = M(q)^-1 (tau - b(q, qd))``, with
 from __future__ import annotations
 
 import numpy as np
-from sklearn.utils.validation import check_is_fitted
 
 __all__ = ["ForwardDynamicsMixin"]
 
@@ -20,7 +19,6 @@ class ForwardDynamicsMixin:
     def _states(self, *arrays, names):
         """Validated 2-D arrays of the same shape, and whether the input was
         one sample (1-D)."""
-        check_is_fitted(self)
         single = np.ndim(arrays[0]) == 1
         out = [self._check_q(np.atleast_2d(a), n) for a, n in zip(arrays, names)]
         if any(a.shape != out[0].shape for a in out):

@@ -66,6 +66,10 @@ class _Structure:
         """Per-row weights of the design and targets, or None (unweighted)."""
         return None
 
+    def rows_to_outputs(self, V):
+        """``(rows, k)`` row values to ``(m, n_outputs)``: one row per sample."""
+        return V
+
     def solution(self, coef):
         """``coef_`` as the ``(n_params, n_columns)`` solution ``W``."""
         return coef.T
@@ -127,10 +131,6 @@ class KinematicsStructure(_Structure):
                 f"with {self.n_outputs}."
             )
         return Y
-
-    def rows_to_outputs(self, V):
-        """``(rows, k)`` row values to ``(m, n_outputs)``."""
-        return V
 
     def joint_angles(self, X):
         """The joint angles of ``X`` and the joints' centres."""
@@ -242,8 +242,6 @@ class PaperStructure(_DynamicsStructure):
     gamma, center : ndarray of shape (n_joints,)
     """
 
-    name = "paper"
-
     def __init__(self, features, *, n_joints, terms, gamma, center):
         super().__init__(
             n_joints=n_joints,
@@ -296,10 +294,6 @@ class PaperStructure(_DynamicsStructure):
         """``(m, n_params)`` design rows in ``basis`` (default: the model's)."""
         return self._features_in(self.basis if basis is None else basis)._transform(X)
 
-    def rows_to_outputs(self, V):
-        """``(m, n_joints)`` row values are already per joint."""
-        return V
-
     def predict(self, X, coef):
         """Torques ``(m, n_joints)`` of validated ``X``, in bounded memory."""
         return in_chunks(
@@ -346,14 +340,9 @@ class PaperStructure(_DynamicsStructure):
         return self.to_fourier(coef.T).T
 
     def default_evaluator(self, form):
-        """Which evaluator ``fast_predictor(form)`` builds: ``"paper"``."""
-        if form == "lagrangian":
-            raise ValueError(
-                "form='lagrangian' needs a model with structure='lagrangian' and "
-                f"3 or more joints; this one has structure='paper' and "
-                f"{self.n_joints} joints."
-            )
-        return "paper"
+        """Which evaluator ``fast_predictor(form)`` builds: ``"paper"`` for
+        ``"auto"`` (the Lagrangian evaluator refuses this structure)."""
+        return "paper" if form == "auto" else form
 
 
 class LagrangianStructure(_DynamicsStructure):
@@ -370,7 +359,6 @@ class LagrangianStructure(_DynamicsStructure):
         Weight of each joint's torque rows.
     """
 
-    name = "lagrangian"
     shared_parameters = True
 
     def __init__(self, layout, *, terms, basis, gamma, center, output_weights):
@@ -528,12 +516,6 @@ class LagrangianStructure(_DynamicsStructure):
     def default_evaluator(self, form):
         """``"lagrangian"`` from 5 joints (where it is the cheaper), else
         ``"paper"``; ``form`` other than ``"auto"`` as asked."""
-        if form == "lagrangian" and self.n_joints < 3:
-            raise ValueError(
-                "form='lagrangian' needs a model with structure='lagrangian' and "
-                f"3 or more joints; this one has structure='lagrangian' and "
-                f"{self.n_joints} joints."
-            )
         if form == "auto":
             return "lagrangian" if self.n_joints >= 5 else "paper"
         return form

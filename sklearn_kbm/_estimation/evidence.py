@@ -28,7 +28,7 @@ from scipy import linalg
 from scipy.linalg import lapack
 
 from ._linalg import blocked_cholesky
-from .matching_pursuit import omp_information_criterion
+from .matching_pursuit import first_if_single, omp_information_criterion
 
 __all__ = [
     "DualPosterior",
@@ -440,20 +440,15 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
     ]
     single = k == 1
     info = {
-        "alpha_": _one(np.array([f.noise_precision for f in fits]), single),
-        "lambda_": _one(np.array([f.group_precision for f in fits]), single),
+        "alpha_": first_if_single(np.array([f.noise_precision for f in fits]), single),
+        "lambda_": first_if_single(np.array([f.group_precision for f in fits]), single),
         "scores_": fits[0].scores if single else [f.scores for f in fits],
-        "n_iter_": _one(np.array([f.n_iter for f in fits]), single),
+        "n_iter_": first_if_single(np.array([f.n_iter for f in fits]), single),
         "groups_": groups,
         "_posterior": [f.posterior for f in fits],
     }
     converged = all(f.converged for f in fits)
     return np.column_stack([f.coef for f in fits]), info, converged
-
-
-def _one(values, single):
-    """The first entry for a single-output system, else the whole array."""
-    return values[0] if single else values
 
 
 def _candidates(A, b, yy, n_rows):

@@ -442,7 +442,7 @@ def ridge_from_normal_equations(
         Orthonormal basis of the undetermined directions.
     """
     W, alpha = ne.solve(alpha, overwrite=True)
-    if residual is not None and alpha == 0.0 and getattr(ne, "factor", None):
+    if residual is not None and alpha == 0.0 and ne.factor is not None:
         size, last = np.linalg.norm(W), np.inf
         for _ in range(REFINE_MAX_STEPS):
             dW = ne.correction(residual(W))

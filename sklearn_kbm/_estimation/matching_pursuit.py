@@ -146,6 +146,11 @@ def omp_information_criterion(
     return SparseResult(coef, support, np.asarray(scores), n_iter, np.asarray(S))
 
 
+def first_if_single(values, single):
+    """The first entry for a single-output system, else the whole array."""
+    return values[0] if single else values
+
+
 def pursuit_per_output(A, normal, *, max_terms, criterion):
     """Matching pursuit of every output of symmetric normal equations.
 
@@ -182,15 +187,11 @@ def pursuit_per_output(A, normal, *, max_terms, criterion):
     ]
     single = k == 1
     support = np.array([f.support for f in fits])
-
-    def one(values):
-        return values[0] if single else values
-
     info = {
         "alpha_": 0.0,
-        "support_": one(support),
-        "n_nonzero_coefs_": one(support.sum(axis=1)),
+        "support_": first_if_single(support, single),
+        "n_nonzero_coefs_": first_if_single(support.sum(axis=1), single),
         "scores_": fits[0].scores if single else [f.scores for f in fits],
-        "n_iter_": one(np.array([f.n_iter for f in fits])),
+        "n_iter_": first_if_single(np.array([f.n_iter for f in fits]), single),
     }
     return np.column_stack([f.coef for f in fits]), info

@@ -296,7 +296,7 @@ def inverse_dynamics_from_log(
         else:
             qdd = savgol_filter(qd, deriv=1, **kw)
         keep = slice(w // 2, q.shape[0] - w // 2) if trim else slice(None)
-        trimmed += q.shape[0] - len(range(*keep.indices(q.shape[0])))
+        trimmed += 2 * (w // 2) if trim else 0
         block = np.hstack([q, qd, qdd])[keep][::every]
         parts.append((block, tau[keep][::every], np.full(len(block), label)))
         dts.append((dt, w))
@@ -341,12 +341,11 @@ def _read_bag(path, *, topic, joint_names):
                 f"{Path(path).name} has no JointState topic {topic!r}; it has {topics}."
             )
         t, received, q, qd, tau = [], [], [], [], []
-        index = None
         for connection, stamp_ns, raw in reader.messages(connections=chosen):
             msg = reader.deserialize(raw, connection.msgtype)
             names = list(msg.name)
-            if index is None:
-                joint_names = list(joint_names or names)
+            if joint_names is None:  # the columns: those of the first message
+                joint_names = names
             missing = [j for j in joint_names if j not in names]
             if missing:
                 raise ValueError(
