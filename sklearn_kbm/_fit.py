@@ -36,6 +36,7 @@ from ._estimation.least_squares import (
 )
 from ._estimation.matching_pursuit import pursuit_per_output
 from ._warnings import warn_user
+from ._wide import fit_wide_bayesian, screening_samples, wide_bytes
 
 __all__ = [
     "LSTSQ_MAX_BYTES",
@@ -78,8 +79,10 @@ class FitPlan:
     ----------
     basis : {"bezier", "fourier"}
         Basis of the solve (the coefficients are mapped to the model's).
-    solver : {"lstsq", "normal"}
-        ``"lstsq"``: the design is kept; ``"normal"``: normal equations.
+    solver : {"lstsq", "normal", "dual"}
+        ``"lstsq"``: the design is kept; ``"normal"``: normal equations;
+        ``"dual"``: the Bayesian mode on a design too wide for its normal
+        equations (:mod:`._wide`).
     maps : dict or None
         Per-joint orthonormal maps of plain least squares on normal equations.
     """
@@ -204,6 +207,12 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     if validate:
         X, y = estimator._validate_Xy(X, y, reset=False)
     lo, hi = X.min(axis=0), X.max(axis=0)
+    if plan.solver == "dual":  # the design of the screening samples is kept
+        if out is not None:
+            raise ValueError("statistics that keep the design cannot be merged.")
+        idx = screening_samples(X.shape[0], estimator._structure.rows_per_sample)
+        Phi, T = estimator._weighted_rows(X[idx], y[idx], basis=plan.basis)
+        return FitStatistics(plan, X.shape[0], lo, hi, None, (Phi, T))
     if plan.solver == "lstsq":  # the design is kept
         if out is not None:
             raise ValueError("statistics that keep the design cannot be merged.")
@@ -269,7 +278,15 @@ def fit_from_statistics(estimator, stats, *, data=None):
     m, plan = stats.n_samples, stats.plan
     diag.warn_if_underdetermined(m)
     structure = estimator._structure
-    if stats.normal is None:  # ridge on the design
+    if plan.solver == "dual":
+        if data is None:
+            raise ValueError(
+                f"the Bayesian fit of {estimator.n_params_} parameters runs in "
+                "sample space and needs all the samples at hand; use fit."
+            )
+        W, info, converged = fit_wide_bayesian(estimator, stats, *data)
+        _warn_unconverged(estimator, converged)
+    elif stats.normal is None:  # ridge on the design
         report = {}
         W, alpha = solve_least_squares(
             *stats.design, estimator._check_alpha(), report=report
@@ -304,12 +321,7 @@ def fit_from_statistics(estimator, stats, *, data=None):
                 tol=estimator.tol,
                 design=stats.design,
             )
-            if not converged:
-                warn_user(
-                    f"the evidence maximisation did not converge in max_iter="
-                    f"{estimator.max_iter} iterations; increase max_iter.",
-                    ConvergenceWarning,
-                )
+            _warn_unconverged(estimator, converged)
         else:
             estimator._check_max_terms(stats.normal.n_rows, m)
             W, info = pursuit_per_output(
@@ -321,6 +333,15 @@ def fit_from_statistics(estimator, stats, *, data=None):
     if plan.basis != estimator.basis:
         W = structure.from_fourier(W)
     return estimator._store_batch(W, info, m)
+
+
+def _warn_unconverged(estimator, converged):
+    if not converged:
+        warn_user(
+            f"the evidence maximisation did not converge in max_iter="
+            f"{estimator.max_iter} iterations; increase max_iter.",
+            ConvergenceWarning,
+        )
 
 
 def make_plan(estimator, X, *, n_samples=None, solver=None):
@@ -350,6 +371,13 @@ def make_plan(estimator, X, *, n_samples=None, solver=None):
     solver = solver or estimator.solver
     if estimator.estimation == "sparse":  # the pursuit runs on normal equations
         solver = "normal"
+    elif (
+        estimator.estimation == "bayesian"
+        and solver == "auto"
+        and rows is not None
+        and p > wide_params()
+    ):
+        solver = "dual"
     elif solver == "auto":
         small = rows is not None and rows * p * 8 <= LSTSQ_MAX_BYTES
         solver = "lstsq" if small else "normal"
@@ -357,6 +385,13 @@ def make_plan(estimator, X, *, n_samples=None, solver=None):
     if solver == "normal" and estimator._plain_least_squares and basis == "fourier":
         maps = orthonormal_maps(structure.column_layout, *structure.joint_angles(X))
     return FitPlan(basis, solver, maps)
+
+
+def wide_params() -> int:
+    """Most parameters whose normal equations fit in ``FIT_MAX_BYTES``: wider
+    Bayesian fits on arrays take the two-stage sample-space path (plan
+    ``"dual"``)."""
+    return int(np.sqrt(FIT_MAX_BYTES / 8.0))
 
 
 def chunk_samples(estimator) -> int:
@@ -398,6 +433,15 @@ def check_fit_size(estimator, plan, n_samples=None):
             f" (fewer than the {determined} that determine every parameter: a "
             f"minimum-norm fit)"
         )
+    if plan.solver == "dual":
+        need = wide_bytes(p, rps, n_samples)
+        if need > FIT_MAX_BYTES:
+            raise ValueError(
+                f"{name} with estimation='bayesian' and {p} parameters screens "
+                f"its columns in sample space with {need / 2**30:.1f} GiB, more "
+                f"than the limit of {limit:.0f} GiB; use fewer joints."
+            )
+        return
     if plan.solver == "normal" or estimator.estimation != "ridge":
         need = 8.0 * p * p
         if need > FIT_MAX_BYTES:
@@ -411,10 +455,16 @@ def check_fit_size(estimator, plan, n_samples=None):
                     else " (chosen for this fit)"
                 )
             )
+            dual = (
+                "fit (not fit_batches or fit_dask) with solver='auto', which runs "
+                "it in sample space, or "
+                if estimator.estimation == "bayesian"
+                else ""
+            )
             raise ValueError(
                 f"{name} with {how} and {p} parameters needs {need / 2**30:.1f} "
                 f"GiB of normal equations ({p} x {p} float64), more than the "
-                f"limit of {limit:.0f} GiB; use fewer joints, or {lstsq_alt}."
+                f"limit of {limit:.0f} GiB; use {dual}fewer joints, or {lstsq_alt}."
             )
     if plan.solver == "lstsq" and n_samples is not None:
         need = 3 * 8.0 * n_samples * rps * p

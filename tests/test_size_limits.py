@@ -39,7 +39,7 @@ def _refused(fit, match):
     [
         dict(),
         dict(solver="normal"),
-        dict(estimation="bayesian"),
+        dict(estimation="bayesian", solver="normal"),
         dict(estimation="sparse"),
         dict(estimation="bayesian", solver="lstsq"),
     ],
@@ -95,6 +95,10 @@ def test_the_limit_applies_at_any_size(monkeypatch):
     monkeypatch.setattr(fit, "FIT_MAX_BYTES", 8 * 112 * 112 - 1)
     X, y = _data(50, n=3)
     with pytest.raises(ValueError, match=r"112 x 112"):
+        KBMInverseDynamics(structure="lagrangian", solver="normal").fit(X, y)
+    # the Bayesian mode's sample-space form (screening design and its 150 x 150
+    # covariance) is larger than this limit too
+    with pytest.raises(ValueError, match=r"screens its columns in sample space"):
         KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
     # ridge on 50 samples keeps the design (3 x 8 x 150 x 112 bytes): too large too
     with pytest.raises(ValueError, match="keeps the design of 50 samples"):

@@ -28,6 +28,7 @@ from scipy import linalg
 from scipy.linalg import lapack
 
 from ._linalg import blocked_cholesky
+from .dual import column_sq_norms, dual_step
 from .matching_pursuit import first_if_single, omp_information_criterion
 
 __all__ = [
@@ -116,35 +117,6 @@ class DualPosterior:
 DUAL_RATIO = 0.5
 
 
-def _dual(Phi, t, beta, lam):
-    """One evidence step in the dual form: (w, gamma, logdet P, R)."""
-    r = Phi.shape[0]
-    V = Phi / lam
-    C = V @ Phi.T
-    C.flat[:: r + 1] += 1.0 / beta
-    d = 1.0 / np.sqrt(np.diag(C))
-    for jitter in (0.0, 1e-12, 1e-10, 1e-8):
-        Cs = C * d[:, None] * d[None, :]
-        Cs.flat[:: r + 1] += jitter
-        try:
-            R = linalg.cholesky(Cs, lower=False, check_finite=False)
-            break
-        except linalg.LinAlgError:
-            if jitter == 1e-8:
-                raise
-    R = R / d[None, :]  # C = R^T R
-    u = linalg.solve_triangular(R, t, trans="T", check_finite=False)
-    w = V.T @ linalg.solve_triangular(R, u, check_finite=False)
-    Z = linalg.solve_triangular(R, Phi, trans="T", check_finite=False)
-    gamma = np.einsum("ij,ij->j", Z, Z) / lam
-    logdet = (
-        np.sum(np.log(lam))
-        + r * np.log(beta)
-        + 2.0 * np.sum(np.log(np.abs(np.diag(R))))
-    )
-    return w, gamma, logdet, R
-
-
 @dataclass
 class EvidenceResult:
     coef: np.ndarray
@@ -198,8 +170,8 @@ def _sigma_diag(U, scale):
 
 
 def evidence_maximisation(
-    A: np.ndarray,
-    b: np.ndarray,
+    A: np.ndarray | None,
+    b: np.ndarray | None,
     yy: float,
     n_rows: int,
     groups: np.ndarray,
@@ -207,18 +179,20 @@ def evidence_maximisation(
     max_iter: int = 300,
     tol: float = 1e-4,
     beta_init: float | None = None,
-    lambda_init: float | None = None,
+    lambda_init: float | np.ndarray | None = None,
     candidates: np.ndarray | None = None,
     design: tuple | None = None,
+    keep_posterior: bool = True,
 ) -> EvidenceResult:
     """Type-II maximum likelihood of the group-prior linear model.
 
     Parameters
     ----------
-    A : ndarray of shape (p, p)
-        Symmetric ``Phi^T Phi`` (both triangles; not modified).
-    b : ndarray of shape (p,)
-        ``Phi^T t``.
+    A : ndarray of shape (p, p) or None
+        Symmetric ``Phi^T Phi`` (both triangles; not modified). None: the
+        iterations run in sample space (:mod:`.dual`) on ``design``.
+    b : ndarray of shape (p,) or None
+        ``Phi^T t`` (None with ``A``).
     yy : float
         ``t^T t``.
     n_rows : int
@@ -229,9 +203,11 @@ def evidence_maximisation(
     tol : float
         Stop when the log marginal likelihood changes by less than
         ``tol * max(1, |log evidence|)``.
-    beta_init, lambda_init : float or None
-        Starting precisions; by default ``1 / (t^T t / r)`` and the precision
-        that makes the prior explain the data's power.
+    beta_init : float or None
+        Starting noise precision; by default ``1 / (t^T t / r)``.
+    lambda_init : float, ndarray of shape (n_groups,) or None
+        Starting prior precisions (one for all groups or one per group); by
+        default the precision that makes the prior explain the data's power.
     candidates : ndarray of int or None
         Estimate only these columns (the others are zero with zero variance);
         used on designs too wide to factor at every iteration.
@@ -240,6 +216,9 @@ def evidence_maximisation(
         ``|t - Phi w|^2`` is then computed from them, not from
         ``t^T t - 2 w^T b + w^T A w``, which cancels to about ``1e-16 t^T t``
         and would cap the noise precision of noise-free data there.
+    keep_posterior : bool, default=True
+        Return the posterior covariance (in the dual form it holds a copy of
+        the active columns of the design); False: ``posterior`` is None.
 
     Returns
     -------
@@ -247,39 +226,43 @@ def evidence_maximisation(
     """
     if candidates is not None:
         cand = np.sort(np.asarray(candidates, dtype=int))
+        kept, sub_groups = np.unique(groups[cand], return_inverse=True)
+        if lambda_init is not None and np.ndim(lambda_init):
+            lambda_init = np.asarray(lambda_init)[kept]
         sub = evidence_maximisation(
-            A[np.ix_(cand, cand)],
-            b[cand],
+            None if A is None else A[np.ix_(cand, cand)],
+            None if b is None else b[cand],
             yy,
             n_rows,
-            np.unique(groups[cand], return_inverse=True)[1],
+            sub_groups,
             max_iter=max_iter,
             tol=tol,
             beta_init=beta_init,
             lambda_init=lambda_init,
             design=None if design is None else (design[0][:, cand], design[1]),
+            keep_posterior=keep_posterior,
         )
-        coef = np.zeros(A.shape[0])
+        coef = np.zeros(groups.size)
         coef[cand] = sub.coef
         lam = np.full(int(np.max(groups)) + 1, np.inf)
         lam[np.unique(groups[cand])] = sub.group_precision
-        post = sub.posterior
-        post.active = cand[post.active]
+        if sub.posterior is not None:
+            sub.posterior.active = cand[sub.posterior.active]
         sub.coef, sub.group_precision = coef, lam
         return sub
-    p = A.shape[0]
     groups = np.asarray(groups, dtype=int)
+    p = groups.size
     n_groups = int(groups.max()) + 1 if p else 0
     r = float(n_rows)
     yy = float(yy)
     # power of the target per row: the scale of the noise precision (a target
     # that is all zero has none; unit scale then)
     t_power = yy / max(r, 1.0) if yy > 0 else 1.0
-    diagA = np.diag(A).copy()
+    diagA = column_sq_norms(design[0]) if A is None else np.diag(A).copy()
     beta = 1.0 / t_power if beta_init is None else float(beta_init)
     if lambda_init is None:
         lambda_init = max(p * np.mean(diagA) * beta / max(r, 1.0), 1e-300) if p else 1.0
-    lam = np.full(n_groups, float(lambda_init))
+    lam = np.broadcast_to(np.asarray(lambda_init, dtype=float), (n_groups,)).copy()
     active_g = np.bincount(groups, weights=diagA, minlength=n_groups) > 0
     lam[~active_g] = np.inf
     beta_max = 1.0 / (NOISE_FLOOR * t_power)
@@ -299,13 +282,10 @@ def evidence_maximisation(
             score = 0.5 * (r * np.log(beta) - beta * rss - r * np.log(2 * np.pi))
         else:
             lam_act = lam[groups[act]]
-            if _use_dual(design, act):
-                w_act, gamma, logdet, _ = _dual(
-                    design[0][:, act], design[1], beta, lam_act
-                )
+            if _use_dual(A, design, act):
+                w_act, gamma, logdet, rss, _ = dual_step(*design, act, lam_act, beta)
                 gamma = np.clip(gamma, 0.0, 1.0)
                 w[act] = w_act
-                rss = float(np.sum((design[1] - design[0][:, act] @ w_act) ** 2))
             else:
                 A_act = A if act.size == p else A[np.ix_(act, act)]
                 U, scale, logdet = _factor(A_act, beta, lam_act)
@@ -360,10 +340,12 @@ def evidence_maximisation(
     _, lam, beta, _ = best
     act = np.flatnonzero(np.isfinite(lam[groups]))
     w = np.zeros(p)
-    if act.size and _use_dual(design, act):
-        Phi_a, lam_act = design[0][:, act], lam[groups[act]]
-        w[act], _, _, R = _dual(Phi_a, design[1], beta, lam_act)
-        posterior = DualPosterior(act, np.array(Phi_a), lam_act, R, beta)
+    if act.size and _use_dual(A, design, act):
+        lam_act = lam[groups[act]]
+        w[act], _, _, _, R = dual_step(*design, act, lam_act, beta)
+        posterior = None
+        if keep_posterior:
+            posterior = DualPosterior(act, design[0][:, act], lam_act, R, beta)
     else:
         if act.size:
             A_act = A if act.size == p else A[np.ix_(act, act)]
@@ -383,8 +365,10 @@ def evidence_maximisation(
     )
 
 
-def _use_dual(design, act):
-    return design is not None and design[0].shape[0] < DUAL_RATIO * act.size
+def _use_dual(A, design, act):
+    return A is None or (
+        design is not None and design[0].shape[0] < DUAL_RATIO * act.size
+    )
 
 
 #: Widest design on which the Bayesian mode estimates every column; wider

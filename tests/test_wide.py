@@ -1,0 +1,188 @@
+"""The Bayesian fit of designs too wide for their normal equations (7 joints):
+the sample-space evidence step against the dense formulas, the two-stage fit
+against the dense fit where both run (3 and 4 joints, the switch to the wide
+path lowered), and the model it gives against Pinocchio."""
+
+import pickle
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from sklearn.model_selection import GridSearchCV
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import FunctionTransformer
+
+import sklearn_kbm._fit as fit_module
+import sklearn_kbm._wide as wide_module
+from sklearn_kbm import KBMInverseDynamics
+from sklearn_kbm._estimation.dual import dual_step, screen_candidates
+from sklearn_kbm._estimation.evidence import evidence_maximisation
+from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
+from sklearn_kbm.datasets._samplers import add_paper_noise
+
+
+def _design(n_joints, m, noise, seed=1):
+    robot = load_robot("puma560", n_joints=n_joints)
+    train, _ = paper_regions(n_joints)
+    X, y0 = make_inverse_dynamics(robot, m, q_range=train, random_state=seed)
+    y = add_paper_noise(y0, noise, np.random.default_rng(seed + 1)) if noise else y0
+    est = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    est._validate_params()
+    Xv, Y = est._validate_Xy(X, y, reset=True)
+    est._setup(Xv, Y, y_range=(Y.min(0), Y.max(0)))
+    Phi, T = est._weighted_rows(Xv, Y, basis="fourier")
+    return Phi, T[:, 0], est._structure.column_layout.groups("block+joints+order")
+
+
+@pytest.mark.parametrize("n_joints, m", [(3, 60), (4, 100)])
+def test_dual_step_equals_the_dense_formulas(n_joints, m):
+    """One evidence step in sample space against the posterior computed from
+    the p x p precision (numpy's solve, inverse and log-determinant): the
+    4-joint design has fewer rows (400) than columns (666). The precisions are
+    within a decade of the mean column norm (posterior precision conditioned
+    to about 2e3: both forms then agree to rounding)."""
+    Phi, t, groups = _design(n_joints, m, 0.05)
+    rng = np.random.default_rng(0)
+    scale = np.mean(np.sum(Phi**2, axis=0))
+    lam = scale * 10.0 ** rng.uniform(-1, 1, groups.max() + 1)
+    act = np.flatnonzero(rng.uniform(size=Phi.shape[1]) < 0.8)  # a pruned fifth
+    lam_act, beta = lam[groups[act]], 3.0
+    w, gamma, logdet, rss, R = dual_step(Phi, t, act, lam_act, beta)
+    Pa = Phi[:, act]
+    P = beta * Pa.T @ Pa + np.diag(lam_act)
+    w_ref = np.linalg.solve(P, beta * Pa.T @ t)
+    assert_allclose(w, w_ref, atol=1e-11 * np.abs(w_ref).max())
+    assert_allclose(gamma, 1.0 - lam_act * np.diag(np.linalg.inv(P)), atol=1e-12)
+    assert_allclose(logdet, np.linalg.slogdet(P)[1], rtol=1e-13)
+    assert_allclose(rss, np.sum((t - Pa @ w_ref) ** 2), rtol=1e-10)
+    C = np.eye(t.size) / beta + (Pa / lam_act) @ Pa.T
+    assert_allclose(R.T @ R, C, rtol=1e-12, atol=1e-12 * np.abs(C).max())
+
+
+def test_dual_evidence_iterations_equal_the_dense_ones():
+    """The whole evidence maximisation, in sample space and from the normal
+    equations, on a 4-joint design with fewer rows than columns: the same
+    scores, precisions and posterior mean (the fixed-point iterations amplify
+    rounding, hence a few iterations)."""
+    Phi, t, groups = _design(4, 100, 0.05)
+    kw = dict(max_iter=6, tol=0.0)
+    dense = evidence_maximisation(Phi.T @ Phi, Phi.T @ t, t @ t, t.size, groups, **kw)
+    dual = evidence_maximisation(
+        None, None, t @ t, t.size, groups, design=(Phi, t), **kw
+    )
+    assert dense.n_iter == dual.n_iter == 6
+    assert_allclose(dual.scores, dense.scores, rtol=1e-10)
+    assert_allclose(dual.noise_precision, dense.noise_precision, rtol=1e-8)
+    finite = np.isfinite(dense.group_precision)
+    assert np.array_equal(finite, np.isfinite(dual.group_precision))
+    # the groups the data determine; those on their way to pruning (precision
+    # 1e11 and more, coefficients below 1e-5) are as ill-conditioned as their
+    # coefficients are small
+    kept = finite & (dense.group_precision < 1e8)
+    assert kept.sum() > 10
+    assert_allclose(dual.group_precision[kept], dense.group_precision[kept], rtol=1e-7)
+    assert_allclose(
+        np.log(dual.group_precision[finite]),
+        np.log(dense.group_precision[finite]),
+        atol=1e-3,
+    )
+    assert_allclose(dual.coef, dense.coef, atol=1e-7 * np.abs(dense.coef).max())
+
+
+def test_screen_candidates_takes_the_groups_by_energy():
+    groups = np.array([0, 0, 1, 1, 1, 2, 3, 3])
+    coef = np.array([3.0, 4.0, 0.1, 0.0, 0.0, 2.0, 1.0, 1.5])
+    lam = np.array([1.0, 1.0, 1.0, np.inf])
+    # energies: g0 25, g2 4, g1 0.01, g3 pruned
+    assert screen_candidates(coef, groups, lam, 10).tolist() == [0, 1, 2, 3, 4, 5]
+    cols = screen_candidates(coef, groups, lam, 10, energy=0.9)
+    assert cols.tolist() == [0, 1, 5]  # 25 + 4 of 29.01 > 0.9
+    # a group larger than the room left gives its largest coefficients
+    assert screen_candidates(coef, groups, lam, 4).tolist() == [0, 1, 2, 5]
+    assert screen_candidates(coef, groups, lam, 1).tolist() == [1]
+
+
+@pytest.fixture
+def wide(monkeypatch):
+    """The two-stage path for every Bayesian fit of more than 50 parameters."""
+    monkeypatch.setattr(fit_module, "wide_params", lambda: 50)
+
+    def set_screen(rows):
+        monkeypatch.setattr(wide_module, "SCREEN_ROWS", rows)
+
+    return set_screen
+
+
+def _robot_data(n_joints, m, noise, seed):
+    robot = load_robot("puma560", n_joints=n_joints)
+    train, test = paper_regions(n_joints)
+    X, y0 = make_inverse_dynamics(robot, m, q_range=train, random_state=seed)
+    y = add_paper_noise(y0, noise, np.random.default_rng(seed + 1)) if noise else y0
+    Xt, yt = make_inverse_dynamics(robot, 300, q_range=test, random_state=seed + 2)
+    return robot, X, y, Xt, yt
+
+
+def test_two_stage_fit_matches_the_dense_fit(wide, monkeypatch):
+    """Screening on all the samples, then the posterior: the dense fit's
+    predictions and standard deviations, 3 joints, 5 % noise."""
+    _, X, y, Xt, _ = _robot_data(3, 300, 0.05, 3)
+    kw = dict(structure="lagrangian", estimation="bayesian", tol=1e-9, max_iter=1000)
+    wide(10**6)
+    two = KBMInverseDynamics(**kw).fit(X, y)
+    assert two._posterior[0].active.size <= two.n_params_
+    monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
+    dense = KBMInverseDynamics(**kw).fit(X, y)
+    p2, s2 = two.predict(Xt, return_std=True)
+    pd, sd = dense.predict(Xt, return_std=True)
+    assert_allclose(p2, pd, atol=1e-3 * np.abs(pd).max())
+    assert_allclose(s2, sd, rtol=2e-2)
+    assert_allclose(two.alpha_, dense.alpha_, rtol=1e-2)
+
+
+def test_two_stage_fit_is_exact_noise_free_from_an_underdetermined_screen(wide):
+    """Noise-free 3-joint PUMA: screened on 25 samples (75 rows for 112
+    parameters), the posterior on all 200 samples is exact to rounding against
+    Pinocchio, torques and inertia matrix, in extrapolation."""
+    robot, X, y, Xt, yt = _robot_data(3, 200, 0.0, 5)
+    wide(75)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
+    q = Xt[:20, :3]
+    M = model.inertia_matrix(q)
+    assert_allclose(M, robot.inertia_matrix(q), atol=1e-8 * np.abs(M).max())
+
+
+def test_two_stage_model_in_pipelines_search_and_pickle(wide):
+    wide(60)
+    _, X, y, Xt, _ = _robot_data(3, 120, 0.05, 7)
+    pipe = make_pipeline(
+        FunctionTransformer(),
+        KBMInverseDynamics(structure="lagrangian", estimation="bayesian"),
+    )
+    search = GridSearchCV(
+        pipe,
+        {"kbminversedynamics__prior_groups": ["block+joints+order", "block"]},
+        cv=2,
+    ).fit(X, y)
+    model = search.best_estimator_[-1]
+    p, s = model.predict(Xt, return_std=True)
+    clone = pickle.loads(pickle.dumps(model))
+    p2, s2 = clone.predict(Xt, return_std=True)
+    assert np.array_equal(p, p2) and np.array_equal(s, s2)
+    assert np.all(s > 0)
+
+
+def test_seven_joint_batches_say_the_bayesian_fit_needs_fit():
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (50, 21))
+    y = rng.normal(size=(50, 7))
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    with pytest.raises(ValueError, match="runs it in sample space"):
+        model.fit_batches([(X, y)])
+
+
+def test_the_screening_is_refused_above_the_limit(monkeypatch):
+    monkeypatch.setattr(fit_module, "FIT_MAX_BYTES", 8 * 100 * 100)
+    _, X, y, _, _ = _robot_data(3, 50, 0.0, 1)
+    with pytest.raises(ValueError, match=r"screens its columns in sample space"):
+        KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
