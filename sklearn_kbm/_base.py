@@ -38,6 +38,10 @@ from ._fit import (
 STD_CHUNK_ROWS = 4096
 STD_CHUNK_BYTES = 64 * 2**20
 
+#: Posteriors over at most this fraction of the columns get their standard
+#: deviations from the design of those columns only.
+SPARSE_STD_FRACTION = 0.25
+
 #: ``rls_init="auto"``: ``P = RLS_AUTO_SCALE / s * I`` with ``s`` the mean
 #: squared feature value of the first batch; RLS then equals ridge with an
 #: ``alpha`` of ``1e-6`` times the per-sample scale (a negligible bias).
@@ -305,13 +309,16 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     def _get_W(self):
         return self._structure.solution(self.coef_)
 
-    def _weighted_rows(self, X, Y, *, basis=None):
+    def _weighted_rows(self, X, Y, *, basis=None, columns=None):
         structure = self._structure
-        Phi = structure.design(X, basis)
+        if columns is None:
+            Phi = structure.design(X, basis)
+        else:
+            Phi = structure.design_columns(X, columns, basis)
         T = structure.target_rows(Y)
         scale = structure.row_scale(Phi.shape[0])
         if scale is not None:
-            Phi = Phi * scale[:, None]
+            Phi *= scale[:, None]
             T = T * scale[:, None]
         return Phi, T
 
@@ -379,16 +386,26 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
     def _predict_std(self, X):
         posterior = self._require_posterior()
         structure = self._structure
-        rows = min(STD_CHUNK_ROWS, max(1, STD_CHUNK_BYTES // (8 * self.n_params_)))
+        # the design columns the posteriors cover (a sparse posterior, as the
+        # two-stage fit of seven joints gives, needs only those)
+        columns = np.unique(np.concatenate([post.active for post in posterior]))
+        if columns.size > SPARSE_STD_FRACTION * self.n_params_:
+            columns = None
+        width = self.n_params_ if columns is None else max(columns.size, 1)
+        rows = min(STD_CHUNK_ROWS, max(1, STD_CHUNK_BYTES // (8 * width)))
         step = max(1, rows // structure.rows_per_sample)
         parts = []
         for a in range(0, X.shape[0], step):
-            Phi = structure.design(X[a : a + step], basis="fourier")
+            x = X[a : a + step]
+            if columns is None:
+                Phi = structure.design(x, basis="fourier")
+            else:
+                Phi = structure.design_columns(x, columns, basis="fourier")
             scale = structure.row_scale(Phi.shape[0])
             scale = np.ones(Phi.shape[0]) if scale is None else scale
             var = np.column_stack(
                 [
-                    post.parameter_variance(Phi)
+                    post.parameter_variance(Phi, columns)
                     + 1.0 / (post.noise_precision * scale**2)
                     for post in posterior
                 ]

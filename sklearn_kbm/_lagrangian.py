@@ -81,17 +81,62 @@ class LagrangianLayout:
         self.columns = ColumnLayout(segments, n)
 
 
+def _tensor_columns(V, dV, local):
+    """Columns ``local`` of the tensor basis of factors ``V`` (m, k, d+1) and
+    their derivatives: ``(m, s)`` and ``(m, s, k)`` (joint 0 the most
+    significant digit, as in :func:`~._basis.tensor_from_factors`)."""
+    m, k, d1 = V.shape
+    digits = np.empty((local.size, k), dtype=int)
+    rest = np.asarray(local, dtype=int).copy()
+    for j in range(k - 1, -1, -1):
+        digits[:, j] = rest % d1
+        rest //= d1
+    joint = np.arange(k)[None, :]
+    F = V[:, joint, digits]  # (m, s, k): factor of joint j in column c
+    dF = dV[:, joint, digits]
+    Psi = np.prod(F, axis=2) if k else np.ones((m, local.size))
+    dPsi = np.empty((m, local.size, k))
+    for j in range(k):
+        G = F.copy()
+        G[:, :, j] = dF[:, :, j]
+        dPsi[:, :, j] = np.prod(G, axis=2)
+    return Psi, dPsi
+
+
 def lagrangian_regressor(
-    Q, Qd, Qdd, layout: LagrangianLayout, *, basis, gamma, center, terms=TERMS
+    Q,
+    Qd,
+    Qdd,
+    layout: LagrangianLayout,
+    *,
+    basis,
+    gamma,
+    center,
+    terms=TERMS,
+    columns=None,
 ) -> np.ndarray:
     """Regressor ``Y`` of shape ``(m, n, p)`` with ``tau[s] = Y[s] @ theta``.
 
     ``terms`` selects the parts: ``"inertia"`` (``M qdd``), ``"coriolis"``
     (``Mdot qd - 1/2 d(qd^T M qd)/dq``), ``"gravity"`` (``dV/dq``),
-    ``"viscous"`` and ``"coulomb"`` (if the layout has them).
+    ``"viscous"`` and ``"coulomb"`` (if the layout has them). ``columns``
+    (sorted indices) computes only those columns: ``Y`` is then
+    ``(m, n, columns.size)``, at a cost proportional to their number (the
+    design of a sparse model).
     """
     m, n = Q.shape
-    Y = np.zeros((m, n, layout.n_params))
+    subset = columns is not None
+    cols = np.asarray(columns, dtype=int) if subset else None
+    Y = np.zeros((m, n, cols.size if subset else layout.n_params))
+
+    def positions(start, stop):
+        """Output positions of the layout's columns ``start:stop`` and their
+        indices within it."""
+        if not subset:
+            return slice(start, stop), None
+        a, b = np.searchsorted(cols, [start, stop])
+        return slice(a, b), cols[a:b] - start
+
     gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (n,))
     center = np.broadcast_to(np.asarray(center, dtype=float), (n,))
     want_M = "inertia" in terms
@@ -103,14 +148,20 @@ def lagrangian_regressor(
         )
         by_a = {}
         for a, b, start, stop in layout.pairs:
-            if a not in by_a:
-                J = slice(a + 1, n)
-                Psi, dPsi = tensor_from_factors(V4[:, J], dV4[:, J])
-                # time derivative of every basis function: sum_l dPsi_l qd_l
+            blk, local = positions(start, stop)
+            if blk.stop == blk.start:
+                continue
+            J = slice(a + 1, n)
+            if subset:
+                Psi, dPsi = _tensor_columns(V4[:, J], dV4[:, J], local)
                 Psi_dot = np.einsum("mkl,ml->mk", dPsi, Qd[:, J])
-                by_a[a] = (Psi, dPsi, Psi_dot)
-            Psi, dPsi, Psi_dot = by_a[a]
-            blk = slice(start, stop)
+            else:
+                if a not in by_a:
+                    Psi, dPsi = tensor_from_factors(V4[:, J], dV4[:, J])
+                    # time derivative of every basis function: sum_l dPsi_l qd_l
+                    Psi_dot = np.einsum("mkl,ml->mk", dPsi, Qd[:, J])
+                    by_a[a] = (Psi, dPsi, Psi_dot)
+                Psi, dPsi, Psi_dot = by_a[a]
             if want_M:
                 Y[:, a, blk] += Psi * Qdd[:, b, None]
                 if a != b:
@@ -123,19 +174,34 @@ def lagrangian_regressor(
                 # - 1/2 d/dq_i (qd^T M qd): only joints i > a appear in M_ab
                 Y[:, a + 1 :, blk] -= np.transpose(dPsi, (0, 2, 1)) * s[:, None, None]
     if "gravity" in terms:
-        _, dPhi = tensor_from_factors(
-            *joint_factors(
-                Q, degree=2, gamma=gamma, center=center, basis=basis, derivative=True
-            )
-        )
         start, stop = layout.gravity
-        Y[:, :, start:stop] = np.transpose(dPhi[:, 1:, :], (0, 2, 1))
-    idx = np.arange(n)
-    if layout.viscous is not None and "viscous" in terms:
-        Y[:, idx, layout.viscous[0] + idx] = Qd
-    if layout.coulomb is not None and "coulomb" in terms:
-        Y[:, idx, layout.coulomb[0] + idx] = Qd > 0
-        Y[:, idx, layout.coulomb[0] + n + idx] = Qd < 0
+        blk, local = positions(start, stop)
+        if blk.stop > blk.start:
+            _, dPhi = tensor_from_factors(
+                *joint_factors(
+                    Q,
+                    degree=2,
+                    gamma=gamma,
+                    center=center,
+                    basis=basis,
+                    derivative=True,
+                )
+            )
+            dPhi = dPhi[:, 1:, :] if local is None else dPhi[:, local + 1, :]
+            Y[:, :, blk] = np.transpose(dPhi, (0, 2, 1))
+    for name, width in (("viscous", n), ("coulomb", 2 * n)):
+        span = getattr(layout, name)
+        if span is None or name not in terms:
+            continue
+        full = np.zeros((m, n, width))
+        idx = np.arange(n)
+        if name == "viscous":
+            full[:, idx, idx] = Qd
+        else:
+            full[:, idx, idx] = Qd > 0
+            full[:, idx, n + idx] = Qd < 0
+        blk, local = positions(*span)
+        Y[:, :, blk] = full if local is None else full[:, :, local]
     return Y
 
 

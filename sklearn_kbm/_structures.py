@@ -86,6 +86,10 @@ class _Structure:
         """Fourier coefficients ``W`` in the model's basis."""
         return self.column_layout.from_fourier(W, basis=self.basis, gamma=self.gamma)
 
+    def design_columns(self, X, columns, basis=None):
+        """Columns ``columns`` (sorted) of :meth:`design`."""
+        return self.design(X, basis)[:, columns]
+
 
 class KinematicsStructure(_Structure):
     """Forward kinematics: ``Phi`` = :class:`BezierFeatures`, one row per sample.
@@ -436,8 +440,9 @@ class LagrangianStructure(_DynamicsStructure):
         """The one-column solution stored as the vector ``coef_``."""
         return W[:, 0].copy()
 
-    def regressor(self, q, qd, qdd, terms, basis=None):
-        """``(m, n, p)`` Lagrangian regressor of the parts ``terms``."""
+    def regressor(self, q, qd, qdd, terms, basis=None, columns=None):
+        """``(m, n, p)`` Lagrangian regressor of the parts ``terms`` (of the
+        sorted ``columns`` only, where given)."""
         return lagrangian_regressor(
             q,
             qd,
@@ -447,7 +452,13 @@ class LagrangianStructure(_DynamicsStructure):
             gamma=self.gamma,
             center=self.center,
             terms=terms,
+            columns=columns,
         )
+
+    def design_columns(self, X, columns, basis=None):
+        """Columns ``columns`` (sorted) of :meth:`design`, computed alone."""
+        Y = self.regressor(*self.split(X), self.terms, basis=basis, columns=columns)
+        return Y.reshape(-1, len(columns))
 
     def design(self, X, basis=None):
         """``(m n, n_params)`` design rows in ``basis`` (default: the model's)."""

@@ -186,3 +186,38 @@ def test_the_screening_is_refused_above_the_limit(monkeypatch):
     _, X, y, _, _ = _robot_data(3, 50, 0.0, 1)
     with pytest.raises(ValueError, match=r"screens its columns in sample space"):
         KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+
+
+@pytest.mark.parametrize("friction", [(), ("viscous", "coulomb")])
+@pytest.mark.parametrize("basis", ["fourier", "bezier"])
+def test_regressor_of_some_columns_is_those_columns_of_the_regressor(friction, basis):
+    """The regressor computed for a sorted subset of columns (the design of a
+    sparse model) against the same columns of the whole regressor, for every
+    part of the torque."""
+    from sklearn_kbm._lagrangian import LagrangianLayout, lagrangian_regressor
+
+    rng = np.random.default_rng(4)
+    layout = LagrangianLayout(4, friction=friction)
+    Q, Qd, Qdd = rng.uniform(-2, 2, (3, 6, 4))
+    cols = np.sort(rng.choice(layout.n_params, 60, replace=False))
+    kw = dict(basis=basis, gamma=-0.5, center=0.3)
+    for terms in [("inertia",), ("coriolis",), ("gravity",), friction]:
+        full = lagrangian_regressor(Q, Qd, Qdd, layout, terms=terms, **kw)
+        part = lagrangian_regressor(Q, Qd, Qdd, layout, terms=terms, columns=cols, **kw)
+        assert part.shape == (6, 4, 60)
+        assert_allclose(part, full[:, :, cols], rtol=1e-14, atol=1e-14)
+
+
+def test_standard_deviations_from_the_posterior_columns_alone(wide, monkeypatch):
+    """A sparse posterior's standard deviations from the design of its
+    columns only: those of the whole design."""
+    import sklearn_kbm._base as base
+
+    wide(60)
+    _, X, y, Xt, _ = _robot_data(3, 150, 0.05, 11)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
+    monkeypatch.setattr(base, "SPARSE_STD_FRACTION", 1.0)
+    s_sub = model._predict_std(Xt)
+    monkeypatch.setattr(base, "SPARSE_STD_FRACTION", 0.0)
+    s_full = model._predict_std(Xt)
+    assert_allclose(s_sub, s_full, rtol=1e-12)

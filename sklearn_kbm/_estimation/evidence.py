@@ -74,11 +74,15 @@ class GaussianPosterior:
         )  # S U^-1: Sigma = Z Z^T
         return Z @ Z.T
 
-    def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
-        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""
+    def parameter_variance(
+        self, Phi: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p)); with
+        ``columns`` (sorted, holding ``active``), ``Phi`` has those columns only."""
         if self.active.size == 0:
             return np.zeros(Phi.shape[0])
-        Z = (Phi[:, self.active] * self.scale).T
+        act = self.active if columns is None else np.searchsorted(columns, self.active)
+        Z = (Phi[:, act] * self.scale).T
         Z = linalg.solve_triangular(self.U, Z, trans="T", check_finite=False)
         return np.einsum("km,km->m", Z, Z)
 
@@ -102,10 +106,14 @@ class DualPosterior:
         Z = linalg.solve_triangular(self.R, V, trans="T", check_finite=False)
         return np.diag(1.0 / self.lam) - Z.T @ Z
 
-    def parameter_variance(self, Phi: np.ndarray) -> np.ndarray:
-        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p))."""
-        V = Phi[:, self.active] / self.lam
-        prior = np.einsum("mk,mk->m", Phi[:, self.active], V)
+    def parameter_variance(
+        self, Phi: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``phi^T Sigma phi`` for every row of ``Phi`` (shape (m, p)); with
+        ``columns`` (sorted, holding ``active``), ``Phi`` has those columns only."""
+        act = self.active if columns is None else np.searchsorted(columns, self.active)
+        V = Phi[:, act] / self.lam
+        prior = np.einsum("mk,mk->m", Phi[:, act], V)
         Z = linalg.solve_triangular(
             self.R, self.Phi @ V.T, trans="T", check_finite=False
         )
