@@ -202,8 +202,15 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         if "coef_" not in self.__dict__:  # (the full check costs microseconds)
             check_is_fitted(self)
         X = self._check_X(X, reset=False)
+        batch = self._structure.evaluator_batch_rows
         if X.shape[0] <= SMALL_BATCH_ROWS:
             y = self._outputs(self._small_batch_predict(X))
+        elif batch:  # the evaluator costs less than the design (7 joints)
+            parts = [
+                self._small_batch_predict(X[a : a + batch])
+                for a in range(0, X.shape[0], batch)
+            ]
+            y = self._outputs(np.concatenate(parts))
         else:
             y = self._outputs(self._structure.predict(X, self.coef_))
         if not return_std:

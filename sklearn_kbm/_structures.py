@@ -44,6 +44,10 @@ __all__ = [
 #: bounded whatever the number of samples (and the allocator reuses it).
 PREDICT_CHUNK_BYTES = 16 * 2**20
 
+#: From this many joints the Lagrangian model's ``predict`` uses its evaluator
+#: for batches of any size.
+EVALUATOR_PREDICT_MIN_JOINTS = 7
+
 
 def in_chunks(fn, X, row_bytes: int):
     """``fn(X)`` computed on blocks of rows whose features take at most
@@ -61,6 +65,9 @@ class _Structure:
     rows_per_sample = 1
     #: whether every output shares one parameter vector (one column of ``W``)
     shared_parameters = False
+    #: rows per call where ``predict`` of any batch uses the model's evaluator
+    #: (None: the design)
+    evaluator_batch_rows = None
 
     def row_scale(self, n_rows):
         """Per-row weights of the design and targets, or None (unweighted)."""
@@ -378,6 +385,10 @@ class LagrangianStructure(_DynamicsStructure):
         self.n_params = layout.n_params
         self.n_columns = 1
         self.rows_per_sample = layout.n_joints
+        if layout.n_joints >= EVALUATOR_PREDICT_MIN_JOINTS:
+            # the regressor of one sample has 7 x 134,022 entries at 7 joints
+            # (30 ms); the evaluator gives its torques in under 1 ms
+            self.evaluator_batch_rows = 256
 
     @classmethod
     def setup(

@@ -221,3 +221,18 @@ def test_standard_deviations_from_the_posterior_columns_alone(wide, monkeypatch)
     monkeypatch.setattr(base, "SPARSE_STD_FRACTION", 0.0)
     s_full = model._predict_std(Xt)
     assert_allclose(s_sub, s_full, rtol=1e-12)
+
+
+def test_seven_joint_predict_of_a_batch_agrees_with_the_design():
+    """At 7 joints ``predict`` of any batch goes through the model's evaluator
+    (the design of one sample has 7 x 134,022 entries): the same torques as
+    the design, on a model with every coefficient non-zero (NLMS steps)."""
+    rng = np.random.default_rng(2)
+    X = np.hstack([rng.uniform(-2, 2, (40, 7)), rng.uniform(-1, 1, (40, 14))])
+    y = rng.normal(size=(40, 7))
+    model = KBMInverseDynamics(structure="lagrangian", incremental="nlms")
+    model.partial_fit(X[:3], y[:3])
+    assert model._structure.evaluator_batch_rows
+    tau = model.predict(X)
+    ref = model._structure.predict(X[:20], model.coef_)
+    assert_allclose(tau[:20], ref, atol=1e-10 * np.abs(ref).max())
