@@ -4,6 +4,7 @@ against the dense fit where both run (3 and 4 joints, the switch to the wide
 path lowered), and the model it gives against Pinocchio."""
 
 import pickle
+from io import BytesIO as io_bytes
 
 import numpy as np
 import pytest
@@ -170,6 +171,14 @@ def test_two_stage_model_in_pipelines_search_and_pickle(wide):
     p2, s2 = clone.predict(Xt, return_std=True)
     assert np.array_equal(p, p2) and np.array_equal(s, s2)
     assert np.all(s > 0)
+    pytest.importorskip("skops")
+    from sklearn_kbm import io
+
+    buf = io_bytes()
+    io.dump(model, buf)
+    buf.seek(0)
+    p3, s3 = io.load(buf).predict(Xt, return_std=True)
+    assert np.array_equal(p, p3) and np.array_equal(s, s3)
 
 
 def test_seven_joint_batches_say_the_bayesian_fit_needs_fit():

@@ -1,0 +1,178 @@
+"""Measured arm logs: KBM against GPR per joint and rigid-body identification.
+
+A log is given by its path (the logs are not the package's data):
+
+- ``--panda PATH``: the Franka Panda log of Gaz et al. 2019 (``.npz`` with
+  ``t``, ``q``, ``qd``, ``tau``; 1 kHz, one 21 s trajectory): the first 70 %
+  of the time trains, the last 30 % tests;
+- ``--baxter PATH``: the Baxter left-arm log (``.npz`` with ``q``, ``qd``,
+  ``tau``, ``trajectory``, ``is_test``, ``dt``; 100 Hz): the 12 training
+  trajectories train, the 4 test trajectories test (each scored alone too).
+
+Accelerations come from :func:`sklearn_kbm.datasets.inverse_dynamics_from_log`
+(Savitzky-Golay derivative of the logged velocities, per trajectory; window 21
+samples, cubic, as in the issue's reference numbers). ``--n`` training samples
+are drawn at random from the training part (the same for every method); the
+test part is used whole (every ``--test-every``-th sample). Methods:
+
+- ``kbm``: ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
+  basis="fourier", friction=True)`` (the 7-joint two-stage fit);
+- ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
+  most ``--gpr-cap`` of the training samples (marked);
+- ``rigid-body``: ``RigidBodyRegressor`` on example-robot-data's Panda with
+  friction (the Panda only: no URDF of the Baxter there).
+
+Printed and written to ``--out`` (JSON): nMSE per joint (MSE / variance of
+the test torques), their mean, the worst joint, the coverage of the 95 %
+intervals, fit time.
+
+Run: ``python benchmarks/bench_real_logs.py --panda ../shared/data/real/panda_gaz2019.npz
+--baxter ../shared/data/real/baxter_left_arm.npz``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+
+def _split_panda(path, window):
+    from sklearn_kbm.datasets import inverse_dynamics_from_log, read_joint_log
+
+    log = read_joint_log(path)
+    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
+    cut = int(0.7 * X.shape[0])
+    return {
+        "train": (X[:cut], y[:cut]),
+        "tests": {"last 30 %": (X[cut:], y[cut:])},
+    }, report
+
+
+def _split_baxter(path, window):
+    from sklearn_kbm.datasets import JointLog, inverse_dynamics_from_log
+
+    with np.load(path) as f:
+        d = {k: f[k] for k in f.files}
+    traj = d["trajectory"]
+    dt = float(d["dt"])
+    # time per trajectory (the log has none): dt steps within each
+    t = np.empty(traj.size)
+    for label in np.unique(traj):
+        idx = np.flatnonzero(traj == label)
+        t[idx] = np.arange(idx.size) * dt
+    names = [str(n) for n in d["trajectory_names"]]
+    log = JointLog(t=t, q=d["q"], qd=d["qd"], tau=d["tau"], trajectory=traj)
+    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
+    test_ids = np.unique(traj[d["is_test"].astype(bool)])
+    is_test = np.isin(groups, test_ids)
+    tests = {"all 4 test trajectories": (X[is_test], y[is_test])}
+    for label in test_ids:
+        sel = groups == label
+        name = names[int(label)] if int(label) < len(names) else str(label)
+        tests[name] = (X[sel], y[sel])
+    return {"train": (X[~is_test], y[~is_test]), "tests": tests}, report
+
+
+def _model(method, arm, n_joints):
+    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm.baselines import RigidBodyRegressor, make_gpr
+    from sklearn_kbm.datasets import load_robot
+
+    if method == "kbm":
+        return KBMInverseDynamics(
+            structure="lagrangian",
+            estimation="bayesian",
+            basis="fourier",
+            friction=True,
+        )
+    if method == "gpr":
+        return make_gpr(
+            3 * n_joints, n_restarts_optimizer=1, per_output=True, random_state=0
+        )
+    if method == "rigid-body":
+        return RigidBodyRegressor(robot=load_robot(arm), friction=True)
+    raise ValueError(method)
+
+
+def run(arm, data, methods, n, gpr_cap, test_every, seed=0):
+    Xtr, ytr = data["train"]
+    rng = np.random.default_rng(seed)
+    pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
+    rows = []
+    for method in methods:
+        if method == "rigid-body" and arm != "panda":
+            continue
+        m = min(n, gpr_cap) if method == "gpr" else n
+        X, y = Xtr[pick[:m]], ytr[pick[:m]]
+        model = _model(method, arm, ytr.shape[1])
+        print(f"uptime: {os.popen('uptime').read().strip()}", flush=True)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model.fit(X, y)
+        fit_s = time.perf_counter() - t0
+        row = dict(
+            arm=arm, method=method, n_train=m, capped=m < n, fit_s=round(fit_s, 1)
+        )
+        for name, (Xt, yt) in data["tests"].items():
+            Xt, yt = Xt[::test_every], yt[::test_every]
+            if method in ("kbm", "gpr"):
+                p, s = model.predict(Xt, return_std=True)
+                cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
+            else:
+                p, cov = model.predict(Xt), None
+            per = np.mean((p - yt) ** 2, 0) / np.var(yt, 0)
+            row[name] = dict(
+                nmse=float(per.mean()),
+                nmse_per_joint=per.round(4).tolist(),
+                worst_joint=int(np.argmax(per)),
+                coverage_per_joint=None if cov is None else cov.round(3).tolist(),
+                n_test=int(yt.shape[0]),
+            )
+            print(
+                f"{arm} {method} n={m}{' (capped)' if m < n else ''} fit {fit_s:.0f} s | "
+                f"{name}: nMSE {per.mean():.3g}, worst joint {np.argmax(per)} at "
+                f"{per.max():.3g}, coverage {None if cov is None else cov.round(2).tolist()}",
+                flush=True,
+            )
+        rows.append(row)
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--panda")
+    ap.add_argument("--baxter")
+    ap.add_argument("--methods", default="rigid-body,kbm,gpr")
+    ap.add_argument("--n", type=int, default=2000)
+    ap.add_argument("--gpr-cap", type=int, default=2000)
+    ap.add_argument("--window", type=int, default=21)
+    ap.add_argument("--test-every", type=int, default=1)
+    ap.add_argument("--out", default="benchmarks/results/real_logs.json")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    results = json.loads(out.read_text()) if out.exists() else []
+    for arm, path, split in (
+        ("panda", args.panda, _split_panda),
+        ("baxter", args.baxter, _split_baxter),
+    ):
+        if not path:
+            continue
+        data, report = split(path, args.window)
+        print(f"{arm}: {report}", flush=True)
+        for row in run(
+            arm, data, args.methods.split(","), args.n, args.gpr_cap, args.test_every
+        ):
+            row["filter"] = {k: report[k] for k in ("rate_hz", "window", "polyorder")}
+            results.append(row)
+            out.write_text(json.dumps(results, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
