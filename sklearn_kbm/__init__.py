@@ -9,6 +9,7 @@ from . import _legacy  # noqa: F401  (the module paths of 0.1.0, for model files
 from ._dynamics import KBMInverseDynamics
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._kinematics import KBMForwardKinematics
+from ._semiparametric import SemiParametricRegressor
 from .evaluators import (
     LagrangianTorqueEvaluator,
     PositionEvaluator,
@@ -26,6 +27,7 @@ __all__ = [
     "LagrangianTorqueEvaluator",
     "PositionEvaluator",
     "RLSTorqueEvaluator",
+    "SemiParametricRegressor",
     "TorqueEvaluator",
     "__version__",
 ]

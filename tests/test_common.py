@@ -7,6 +7,7 @@ from sklearn_kbm import (
     InverseDynamicsFeatures,
     KBMForwardKinematics,
     KBMInverseDynamics,
+    SemiParametricRegressor,
 )
 from sklearn_kbm.baselines import (
     ARDGaussianProcessRegressor,
@@ -30,6 +31,7 @@ ESTIMATORS = [
     LWPRRegressor(n_epochs=1),
     ARDGaussianProcessRegressor(),
     RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
+    SemiParametricRegressor(RigidBodyRegressor(robot=load_robot("ur5", n_joints=1))),
 ]
 # make_gpr returns a Pipeline of scikit-learn's own StandardScaler and
 # ARDGaussianProcessRegressor (checked above with its default kernel); its ARD
@@ -75,6 +77,10 @@ EXPECTED_FAILED = {
             if "partial_fit" not in c and "n_iter" not in c
         ],
         _CONTRACT,  # it has no partial_fit
+    ),
+    # its parts are the inverse-dynamics estimators above
+    "SemiParametricRegressor": dict.fromkeys(
+        [c for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS if "n_iter" not in c], _CONTRACT
     ),
 }
 
