@@ -20,7 +20,9 @@ test part is used whole (every ``--test-every``-th sample). Methods:
 - ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
   most ``--gpr-cap`` of the training samples (marked);
 - ``rigid-body``: ``RigidBodyRegressor`` on example-robot-data's Panda with
-  friction (the Panda only: no URDF of the Baxter there).
+  friction (the Panda only: no URDF of the Baxter there);
+- ``semi``: ``SemiParametricRegressor`` of that identification and the KBM
+  model above of its residual torques (the Panda only).
 
 Printed and written to ``--out`` (JSON): nMSE per joint (MSE / variance of
 the test torques), their mean, the worst joint, the coverage of the 95 %
@@ -97,6 +99,10 @@ def _model(method, arm, n_joints):
         )
     if method == "rigid-body":
         return RigidBodyRegressor(robot=load_robot(arm), friction=True)
+    if method == "semi":
+        from sklearn_kbm import SemiParametricRegressor
+
+        return SemiParametricRegressor(_model("rigid-body", arm, n_joints))
     raise ValueError(method)
 
 
@@ -106,7 +112,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0):
     pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
     rows = []
     for method in methods:
-        if method == "rigid-body" and arm != "panda":
+        if method in ("rigid-body", "semi") and arm != "panda":
             continue
         m = min(n, gpr_cap) if method == "gpr" else n
         X, y = Xtr[pick[:m]], ytr[pick[:m]]
@@ -122,7 +128,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0):
         )
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
-            if method in ("kbm", "gpr"):
+            if method in ("kbm", "gpr", "semi"):
                 p, s = model.predict(Xt, return_std=True)
                 cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
             else:
@@ -149,7 +155,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--panda")
     ap.add_argument("--baxter")
-    ap.add_argument("--methods", default="rigid-body,kbm,gpr")
+    ap.add_argument("--methods", default="rigid-body,kbm,semi,gpr")
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--gpr-cap", type=int, default=2000)
     ap.add_argument("--window", type=int, default=21)
