@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from numbers import Integral
+from numbers import Integral, Real
 
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
@@ -59,6 +59,12 @@ class KBMInverseDynamics(
         (``c+_i`` for ``qd_i > 0``, ``c-_i`` for ``qd_i < 0``: asymmetric, as
         the Robotics Toolbox's PUMA 560 has it), each acting on its own torque
         ``i`` only. ``True`` adds both.
+    coulomb_velocity : float, default=0.0
+        Velocity scale ``v`` (rad/s) of a smooth Coulomb term: the levels
+        switch as ``(1 +- tanh(qd_i / v)) / 2`` instead of at the sign of
+        ``qd_i`` (measured velocities are noisy and their sign flips near
+        zero); their mean is then a constant torque offset per joint. 0: the
+        sign. Used where ``friction`` includes Coulomb friction.
     gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
         within ``center +- a`` the best-conditioned part of the basis, which
@@ -209,6 +215,7 @@ class KBMInverseDynamics(
         "structure": [StrOptions({"paper", "lagrangian"})],
         "terms": [tuple, list, str],
         "friction": ["boolean", StrOptions({"viscous", "coulomb"})],
+        "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
@@ -222,6 +229,7 @@ class KBMInverseDynamics(
         structure="paper",
         terms=_RIGID,
         friction=False,
+        coulomb_velocity=0.0,
         gamma=0.5,
         center=0.0,
         basis="bezier",
@@ -244,6 +252,7 @@ class KBMInverseDynamics(
         self.structure = structure
         self.terms = terms
         self.friction = friction
+        self.coulomb_velocity = coulomb_velocity
         self.gamma = gamma
         self.center = center
         self.basis = basis
@@ -262,6 +271,12 @@ class KBMInverseDynamics(
         self.tol = tol
         self.max_terms = max_terms
         self.criterion = criterion
+
+    def __setstate__(self, state):
+        state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
+        if "coef_" in state:
+            state.setdefault("coulomb_velocity_", 0.0)
+        super().__setstate__(state)
 
     # ------------------------------------------------------------- hooks
     def _check_columns(self, X, *, reset):
@@ -283,6 +298,7 @@ class KBMInverseDynamics(
                 f"needs one torque per joint ({n})."
             )
         self.n_joints_ = n
+        self.coulomb_velocity_ = float(self.coulomb_velocity)
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
         for key in ("features_", "layout_"):  # left from a fit in another structure
@@ -298,6 +314,7 @@ class KBMInverseDynamics(
             basis=self.basis,
             output_weights=self.output_weights,
             y_range=y_range,
+            coulomb_velocity=self.coulomb_velocity_,
         )
         for key, value in fitted.items():
             setattr(self, key, value)

@@ -22,6 +22,7 @@ from ._basis import (
     tensor_basis,
 )
 from ._columns import ColumnLayout, Segment
+from ._friction import coulomb_columns
 
 __all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
@@ -264,7 +265,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     * ``B_h`` (``"gravity"``): the degree-2 tensor basis over all joints,
       ``3**n`` columns;
     * optionally ``"viscous"`` (``qd_j``, ``n`` columns) and ``"coulomb"``
-      (``[qd_j > 0]`` and ``[qd_j < 0]``, ``2 n`` columns: a Coulomb level for
+      (``[qd_j > 0]`` and ``[qd_j < 0]``, or their smooth versions
+      ``(1 +- tanh(qd_j / v)) / 2``; ``2 n`` columns: a Coulomb level for
       each direction): friction, which the paper leaves out.
 
     All three rigid-body terms: ``p = n(n+3)/2 * 5**(n-1) + 3**n`` columns
@@ -289,6 +291,9 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     n_joints : int or None, default=None
         If given, X must have exactly ``3 * n_joints`` columns; otherwise
         ``n`` is inferred (the column count must be a multiple of 3).
+    coulomb_velocity : float, default=0.0
+        Velocity scale ``v`` (rad/s) of smooth Coulomb columns; 0: the sign
+        of the velocity.
 
     Attributes
     ----------
@@ -319,6 +324,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
         "n_joints": [Interval(Integral, 1, None, closed="left"), None],
+        "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
     }
 
     def __init__(
@@ -329,12 +335,18 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         center=0.0,
         basis="bezier",
         n_joints=None,
+        coulomb_velocity=0.0,
     ):
         self.terms = terms
         self.gamma = gamma
         self.center = center
         self.basis = basis
         self.n_joints = n_joints
+        self.coulomb_velocity = coulomb_velocity
+
+    def __setstate__(self, state):
+        state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
+        super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
@@ -427,7 +439,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             elif t == "viscous":
                 out[:, s] = qd
             else:
-                out[:, s] = np.hstack([qd > 0, qd < 0])
+                out[:, s] = np.hstack(coulomb_columns(qd, self.coulomb_velocity))
         return out
 
     def _n_joints_of_layout(self):

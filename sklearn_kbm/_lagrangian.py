@@ -19,6 +19,7 @@ import numpy as np
 
 from ._basis import joint_factors, n_basis_functions, tensor_from_factors
 from ._columns import ColumnLayout, Segment
+from ._friction import coulomb_columns
 
 __all__ = ["LagrangianLayout", "lagrangian_regressor"]
 
@@ -114,12 +115,14 @@ def lagrangian_regressor(
     center,
     terms=TERMS,
     columns=None,
+    coulomb_velocity=0.0,
 ) -> np.ndarray:
     """Regressor ``Y`` of shape ``(m, n, p)`` with ``tau[s] = Y[s] @ theta``.
 
     ``terms`` selects the parts: ``"inertia"`` (``M qdd``), ``"coriolis"``
     (``Mdot qd - 1/2 d(qd^T M qd)/dq``), ``"gravity"`` (``dV/dq``),
-    ``"viscous"`` and ``"coulomb"`` (if the layout has them). ``columns``
+    ``"viscous"`` and ``"coulomb"`` (if the layout has them; the Coulomb
+    columns of :func:`~._friction.coulomb_columns` with ``coulomb_velocity``). ``columns``
     (sorted indices) computes only those columns: ``Y`` is then
     ``(m, n, columns.size)``, at a cost proportional to their number (the
     design of a sparse model).
@@ -198,8 +201,9 @@ def lagrangian_regressor(
         if name == "viscous":
             full[:, idx, idx] = Qd
         else:
-            full[:, idx, idx] = Qd > 0
-            full[:, idx, n + idx] = Qd < 0
+            full[:, idx, idx], full[:, idx, n + idx] = coulomb_columns(
+                Qd, coulomb_velocity
+            )
         blk, local = positions(*span)
         Y[:, :, blk] = full if local is None else full[:, :, local]
     return Y

@@ -262,17 +262,33 @@ class PaperStructure(_DynamicsStructure):
             center=center,
         )
         self.features = features
+        self.coulomb_velocity = features.coulomb_velocity
         self.n_params = features.n_output_features_
         self.n_columns = n_joints
 
     @classmethod
     def setup(
-        cls, X, Y, *, n_joints, terms, gamma, center, basis, output_weights, y_range
+        cls,
+        X,
+        Y,
+        *,
+        n_joints,
+        terms,
+        gamma,
+        center,
+        basis,
+        output_weights,
+        y_range,
+        coulomb_velocity=0.0,
     ):
         """The fitted attributes of this structure, from the first samples
         (each torque has its own parameters: row weights change nothing)."""
         features = InverseDynamicsFeatures(
-            terms=terms, gamma=gamma, center=center, basis=basis
+            terms=terms,
+            gamma=gamma,
+            center=center,
+            basis=basis,
+            coulomb_velocity=coulomb_velocity,
         ).fit(X)
         return {"features_": features, "output_weights_": np.ones(n_joints)}
 
@@ -372,7 +388,18 @@ class LagrangianStructure(_DynamicsStructure):
 
     shared_parameters = True
 
-    def __init__(self, layout, *, terms, basis, gamma, center, output_weights):
+    def __init__(
+        self,
+        layout,
+        *,
+        terms,
+        basis,
+        gamma,
+        center,
+        output_weights,
+        coulomb_velocity=0.0,
+    ):
+        self.coulomb_velocity = float(coulomb_velocity)
         super().__init__(
             n_joints=layout.n_joints,
             terms=terms,
@@ -392,7 +419,18 @@ class LagrangianStructure(_DynamicsStructure):
 
     @classmethod
     def setup(
-        cls, X, Y, *, n_joints, terms, gamma, center, basis, output_weights, y_range
+        cls,
+        X,
+        Y,
+        *,
+        n_joints,
+        terms,
+        gamma,
+        center,
+        basis,
+        output_weights,
+        y_range,
+        coulomb_velocity=0.0,
     ):
         """The fitted attributes of this structure, from the first samples
         and the range ``y_range`` (minimum, maximum) of the training torques."""
@@ -433,6 +471,7 @@ class LagrangianStructure(_DynamicsStructure):
             gamma=model.gamma_,
             center=model.center_,
             output_weights=model.output_weights_,
+            coulomb_velocity=getattr(model, "coulomb_velocity_", 0.0),
         )
 
     @property
@@ -464,6 +503,7 @@ class LagrangianStructure(_DynamicsStructure):
             center=self.center,
             terms=terms,
             columns=columns,
+            coulomb_velocity=self.coulomb_velocity,
         )
 
     def design_columns(self, X, columns, basis=None):

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._friction import coulomb_odd_even
 from .._paper_map import lagrangian_to_paper
 from ._snapshot import Snapshot, fitted_structure
 
@@ -100,10 +101,12 @@ class LagrangianTorqueEvaluator(Snapshot):
             layout=structure.layout,
             terms=structure.terms,
             center=structure.center,
+            coulomb_velocity=structure.coulomb_velocity,
         )
 
-    def _build(self, theta, *, layout, terms, center):
+    def _build(self, theta, *, layout, terms, center, coulomb_velocity=0.0):
         n = layout.n_joints
+        self.coulomb_velocity = float(coulomb_velocity)
         if n < 3:
             raise ValueError(f"needs 3 or more joints; got {n}.")
         self.n_joints, self.layout, self.terms = n, layout, tuple(terms)
@@ -121,7 +124,11 @@ class LagrangianTorqueEvaluator(Snapshot):
 
     def _init_args(self):
         return dict(
-            theta=self.theta, layout=self.layout, terms=self.terms, center=self.center
+            theta=self.theta,
+            layout=self.layout,
+            terms=self.terms,
+            center=self.center,
+            coulomb_velocity=self.coulomb_velocity,
         )
 
     # ---------------------------------------------------------------- setup
@@ -323,8 +330,7 @@ class LagrangianTorqueEvaluator(Snapshot):
         if self._fric is not None:
             uf = self._uf
             uf[0] = qd
-            np.sign(qd, out=uf[1])
-            np.multiply(uf[1], uf[1], out=uf[2])
+            coulomb_odd_even(qd, self.coulomb_velocity, out=uf[1:])
             tau += self._fric @ uf.reshape(-1)
         return tau
 
@@ -401,7 +407,7 @@ class LagrangianTorqueEvaluator(Snapshot):
                 acc[:, 0] = np.einsum("ma,ma->m", dF[:, 0, :3], R[:, npairs:, 0])
             tau += acc
         if self._fric is not None:
-            s = np.sign(qd)
-            uf = np.concatenate([qd, s, s * s], axis=1)  # (m, 3 n)
+            odd, even = coulomb_odd_even(qd, self.coulomb_velocity)
+            uf = np.concatenate([qd, odd, even], axis=1)  # (m, 3 n)
             tau += uf @ self._fric.T
         return tau

@@ -149,6 +149,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             n_joints=structure.n_joints,
             terms=structure.terms,
             center=structure.center,
+            coulomb_velocity=structure.coulomb_velocity,
             forgetting_factor=forgetting_factor,
             rls_init=rls_init,
             drift=drift,
@@ -167,8 +168,15 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         forgetting_factor,
         rls_init,
         drift=0.0,
+        coulomb_velocity=0.0,
     ):
-        super()._build(coef, n_joints=n_joints, terms=terms, center=center)
+        super()._build(
+            coef,
+            n_joints=n_joints,
+            terms=terms,
+            center=center,
+            coulomb_velocity=coulomb_velocity,
+        )
         self._S = S.tocsr()  # (n * k * K4, p)
         kK = self._k * self._nb
         # per output i, the transposed block of its rows: Y[i] = St_i z
@@ -195,6 +203,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             n_joints=self.n_joints,
             terms=self.terms,
             center=self.center,
+            coulomb_velocity=self.coulomb_velocity,
             forgetting_factor=self.forgetting_factor,
             rls_init=P0,
             drift=self.drift,

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import blas
 
+from .._friction import coulomb_odd_even
 from ._frequency import FrequencyBasis
 from ._snapshot import Snapshot, fitted_structure
 
@@ -90,11 +91,13 @@ class TorqueEvaluator(Snapshot):
             n_joints=structure.n_joints,
             terms=structure.terms,
             center=structure.center,
+            coulomb_velocity=structure.coulomb_velocity,
         )
 
-    def _build(self, coef, *, n_joints, terms, center):
+    def _build(self, coef, *, n_joints, terms, center, coulomb_velocity=0.0):
         n = int(n_joints)
         self.n_joints = n
+        self.coulomb_velocity = float(coulomb_velocity)
         self.terms = tuple(terms)
         self.coef = np.ascontiguousarray(coef, dtype=float)
         self.center = np.broadcast_to(np.asarray(center, dtype=float), (n,)).copy()
@@ -148,7 +151,11 @@ class TorqueEvaluator(Snapshot):
 
     def _init_args(self):
         return dict(
-            coef=self.coef, n_joints=self.n_joints, terms=self.terms, center=self.center
+            coef=self.coef,
+            n_joints=self.n_joints,
+            terms=self.terms,
+            center=self.center,
+            coulomb_velocity=self.coulomb_velocity,
         )
 
     def _state(self):  # the coefficients, which nlms_step adapts
@@ -292,8 +299,7 @@ class TorqueEvaluator(Snapshot):
         if self._u_qd is not None:
             self._u_qd[...] = qd
         if self._u_sign is not None:
-            np.sign(qd, out=self._u_sign[0])
-            np.multiply(self._u_sign[0], self._u_sign[0], out=self._u_sign[1])
+            coulomb_odd_even(qd, self.coulomb_velocity, out=self._u_sign)
         return b, u
 
     def predict_rows(self, X):
@@ -328,8 +334,8 @@ class TorqueEvaluator(Snapshot):
             U[:, sl["viscous"]] = qd
         if "coulomb" in sl:
             c = sl["coulomb"].start
-            U[:, c : c + n] = np.sign(qd)
-            U[:, c + n : c + 2 * n] = U[:, c : c + n] ** 2
+            odd, even = coulomb_odd_even(qd, self.coulomb_velocity)
+            U[:, c : c + n], U[:, c + n : c + 2 * n] = odd, even
         Z = (b @ self._H.T).reshape(m, n, self._k)
         return np.einsum("mik,mk->mi", Z, U)
 
