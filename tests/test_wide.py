@@ -245,3 +245,19 @@ def test_seven_joint_predict_of_a_batch_agrees_with_the_design():
     tau = model.predict(X)
     ref = model._structure.predict(X[:20], model.coef_)
     assert_allclose(tau[:20], ref, atol=1e-10 * np.abs(ref).max())
+
+
+def test_two_stage_fit_of_the_paper_structure(wide, monkeypatch):
+    """One design, one output per joint (2 joints, 34 columns): every output
+    screened and given its posterior; the dense fit's predictions, noise-free
+    exact."""
+    monkeypatch.setattr(fit_module, "wide_params", lambda: 20)
+    wide(10**6)
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 200, random_state=0)
+    Xt, yt = make_inverse_dynamics(robot, 100, random_state=1)
+    model = KBMInverseDynamics(estimation="bayesian").fit(X, y)
+    assert len(model._posterior) == 2 and model.alpha_.shape == (2,)
+    assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
+    p, s = model.predict(Xt, return_std=True)
+    assert s.shape == yt.shape and np.all(s > 0)
