@@ -376,6 +376,7 @@ def make_plan(estimator, X, *, n_samples=None, solver=None):
         and solver == "auto"
         and rows is not None
         and p > wide_params()
+        and structure.wide_bayesian
     ):
         solver = "dual"
     elif solver == "auto":
@@ -459,6 +460,7 @@ def check_fit_size(estimator, plan, n_samples=None):
                 "fit (not fit_batches or fit_dask) with solver='auto', which runs "
                 "it in sample space, or "
                 if estimator.estimation == "bayesian"
+                and estimator._structure.wide_bayesian
                 else ""
             )
             raise ValueError(

@@ -68,6 +68,9 @@ class _Structure:
     #: rows per call where ``predict`` of any batch uses the model's evaluator
     #: (None: the design)
     evaluator_batch_rows = None
+    #: whether a Bayesian fit too wide for its normal equations runs in sample
+    #: space (:mod:`._wide`; the inverse-dynamics structures) or is refused
+    wide_bayesian = False
 
     def row_scale(self, n_rows):
         """Per-row weights of the design and targets, or None (unweighted)."""
@@ -169,6 +172,8 @@ class KinematicsStructure(_Structure):
 
 class _DynamicsStructure(_Structure):
     """What both inverse-dynamics structures share: ``X = [q, qd, qdd]``."""
+
+    wide_bayesian = True
 
     def __init__(self, *, n_joints, terms, basis, gamma, center):
         self.n_joints = n_joints
