@@ -318,10 +318,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
 
     def _weighted_rows(self, X, Y, *, basis=None, columns=None):
         structure = self._structure
-        if columns is None:
-            Phi = structure.design(X, basis)
-        else:
-            Phi = structure.design_columns(X, columns, basis)
+        Phi = structure.design_columns(X, columns, basis)
         T = structure.target_rows(Y)
         scale = structure.row_scale(Phi.shape[0])
         if scale is not None:
@@ -403,11 +400,7 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         step = max(1, rows // structure.rows_per_sample)
         parts = []
         for a in range(0, X.shape[0], step):
-            x = X[a : a + step]
-            if columns is None:
-                Phi = structure.design(x, basis="fourier")
-            else:
-                Phi = structure.design_columns(x, columns, basis="fourier")
+            Phi = structure.design_columns(X[a : a + step], columns, basis="fourier")
             scale = structure.row_scale(Phi.shape[0])
             scale = np.ones(Phi.shape[0]) if scale is None else scale
             var = np.column_stack(

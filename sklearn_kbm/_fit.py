@@ -207,15 +207,13 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     if validate:
         X, y = estimator._validate_Xy(X, y, reset=False)
     lo, hi = X.min(axis=0), X.max(axis=0)
+    if plan.solver in ("dual", "lstsq") and out is not None:
+        raise ValueError("statistics that keep the design cannot be merged.")
     if plan.solver == "dual":  # the design of the screening samples is kept
-        if out is not None:
-            raise ValueError("statistics that keep the design cannot be merged.")
         idx = screening_samples(X.shape[0], estimator._structure.rows_per_sample)
         Phi, T = estimator._weighted_rows(X[idx], y[idx], basis=plan.basis)
         return FitStatistics(plan, X.shape[0], lo, hi, None, (Phi, T))
     if plan.solver == "lstsq":  # the design is kept
-        if out is not None:
-            raise ValueError("statistics that keep the design cannot be merged.")
         Phi, T = estimator._weighted_rows(X, y, basis=plan.basis)
         normal = None
         if estimator.estimation == "bayesian":

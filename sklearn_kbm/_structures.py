@@ -97,8 +97,9 @@ class _Structure:
         return self.column_layout.from_fourier(W, basis=self.basis, gamma=self.gamma)
 
     def design_columns(self, X, columns, basis=None):
-        """Columns ``columns`` (sorted) of :meth:`design`."""
-        return self.design(X, basis)[:, columns]
+        """Columns ``columns`` (sorted; None: all) of :meth:`design`."""
+        Phi = self.design(X, basis)
+        return Phi if columns is None else Phi[:, columns]
 
 
 class KinematicsStructure(_Structure):
@@ -512,9 +513,10 @@ class LagrangianStructure(_DynamicsStructure):
         )
 
     def design_columns(self, X, columns, basis=None):
-        """Columns ``columns`` (sorted) of :meth:`design`, computed alone."""
+        """Columns ``columns`` (sorted; None: all) of :meth:`design`, computed
+        alone."""
         Y = self.regressor(*self.split(X), self.terms, basis=basis, columns=columns)
-        return Y.reshape(-1, len(columns))
+        return Y.reshape(-1, Y.shape[2])
 
     def design(self, X, basis=None):
         """``(m n, n_params)`` design rows in ``basis`` (default: the model's)."""

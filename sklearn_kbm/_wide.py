@@ -27,9 +27,8 @@ import numpy as np
 
 from ._estimation._linalg import symmetrize_upper
 from ._estimation.dual import screen_candidates
-from ._estimation.evidence import evidence_maximisation
+from ._estimation.evidence import evidence_maximisation, mode_info
 from ._estimation.least_squares import NormalEquations
-from ._estimation.matching_pursuit import first_if_single
 
 __all__ = [
     "SCREEN_ROWS",
@@ -120,13 +119,14 @@ def fit_wide_bayesian(estimator, stats, X, Y):
     union = np.unique(np.concatenate(cands))
     normal = NormalEquations(union.size, k)
     p, rps = estimator.n_params_, structure.rows_per_sample
-    step = max(WIDE_CHUNK_BYTES // (8 * p * rps), 1)
+    # the regressor of the candidate columns alone, weighted (its rows and
+    # per-joint factors: about three times its size)
+    step = max(WIDE_CHUNK_BYTES // (3 * 8 * union.size * rps), 1)
     for a in range(0, X.shape[0], step):
-        Phi, T = estimator._weighted_rows(
-            X[a : a + step], Y[a : a + step], basis="fourier"
+        sl = slice(a, a + step)
+        normal.add(
+            *estimator._weighted_rows(X[sl], Y[sl], basis="fourier", columns=union)
         )
-        normal.add(np.ascontiguousarray(Phi[:, union]), T)
-        del Phi
     A = symmetrize_upper(normal.A)
     fits = []
     for j in range(k):
@@ -151,13 +151,5 @@ def fit_wide_bayesian(estimator, stats, X, Y):
         res.coef, res.group_precision = coef, lam
         res.posterior.active = union[res.posterior.active]
         fits.append(res)
-    single = k == 1
-    info = {
-        "alpha_": first_if_single(np.array([f.noise_precision for f in fits]), single),
-        "lambda_": first_if_single(np.array([f.group_precision for f in fits]), single),
-        "scores_": fits[0].scores if single else [f.scores for f in fits],
-        "n_iter_": first_if_single(np.array([f.n_iter for f in fits]), single),
-        "groups_": groups,
-        "_posterior": [f.posterior for f in fits],
-    }
-    return np.column_stack([f.coef for f in fits]), info, all(f.converged for f in fits)
+    W, info, converged = mode_info(fits, groups)
+    return W, info, converged

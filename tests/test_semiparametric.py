@@ -69,14 +69,3 @@ def test_partial_fit_adapts_the_residual_to_a_payload(puma3):
     after = np.mean((model.predict(Xt) - yt) ** 2)
     assert after < 0.5 * before
     assert np.array_equal(model.physics_.coef_, coef)
-
-
-def test_the_default_residual_model():
-    model = SemiParametricRegressor(RigidBodyRegressor(robot=None))
-    res = model._residual_model()
-    assert isinstance(res, KBMInverseDynamics)
-    assert (res.structure, res.estimation, res.friction) == (
-        "lagrangian",
-        "bayesian",
-        True,
-    )

@@ -36,6 +36,7 @@ __all__ = [
     "GaussianPosterior",
     "evidence_maximisation",
     "evidence_per_output",
+    "mode_info",
 ]
 
 #: A group's precision is capped at this multiple of the largest data
@@ -430,7 +431,14 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
         )
         for j in range(k)
     ]
-    single = k == 1
+    return mode_info(fits, groups)
+
+
+def mode_info(fits, groups):
+    """The posterior means, the fitted attributes of the Bayesian mode and
+    whether every output converged, from one :class:`EvidenceResult` per
+    output."""
+    single = len(fits) == 1
     info = {
         "alpha_": first_if_single(np.array([f.noise_precision for f in fits]), single),
         "lambda_": first_if_single(np.array([f.group_precision for f in fits]), single),
@@ -439,8 +447,8 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
         "groups_": groups,
         "_posterior": [f.posterior for f in fits],
     }
-    converged = all(f.converged for f in fits)
-    return np.column_stack([f.coef for f in fits]), info, converged
+    W = np.column_stack([f.coef for f in fits])
+    return W, info, all(f.converged for f in fits)
 
 
 def _candidates(A, b, yy, n_rows):
