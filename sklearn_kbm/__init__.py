@@ -8,6 +8,7 @@ problem (rational Bézier / Fourier tensor-product bases).
 from . import _legacy  # noqa: F401  (the module paths of 0.1.0, for model files)
 from ._dynamics import KBMInverseDynamics
 from ._features import BezierFeatures, InverseDynamicsFeatures
+from ._inertia import InertiaCertificate
 from ._kinematics import KBMForwardKinematics
 from ._semiparametric import SemiParametricRegressor
 from .evaluators import (
@@ -21,6 +22,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BezierFeatures",
+    "InertiaCertificate",
     "InverseDynamicsFeatures",
     "KBMForwardKinematics",
     "KBMInverseDynamics",

@@ -12,6 +12,7 @@ from ._basis import check_center, check_gamma
 from ._components import DynamicsComponentsMixin
 from ._features import _CENTER, _GAMMA, check_terms, split_joint_columns
 from ._forward import ForwardDynamicsMixin
+from ._physical import PositiveInertiaMixin
 from ._structures import DYNAMICS_STRUCTURES, LagrangianStructure, PaperStructure
 from .evaluators import (
     LagrangianTorqueEvaluator,
@@ -31,7 +32,10 @@ _FRICTION = {
 
 
 class KBMInverseDynamics(
-    ForwardDynamicsMixin, DynamicsComponentsMixin, KBMRegressorBase
+    PositiveInertiaMixin,
+    ForwardDynamicsMixin,
+    DynamicsComponentsMixin,
+    KBMRegressorBase,
 ):
     r"""Kinematic Bézier Map of the inverse dynamics ``Q = M qdd + C qd + h``.
 
@@ -154,6 +158,20 @@ class KBMInverseDynamics(
         to the least-squares fit.
     n_joints : int or None, default=None
         Fix the joint count (X must have ``3 * n_joints`` columns).
+    positive_inertia : {"auto", "enforce", "check", "off"}, default="auto"
+        What a batch fit does about the positive definiteness of the learned
+        inertia matrix ``M(q)`` on the whole torus of joint angles (user guide,
+        :ref:`positive-inertia`). ``"enforce"``: where a search (random angles
+        and minimisers of the smallest eigenvalue) finds ``M`` not positive
+        definite, the coefficients move to the nearest ones whose ``M`` is
+        (linear constraints ``u^T M(q) u > 0`` added until none is violated;
+        in the Bayesian mode the constrained maximum a posteriori). A model
+        that already is, such as an exact noise-free fit, is not changed.
+        ``"check"``: only the search, with a warning where it fails.
+        ``"off"``: neither. ``"auto"``: ``"enforce"`` in the Bayesian mode
+        (the mode for noisy torques), ``"off"`` in the ridge and sparse modes,
+        whose results then stay those of their closed forms.
+        :meth:`certify_inertia` proves the result.
 
     Attributes
     ----------
@@ -188,6 +206,15 @@ class KBMInverseDynamics(
         Paper structure only.
     layout_ : LagrangianLayout
         Lagrangian structure only.
+    inertia_certificate_ : InertiaCertificate or None
+        What is known about ``M``'s positive definiteness after the last batch
+        fit: ``status`` ``"certified"`` (proved), ``"sampled"`` (no angle
+        found where it fails), ``"not positive definite"`` (with the angles);
+        ``projected`` says whether the fit moved the model. None where
+        ``positive_inertia`` is (or ``"auto"`` makes it) ``"off"``, without an
+        inertia term, and after
+        :meth:`partial_fit` (whose steps are not constrained; see
+        :meth:`enforce_positive_inertia`).
 
     Notes
     -----
@@ -221,6 +248,7 @@ class KBMInverseDynamics(
         "basis": [StrOptions({"bezier", "fourier"})],
         "output_weights": [StrOptions({"auto"}), None, "array-like"],
         "n_joints": [Interval(Integral, 1, None, closed="left"), None],
+        "positive_inertia": [StrOptions({"auto", "enforce", "check", "off"})],
     }
 
     def __init__(
@@ -248,6 +276,7 @@ class KBMInverseDynamics(
         forgetting_factor=1.0,
         rls_init="auto",
         n_joints=None,
+        positive_inertia="auto",
     ):
         self.structure = structure
         self.terms = terms
@@ -265,6 +294,7 @@ class KBMInverseDynamics(
         self.forgetting_factor = forgetting_factor
         self.rls_init = rls_init
         self.n_joints = n_joints
+        self.positive_inertia = positive_inertia
         self.estimation = estimation
         self.prior_groups = prior_groups
         self.max_iter = max_iter
@@ -274,8 +304,10 @@ class KBMInverseDynamics(
 
     def __setstate__(self, state):
         state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
+        state.setdefault("positive_inertia", "off")
         if "coef_" in state:
             state.setdefault("coulomb_velocity_", 0.0)
+            state.setdefault("inertia_certificate_", None)
         super().__setstate__(state)
 
     # ------------------------------------------------------------- hooks

@@ -43,7 +43,9 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
     residual : estimator or None, default=None
         The model of the residual torques; None:
         ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
-        basis="fourier", friction=True)``. Cloned.
+        basis="fourier", friction=True, positive_inertia="off")``: the
+        residual's inertia matrix is a correction, which need not be positive
+        definite. Cloned.
 
     Attributes
     ----------
@@ -90,6 +92,7 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
                 estimation="bayesian",
                 basis="fourier",
                 friction=True,
+                positive_inertia="off",
             )
         return clone(self.residual)
 

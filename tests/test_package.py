@@ -28,6 +28,7 @@ def test_public_names():
         "LagrangianTorqueEvaluator",
         "PositionEvaluator",
         "RLSTorqueEvaluator",
+        "InertiaCertificate",
         "SemiParametricRegressor",
         "TorqueEvaluator",
         "__version__",

@@ -1,0 +1,389 @@
+"""Positive definiteness of a learned inertia matrix on the whole torus.
+
+Every KBM inertia matrix is a trigonometric polynomial of degree two in each
+of the joints ``1 .. n-1`` (it does not depend on joint 0):
+
+    M(q) = sum_l C_l psi_l(q_1 - c_1, ..., q_{n-1} - c_{n-1})
+
+with ``psi_l`` the ``5**(n-1)`` products of ``1, cos, sin, cos 2, sin 2`` (the
+Fourier basis of the package, joint 1 the most significant digit) and ``C_l``
+symmetric ``n x n`` matrices (the symmetric part, for the paper's structure).
+:class:`InertiaMap` evaluates it, its derivatives and bounds on them;
+:func:`lowest_eigenvalues` searches for the angles where the smallest
+eigenvalue is lowest; :func:`certify` proves ``M(q) > 0`` for *every* ``q``
+by branch and bound (a second-order Taylor bound on boxes of the torus), or
+finds an angle where it fails.
+
+Everything runs on the whitened matrix ``N(q) = T M(q) T^T``, with ``T`` the
+inverse square root of the mean ``C_0`` of ``M`` over the torus (its
+eigenvalues kept away from zero): ``N`` has mean ``I`` where ``C_0`` is
+positive definite, and ``N > 0`` exactly where ``M > 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["InertiaCertificate", "InertiaMap", "certify", "lowest_eigenvalues"]
+
+#: Box evaluations the branch and bound may spend before it gives up proving
+#: (the model is then "sampled": positive definite where it was searched).
+CERTIFY_MAX_BOXES = 200_000
+#: Random angles of the search for the lowest eigenvalue, and local minimiser
+#: starts from the lowest of them.
+SEARCH_SAMPLES = 4096
+SEARCH_STARTS = 32
+SEARCH_KEEP = 64
+#: Gradient steps of each local minimiser.
+DESCENT_STEPS = 40
+#: The search that decides (the fit's verdict, and before a proof): more
+#: angles and starts than each round of the projection's.
+VERDICT_SAMPLES = 65536
+VERDICT_STARTS = 128
+#: Smallest eigenvalue of the whitening, relative to the largest.
+WHITEN_FLOOR = 1e-6
+#: Basis-times-derivative values evaluated at once (bounded memory).
+EVAL_CHUNK = 2_000_000
+
+
+@dataclass
+class InertiaCertificate:
+    """What is known about the positive definiteness of a learned ``M(q)``.
+
+    The ``inertia_certificate_`` of a fitted
+    :class:`~sklearn_kbm.KBMInverseDynamics`, and the result of its
+    ``certify_inertia``.
+
+    Parameters
+    ----------
+    status : {"certified", "sampled", "not positive definite", "none"}
+        ``"certified"``: ``M(q)`` is positive definite for every ``q`` (proved
+        by branch and bound; ``lower_bound`` holds on the whole torus).
+        ``"sampled"``: positive definite at every angle searched (random
+        angles and local minimisers of the smallest eigenvalue) but the proof
+        ran out of its budget. ``"not positive definite"``: ``angles`` is a
+        counterexample. ``"none"``: the model has no inertia term.
+    min_eigenvalue : float
+        Smallest eigenvalue of the whitened ``N(q) = T M(q) T^T`` found (mean
+        ``I`` over the torus: 1 for a constant ``M``, <= 0 where not PD).
+    angles : ndarray of shape (n_joints,)
+        Joint angles of ``min_eigenvalue``.
+    lower_bound : float or None
+        Proved lower bound of the smallest eigenvalue of ``N`` on the whole
+        torus (``"certified"`` only).
+    n_boxes : int
+        Boxes of the torus the branch and bound evaluated.
+    projected : bool
+        Whether the fit moved the model to make it positive definite.
+    n_cuts : int
+        Linear constraints ``u^T M(q) u >= eps`` the projection needed.
+    transform : ndarray of shape (n_joints, n_joints) or None
+        The whitening ``T`` (``N = T M T^T``) the eigenvalues refer to.
+    """
+
+    status: str
+    min_eigenvalue: float
+    angles: np.ndarray
+    lower_bound: float | None = None
+    n_boxes: int = 0
+    projected: bool = False
+    n_cuts: int = 0
+    transform: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def positive_definite(self) -> bool:
+        """True where no angle with a non-positive eigenvalue is known."""
+        return self.status in ("certified", "sampled")
+
+
+def _digits(d: int) -> np.ndarray:
+    """``(5**d, d)``: the per-joint function of each tensor function."""
+    K = 5**d
+    out = np.empty((K, d), dtype=int)
+    rest = np.arange(K)
+    for j in range(d - 1, -1, -1):
+        out[:, j] = rest % 5
+        rest //= 5
+    return out
+
+
+class InertiaMap:
+    """``M(q)`` from its Fourier coefficients ``C`` (``(n, n, 5**(n-1))``).
+
+    Parameters
+    ----------
+    C : ndarray of shape (n, n, 5**(n-1))
+        Coefficients; symmetrised here (the paper's structure gives the
+        inertia rows separately: only the symmetric part enters ``u^T M u``).
+    center : ndarray of shape (n,)
+        Centre of each joint's Fourier basis.
+    transform : ndarray of shape (n, n) or None
+        ``T`` of the whitening ``N = T M T^T``; None: computed from ``C_0``.
+    """
+
+    def __init__(self, C, center, transform=None):
+        C = 0.5 * (C + C.transpose(1, 0, 2))
+        self.n = C.shape[0]
+        self.d = self.n - 1
+        self.center = np.asarray(center, dtype=float)[1:]
+        self.C = C
+        self.T = self._whitening(C[:, :, 0]) if transform is None else transform
+        Cn = np.einsum("ai,ijl,bj->abl", self.T, C, self.T)
+        self.Cn = Cn
+        self.flat = Cn.reshape(self.n * self.n, -1).T  # (K, n n)
+        freq = (_digits(self.d) + 1) // 2  # (K, d): harmonic of each joint
+        self.digits = _digits(self.d)
+        # entrywise bounds of third derivatives over the torus:
+        # sum_l |C_l| f_k f_m f_o (Frobenius norms, (d, d, d))
+        T3 = np.einsum("abl,lk,lm,lo->kmoab", np.abs(Cn), freq, freq, freq)
+        self.third_bound = np.linalg.norm(T3, axis=(-2, -1))
+
+    @staticmethod
+    def _whitening(C0):
+        """``T = L^-1/2 V^T`` of the mean ``C0 = V L V^T``, its eigenvalues
+        clipped to at least ``WHITEN_FLOOR`` times the largest (the mean of a
+        learned ``M`` may itself be indefinite or nearly singular)."""
+        lam, V = np.linalg.eigh(0.5 * (C0 + C0.T))
+        top = np.abs(lam).max()
+        if not np.isfinite(top) or top < 1e-150:  # M is zero on average
+            return np.eye(len(C0))
+        lam = np.maximum(np.abs(lam), WHITEN_FLOOR * top)
+        return V.T / np.sqrt(lam)[:, None]
+
+    @staticmethod
+    def _factors(theta, order):
+        """``(m, d, order + 1, 5)``: each joint's functions and derivatives."""
+        c1, s1 = np.cos(theta), np.sin(theta)
+        c2, s2 = c1 * c1 - s1 * s1, 2.0 * s1 * c1
+        one, zero = np.ones_like(theta), np.zeros_like(theta)
+        F = [
+            [one, c1, s1, c2, s2],
+            [zero, -s1, c1, -2 * s2, 2 * c2],
+            [zero, -c1, -s1, -4 * c2, -4 * s2],
+        ]
+        return np.stack([np.stack(f, -1) for f in F[: order + 1]], -2)
+
+    def basis(self, theta):
+        """``psi(theta)`` (``(m, K)``), ``theta`` relative to the centres."""
+        m, d = theta.shape[0], self.d
+        if d == 0:
+            return np.ones((m, 1))
+        F = self._factors(theta, 0)[:, :, 0, :]  # (m, d, 5)
+        return np.prod(F[:, np.arange(d)[None, :], self.digits], axis=2)
+
+    def whitened(self, theta, order=0):
+        """``N(theta)`` (``(m, n, n)``) and its derivatives up to ``order``
+        (``(m, d, n, n)``, ``(m, d, d, n, n)``).
+
+        The tensor basis is contracted one joint at a time (a joint's
+        functions, or their first or second derivatives), never formed."""
+        n, d, m = self.n, self.d, theta.shape[0]
+        nn, o = n * n, order + 1
+        per = sum(5 ** (d - j) * o ** (j + 1) for j in range(d)) * nn if d else nn
+        step = max(1, EVAL_CHUNK // per)
+        shapes = [(m, n, n), (m, d, n, n), (m, d, d, n, n)][:o]
+        out = [np.empty(shape) for shape in shapes]
+        for a in range(0, m, step):
+            th = theta[a : a + step]
+            k = th.shape[0]
+            if d == 0:
+                out[0][a : a + k] = self.flat.reshape(n, n)
+                for extra in out[1:]:
+                    extra[a : a + k] = 0.0
+                continue
+            F = self._factors(th, order)  # (k, d, o, 5)
+            # Y[m, (orders of the joints done), nn, (joints left)]
+            C = self.flat.T.reshape(nn, 5, -1)
+            Y = np.tensordot(F[:, 0], C, axes=([2], [1]))  # (k, o, nn, rest)
+            for j in range(1, d):
+                rest = 5 ** (d - j - 1)
+                Y = Y.reshape(k, -1, 5, rest)
+                A = Y.shape[1]
+                Z = Y.transpose(0, 1, 3, 2).reshape(k, A * rest, 5)
+                Y = (Z @ F[:, j].transpose(0, 2, 1)).reshape(k, A, rest, o)
+                Y = Y.transpose(0, 3, 1, 2)  # (k, o, A, rest)
+            Y = Y.reshape((k,) + (o,) * d + (n, n))  # joint d-1's order first
+            out[0][a : a + k] = _pick(Y, d, ())
+            if order >= 1:
+                for j in range(d):
+                    out[1][a : a + k, j] = _pick(Y, d, (j,))
+            if order >= 2:
+                for j in range(d):
+                    for i in range(j, d):
+                        value = _pick(Y, d, (j, i))
+                        out[2][a : a + k, j, i] = out[2][a : a + k, i, j] = value
+        return out
+
+    def angles(self, theta):
+        """Joint angles ``q`` (``(m, n)``; joint 0 at 0) of relative ``theta``."""
+        return np.column_stack([np.zeros(len(theta)), theta + self.center])
+
+    def relative(self, q):
+        """``theta`` of joint angles ``q`` (``(m, n)``)."""
+        return np.asarray(q, dtype=float)[:, 1:] - self.center
+
+
+def _pick(Y, d, joints):
+    """The derivative along ``joints`` from the contraction ``Y`` of
+    :meth:`InertiaMap.whitened` (per-joint orders, joint ``d - 1`` first)."""
+    idx = [0] * d
+    for j in joints:
+        idx[d - 1 - j] += 1
+    return Y[(slice(None), *idx)]
+
+
+def _descend(imap, x, iterations=DESCENT_STEPS):
+    """Local minimisers of the smallest eigenvalue of ``N`` from the rows of
+    ``x``, all at once: normalised gradient steps (``v^T dN v``, ``v`` its
+    eigenvector) whose lengths grow by half where they lower it and halve
+    where they do not."""
+
+    def value(x):
+        N, dN = imap.whitened(x, order=1)
+        lam, vec = np.linalg.eigh(N)
+        v = vec[:, :, 0]
+        return lam[:, 0], np.einsum("mi,mkij,mj->mk", v, dN, v)
+
+    f, g = value(x)
+    step = np.full(len(x), 0.2)
+    for _ in range(iterations):
+        size = np.maximum(np.linalg.norm(g, axis=1), np.finfo(float).tiny)
+        trial = x - (step / size)[:, None] * g
+        ft, gt = value(trial)
+        better = ft < f
+        x[better], f[better], g[better] = trial[better], ft[better], gt[better]
+        step = np.where(better, 1.5 * step, 0.5 * step)
+    return x
+
+
+def lowest_eigenvalues(
+    imap,
+    rng,
+    *,
+    extra=None,
+    n_samples=SEARCH_SAMPLES,
+    n_keep=SEARCH_KEEP,
+    n_starts=SEARCH_STARTS,
+):
+    """Angles where the smallest eigenvalue of ``N`` is lowest.
+
+    Random angles (and ``extra``), then local minimisers of the smallest
+    eigenvalue (:func:`_descend`) from the lowest ``n_starts``; the
+    ``n_keep`` lowest angles searched and the minimisers are returned.
+
+    Returns
+    -------
+    theta : ndarray of shape (k, d)
+    lam : ndarray of shape (k, n)
+        All eigenvalues at those angles (ascending).
+    vec : ndarray of shape (k, n, n)
+        Eigenvectors (columns).
+    """
+    d = imap.d
+    if d == 0:
+        lam, vec = np.linalg.eigh(imap.Cn[:, :, 0])
+        return np.zeros((1, 0)), lam[None], vec[None]
+    theta = rng.uniform(-np.pi, np.pi, (n_samples, d))
+    if extra is not None and len(extra):
+        theta = np.vstack([theta, extra])
+    (N,) = imap.whitened(theta)
+    lam = np.linalg.eigvalsh(N)[:, 0]
+    low = theta[np.argsort(lam)[:n_keep]]
+    found = _descend(imap, low[:n_starts].copy())
+    theta = np.vstack([low, found])
+    theta = (theta + np.pi) % (2 * np.pi) - np.pi
+    (N,) = imap.whitened(theta)
+    lam, vec = np.linalg.eigh(N)
+    return theta, lam, vec
+
+
+def _norms(A):
+    """Spectral norms of the symmetric matrices in the last two axes."""
+    return np.abs(np.linalg.eigvalsh(A)).max(-1)
+
+
+def certify(imap, *, max_boxes=CERTIFY_MAX_BOXES, rng=None) -> InertiaCertificate:
+    """Prove ``N(q) > 0`` on the whole torus, or find where it is not.
+
+    Branch and bound on boxes of ``[-pi, pi)^d``. On a box of centre ``c``
+    and half-widths ``r``, Taylor's theorem gives ``N(c + x) - N(c) = sum_k
+    x_k N_k + 1/2 sum_kl x_k x_l N_kl + R`` (derivatives at ``c``) with
+    ``||R||_2 <= 1/6 sum_kmo r_k r_m r_o T_kmo``, ``T`` a bound of the third
+    derivatives over the torus from the absolute Fourier coefficients. With
+    ``S = N(c)^-1/2``,
+
+        rho = sum_k r_k ||S N_k S|| + 1/2 sum_kl r_k r_l ||S N_kl S||
+              + (1/6) sum_kmo r_k r_m r_o T_kmo / lambda_min(N(c))
+
+    bounds ``||S (N(c + x) - N(c)) S||_2``: where ``rho < 1``, ``N(c + x) >=
+    (1 - rho) N(c) > 0`` on the whole box (the bound is relative to ``N(c)``,
+    so it stays sharp where ``N`` is nearly singular). The other boxes are
+    halved along the joint that dominates their ``rho``, until every box is
+    proved or a centre has ``lambda_min <= 0``.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    theta, lam, _ = lowest_eigenvalues(
+        imap, rng, n_samples=VERDICT_SAMPLES, n_starts=VERDICT_STARTS
+    )
+    k = int(np.argmin(lam[:, 0]))
+    worst, at = float(lam[k, 0]), theta[k]
+
+    def result(status, lower=None, boxes=0):
+        return InertiaCertificate(
+            status=status,
+            min_eigenvalue=worst,
+            angles=imap.angles(at[None])[0],
+            lower_bound=lower,
+            n_boxes=boxes,
+            transform=imap.T,
+        )
+
+    if worst <= 0:
+        return result("not positive definite")
+    if imap.d == 0:
+        return result("certified", worst, 1)
+    d, g = imap.d, 4
+    axes = (np.arange(g) + 0.5) * (2 * np.pi / g) - np.pi
+    centres = np.stack(np.meshgrid(*[axes] * d, indexing="ij"), -1).reshape(-1, d)
+    half = np.full_like(centres, np.pi / g)
+    T3 = imap.third_bound
+    lower, boxes = np.inf, 0
+    while len(centres):
+        if boxes + len(centres) > max_boxes:
+            return result("sampled", boxes=boxes)
+        boxes += len(centres)
+        N, dN, d2N = imap.whitened(centres, order=2)
+        lam_all, V = np.linalg.eigh(N)
+        lam = lam_all[:, 0]
+        k = int(np.argmin(lam))
+        if lam[k] < worst:
+            worst, at = float(lam[k]), centres[k]
+        if worst <= 0:
+            return result("not positive definite", boxes=boxes)
+        # N(c + d) > 0 where rho = || N(c)^-1/2 (N(c + d) - N(c)) N(c)^-1/2 ||
+        # < 1, and then N(c + d) >= (1 - rho) N(c)
+        S = V / np.sqrt(lam_all)[:, None, :]  # N(c)^-1/2, up to a rotation V
+        St = S.transpose(0, 2, 1)
+        g1 = _norms(St[:, None] @ dN @ S[:, None])  # (B, d)
+        # (Frobenius norms bound the second-order spectral ones)
+        g2 = np.linalg.norm(St[:, None, None] @ d2N @ S[:, None, None], axis=(-2, -1))
+        first = half * g1
+        second = 0.5 * half * np.einsum("bkl,bl->bk", g2, half)
+        third = np.einsum("kmo,bm,bo->bk", T3, half, half) * half / (6 * lam[:, None])
+        rho = np.sum(first + second + third, 1)
+        ok = rho < 1
+        if ok.any():
+            lower = min(lower, float(((1 - rho) * lam)[ok].min()))
+        rest = (first + second + third)[~ok]
+        keep = ~ok
+        centres, half = centres[keep], half[keep]
+        split = np.argmax(rest, axis=1)
+        rows = np.arange(len(centres))
+        half[rows, split] *= 0.5
+        left, right = centres.copy(), centres.copy()
+        left[rows, split] -= half[rows, split]
+        right[rows, split] += half[rows, split]
+        centres, half = np.vstack([left, right]), np.vstack([half, half])
+    return result("certified", lower, boxes)

@@ -1,0 +1,290 @@
+"""The nearest model whose inertia matrix is positive definite everywhere.
+
+The constraint ``lambda_min(N(q)) >= eps`` for every ``q`` (``N`` the whitened
+inertia matrix of :mod:`._inertia`) is convex in the parameters: it is the
+intersection of the half-spaces ``u^T M(q) u >= eps`` (``u = T^T v``, ``v`` a
+unit vector), each linear in the coefficients. A cutting-plane loop finds
+the angles and directions that violate it (:func:`~._inertia.lowest_eigenvalues`),
+adds their half-spaces, and solves
+
+    min (w - w0)^T Sigma^-1 (w - w0)   subject to   G w >= eps
+
+by its dual, a non-negative least-squares problem in one multiplier per cut:
+``w = w0 + Sigma G^T mu``. ``Sigma`` is the posterior covariance of a
+Bayesian fit (the result is the constrained maximum a posteriori of its
+Gaussian posterior: the data decide which coefficients move), else the
+metric of mean-square distance between inertia matrices over the torus.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import linalg, optimize
+
+from ._inertia import (
+    CERTIFY_MAX_BOXES,
+    VERDICT_SAMPLES,
+    VERDICT_STARTS,
+    InertiaCertificate,
+    InertiaMap,
+    certify,
+    lowest_eigenvalues,
+)
+
+__all__ = ["InertiaParameters", "check", "project"]
+
+#: The whitened smallest eigenvalue the projection asks for (the mean of the
+#: whitened matrix over the torus is ``I``).
+PD_MARGIN = 1e-3
+#: Each cut asks for this multiple of the margin (fewer rounds than cuts at
+#: the margin itself, which the next solution violates next to them).
+CUT_DEPTH = 5.0
+#: Directions whose eigenvalue is below this multiple of the margin get cuts.
+BAND = 20.0
+#: Cutting-plane rounds, and new cuts per round at most.
+MAX_ROUNDS = 60
+CUTS_PER_ROUND = 256
+MAX_CUTS = 1024
+
+
+class InertiaParameters:
+    """The inertia coefficients of a fitted model as one flat vector.
+
+    ``M``'s Fourier coefficients are ``C[i, j, l] = sum`` of the parameters
+    ``w[param]`` of the entries ``(param, i, j, l)``; ``w`` is the model's
+    Fourier solution ``W`` (``(p, k)``) flattened in C order.
+
+    Parameters
+    ----------
+    structure : LagrangianStructure or PaperStructure
+    coef : ndarray
+        The model's ``coef_``.
+    """
+
+    def __init__(self, structure, coef):
+        self.structure = structure
+        self.W = structure.to_fourier(structure.solution(coef))
+        self.shape = self.W.shape
+        n = structure.n_joints
+        self.n = n
+        K = 5 ** (n - 1)
+        entries = []
+        if hasattr(structure, "layout"):  # Lagrangian: M_ab over joints a+1..
+            for a, b, start, stop in structure.layout.pairs:
+                local = np.arange(stop - start)  # = the index over joints 1..n-1
+                cols = start + local
+                entries.append(
+                    (cols, np.full_like(cols, a), np.full_like(cols, b), local)
+                )
+                if a != b:
+                    entries.append(
+                        (cols, np.full_like(cols, b), np.full_like(cols, a), local)
+                    )
+        else:  # the paper's: row i of coef, block j of the inertia slice
+            s0 = structure.features.term_slices_["inertia"].start
+            i, j, l_ = np.meshgrid(
+                np.arange(n), np.arange(n), np.arange(K), indexing="ij"
+            )
+            cols = s0 + j * K + l_
+            entries.append(
+                (
+                    cols.ravel() * self.shape[1] + i.ravel(),
+                    i.ravel(),
+                    j.ravel(),
+                    l_.ravel(),
+                )
+            )
+        if hasattr(structure, "layout"):
+            entries = [(c * self.shape[1], i, j, l_) for c, i, j, l_ in entries]
+        self.param, self.i, self.j, self.l = (np.concatenate(e) for e in zip(*entries))
+        self.K = K
+        self.movable = np.unique(self.param)
+
+    def coefficients(self, w):
+        """``C`` (``(n, n, K)``) of the flat parameters ``w``."""
+        C = np.zeros((self.n, self.n, self.K))
+        np.add.at(C, (self.i, self.j, self.l), w[self.param])
+        return C
+
+    def cut_rows(self, Psi, U):
+        """``(k, len(w))`` gradients of ``u_s^T M(q_s) u_s`` (``Psi``: the
+        basis at ``q_s``, ``(k, K)``; ``U``: the directions, ``(k, n)``)."""
+        vals = Psi[:, self.l] * U[:, self.i] * U[:, self.j]
+        G = np.zeros((Psi.shape[0], self.W.size))
+        for s in range(Psi.shape[0]):
+            G[s] = np.bincount(self.param, vals[s], minlength=self.W.size)
+        return G
+
+    def torus_metric(self):
+        """Diagonal of the mean-square metric of ``M`` over the torus per
+        parameter: the mean of ``psi_l^2`` (1 for the constant, 1/2 per
+        non-constant factor), summed over the entries a parameter fills."""
+        digits = np.zeros((self.K, max(self.n - 1, 0)), dtype=int)
+        rest = np.arange(self.K)
+        for j in range(self.n - 2, -1, -1):
+            digits[:, j] = rest % 5
+            rest //= 5
+        mean_sq = 0.5 ** np.count_nonzero(digits, axis=1)
+        h = np.bincount(self.param, mean_sq[self.l], minlength=self.W.size)
+        return h
+
+
+def _torus_times(params, G):
+    """``H^-1 G^T`` of the mean-square metric of ``M`` over the torus."""
+    out = np.zeros((params.W.size, G.shape[0]))
+    h, m = params.torus_metric(), params.movable
+    out[m] = G[:, m].T / h[m, None]
+    return out
+
+
+def _sigma_times(params, posterior, G):
+    """``Sigma G^T`` (``(len(w), k)``) of the fit's metric.
+
+    With a posterior, its covariance plus ``tau`` times the torus metric's
+    inverse: coefficients the posterior pruned (variance zero) can then move
+    too, at a cost ``1e6`` times that of the others, so that every
+    constraint can be met."""
+    torus = _torus_times(params, G)
+    if not posterior:
+        return torus
+    out = np.zeros_like(torus)
+    k_out = params.shape[1]
+    for o, post in enumerate(posterior):
+        flat = post.active * k_out + o
+        x = G[:, flat].T
+        if hasattr(post, "U"):
+            z = linalg.solve_triangular(post.U, post.scale[:, None] * x, trans="T")
+            out[flat] = post.scale[:, None] * linalg.solve_triangular(post.U, z)
+        else:  # the dual form: Sigma = L^-1 - L^-1 Phi^T C^-1 Phi L^-1
+            y = x / post.lam[:, None]
+            z = linalg.cho_solve((post.R, False), post.Phi @ y)
+            out[flat] = y - (post.Phi.T @ z) / post.lam[:, None]
+    a, b = np.einsum("kp,pk->", G, out), np.einsum("kp,pk->", G, torus)
+    tau = 1e-6 * a / b if a > 0 and b > 0 else 1.0
+    return out + tau * torus
+
+
+def _solve_cuts(G, e, w0, params, posterior):
+    """``w = w0 + Sigma G^T mu`` with ``mu >= 0`` the dual solution; returns
+    ``w`` and ``mu``."""
+    scale = 1.0 / np.maximum(np.linalg.norm(G, axis=1), np.finfo(float).tiny)
+    G, e = G * scale[:, None], e * scale  # the same half-spaces, unit normals
+    SG = _sigma_times(params, posterior, G)
+    Q = G @ SG
+    Q = 0.5 * (Q + Q.T)
+    Q[np.diag_indices_from(Q)] += 1e-12 * max(np.trace(Q) / len(Q), 1e-300)
+    r = e - G @ w0
+    L = np.linalg.cholesky(Q)
+    b = linalg.solve_triangular(L, r, lower=True)
+    mu, _ = optimize.nnls(L.T, b, maxiter=50 * len(r))
+    return w0 + SG @ mu, mu
+
+
+def search(imap, rng) -> InertiaCertificate:
+    """What the search of :func:`~._inertia.lowest_eigenvalues` finds: a
+    counterexample, or "sampled" (no proof)."""
+    theta, lam, _ = lowest_eigenvalues(
+        imap, rng, n_samples=VERDICT_SAMPLES, n_starts=VERDICT_STARTS
+    )
+    k = int(np.argmin(lam[:, 0]))
+    status = "not positive definite" if lam[k, 0] <= 0 else "sampled"
+    if status == "sampled" and imap.d == 0:
+        status = "certified"
+    return InertiaCertificate(
+        status=status,
+        min_eigenvalue=float(lam[k, 0]),
+        angles=imap.angles(theta[k : k + 1])[0],
+        lower_bound=float(lam[k, 0]) if status == "certified" else None,
+        transform=imap.T,
+    )
+
+
+def check(structure, coef, *, prove=False, max_boxes=CERTIFY_MAX_BOXES, rng=None):
+    """The certificate of ``coef``'s ``M``: the search, and with ``prove`` the
+    branch and bound of :func:`~._inertia.certify`."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    params = InertiaParameters(structure, coef)
+    imap = InertiaMap(params.coefficients(params.W.ravel()), structure.center)
+    return certify(imap, max_boxes=max_boxes, rng=rng) if prove else search(imap, rng)
+
+
+def project(
+    structure,
+    coef,
+    posterior=None,
+    *,
+    eps=PD_MARGIN,
+    prove=False,
+    max_boxes=CERTIFY_MAX_BOXES,
+    rng=None,
+):
+    """The nearest coefficients whose ``M`` is positive definite everywhere.
+
+    Cuts are added until the search finds no angle where the whitened
+    smallest eigenvalue is below ``eps`` (and, with ``prove``, until the
+    branch and bound proves ``M > 0`` or runs out of ``max_boxes``).
+
+    Returns
+    -------
+    coef : ndarray
+        The projected ``coef_`` (the input where no violation was found).
+    certificate : InertiaCertificate
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    params = InertiaParameters(structure, coef)
+    w0 = params.W.ravel().copy()
+    center = structure.center
+    imap = InertiaMap(params.coefficients(w0), center)
+    T = imap.T
+
+    def verdict(imap):
+        if prove:
+            return certify(imap, max_boxes=max_boxes, rng=rng)
+        return search(imap, rng)
+
+    cert = verdict(imap)
+    if cert.status != "not positive definite":
+        return coef, cert
+    w, cuts_theta, cuts_u, n_cuts = w0, [], [], 0
+    for _ in range(MAX_ROUNDS):
+        extra = np.vstack(cuts_theta) if cuts_theta else None
+        theta, lam, vec = lowest_eigenvalues(
+            imap, rng, extra=extra, n_keep=CUTS_PER_ROUND
+        )
+        bad = lam[:, 0] < eps
+        if not bad.any():
+            cert = verdict(imap)
+            if cert.status != "not positive definite":
+                break
+            theta = imap.relative(cert.angles[None])
+            (N,) = imap.whitened(theta)
+            lam, vec = np.linalg.eigh(N)
+            bad = np.ones(1, dtype=bool)
+        # every direction below the band at every angle searched: cuts next
+        # to the violations keep the next solution from violating there
+        band = np.maximum(BAND * eps, lam[:, :1]) if bad.all() else BAND * eps
+        point, which = np.nonzero(lam < band)
+        order = np.argsort(lam[point, which])[:CUTS_PER_ROUND]
+        point, which = point[order], which[order]
+        th, vv = theta[point], vec[point, :, which]
+        cuts_theta.append(th)
+        cuts_u.append(vv @ T)  # u = T^T v
+        n_cuts += len(th)
+        Th, U = np.vstack(cuts_theta), np.vstack(cuts_u)
+        G = params.cut_rows(imap.basis(Th), U)
+        w, mu = _solve_cuts(G, np.full(len(G), CUT_DEPTH * eps), w0, params, posterior)
+        imap = InertiaMap(params.coefficients(w), center, transform=T)
+        # keep the active cuts (the largest multipliers, at most MAX_CUTS)
+        # and the new ones: the dual problem stays small
+        active = np.flatnonzero(mu > 1e-12 * max(mu.max(), 1e-300))
+        active = active[np.argsort(-mu[active])][: MAX_CUTS - len(th)]
+        keep = np.zeros(len(mu), dtype=bool)
+        keep[active] = True
+        keep[-len(th) :] = True
+        cuts_theta, cuts_u = [Th[keep]], [U[keep]]
+    else:
+        cert = verdict(imap)
+    W = w.reshape(params.shape)
+    new = structure.coefficients(structure.from_fourier(W))
+    cert.projected, cert.n_cuts = True, n_cuts
+    return new, cert
