@@ -217,3 +217,16 @@ def test_parameter_validation_and_terms():
     assert ridge.inertia_certificate_ is None
     bayes = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
     assert bayes.fit(X, y).inertia_certificate_.positive_definite
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ur5", "puma560"])
+def test_six_joint_noisy_fit_is_positive_definite(name):
+    """6 joints (23,189 parameters), 5 % noise, 2000 samples: positive
+    definite on 10^5 random angles and at minimisers (minutes: not in CI)."""
+    robot, X, y, params = _noisy(name, 6, 2000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = KBMInverseDynamics(**params).fit(X, y)
+    lowest, minimised, fraction = _lowest(model)
+    assert lowest > 0 and minimised > 0 and fraction == 0
