@@ -18,6 +18,11 @@ from ._warnings import warn_user
 
 __all__ = ["PositiveInertiaMixin"]
 
+#: ``positive_inertia="auto"`` enforces up to this many joints; beyond, it
+#: checks (the projection of a 7-joint model, 131,836 inertia coefficients,
+#: ran 19 cutting-plane rounds in 25 minutes without converging).
+AUTO_ENFORCE_MAX_JOINTS = 6
+
 
 class PositiveInertiaMixin:
     """``positive_inertia`` of :class:`~sklearn_kbm.KBMInverseDynamics`."""
@@ -27,7 +32,10 @@ class PositiveInertiaMixin:
         self.inertia_certificate_ = None
         mode = self.positive_inertia
         if mode == "auto":
-            mode = "enforce" if self.estimation == "bayesian" else "off"
+            mode = "off"
+            if self.estimation == "bayesian":
+                big = self.n_joints_ > AUTO_ENFORCE_MAX_JOINTS
+                mode = "check" if big else "enforce"
         if mode == "off" or "inertia" not in self.terms_:
             return self
         structure = self._structure

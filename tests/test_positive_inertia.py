@@ -230,3 +230,20 @@ def test_six_joint_noisy_fit_is_positive_definite(name):
         model = KBMInverseDynamics(**params).fit(X, y)
     lowest, minimised, fraction = _lowest(model)
     assert lowest > 0 and minimised > 0 and fraction == 0
+
+
+def test_auto_checks_beyond_the_enforced_joint_count(monkeypatch):
+    """From 7 joints "auto" only checks (the projection would outlast the
+    fit); shown with the limit lowered to 2 on a 3-joint noisy model."""
+    import sklearn_kbm._physical as physical
+
+    robot, X, y, params = _noisy("panda", 3, 300)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        free = KBMInverseDynamics(positive_inertia="off", **params).fit(X, y)
+    assert _lowest(free, 20_000)[0] < 0  # the search has something to find
+    monkeypatch.setattr(physical, "AUTO_ENFORCE_MAX_JOINTS", 2)
+    with pytest.warns(UserWarning, match="not positive definite"):
+        model = KBMInverseDynamics(**params).fit(X, y)
+    assert not model.inertia_certificate_.projected
+    np.testing.assert_array_equal(model.coef_, free.coef_)
