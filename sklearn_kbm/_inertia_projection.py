@@ -19,7 +19,7 @@ metric of mean-square distance between inertia matrices over the torus.
 from __future__ import annotations
 
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg, optimize, sparse
 
 from ._inertia import (
     CERTIFY_MAX_BOXES,
@@ -27,6 +27,7 @@ from ._inertia import (
     VERDICT_STARTS,
     InertiaCertificate,
     InertiaMap,
+    _digits,
     certify,
     lowest_eigenvalues,
 )
@@ -70,15 +71,13 @@ class InertiaParameters:
         K = 5 ** (n - 1)
         entries = []
         if hasattr(structure, "layout"):  # Lagrangian: M_ab over joints a+1..
+            # (one output column: the flat index is the column)
             for a, b, start, stop in structure.layout.pairs:
                 local = np.arange(stop - start)  # = the index over joints 1..n-1
                 cols = start + local
-                entries.append(
-                    (cols, np.full_like(cols, a), np.full_like(cols, b), local)
-                )
-                if a != b:
+                for i, j in {(a, b), (b, a)}:
                     entries.append(
-                        (cols, np.full_like(cols, b), np.full_like(cols, a), local)
+                        (cols, np.full_like(cols, i), np.full_like(cols, j), local)
                     )
         else:  # the paper's: row i of coef, block j of the inertia slice
             s0 = structure.features.term_slices_["inertia"].start
@@ -94,11 +93,14 @@ class InertiaParameters:
                     l_.ravel(),
                 )
             )
-        if hasattr(structure, "layout"):
-            entries = [(c * self.shape[1], i, j, l_) for c, i, j, l_ in entries]
         self.param, self.i, self.j, self.l = (np.concatenate(e) for e in zip(*entries))
         self.K = K
         self.movable = np.unique(self.param)
+        # (entries x parameters) incidence: cut rows are one sparse product
+        self._incidence = sparse.csr_matrix(
+            (np.ones(self.param.size), (np.arange(self.param.size), self.param)),
+            shape=(self.param.size, self.W.size),
+        )
 
     def coefficients(self, w):
         """``C`` (``(n, n, K)``) of the flat parameters ``w``."""
@@ -110,21 +112,13 @@ class InertiaParameters:
         """``(k, len(w))`` gradients of ``u_s^T M(q_s) u_s`` (``Psi``: the
         basis at ``q_s``, ``(k, K)``; ``U``: the directions, ``(k, n)``)."""
         vals = Psi[:, self.l] * U[:, self.i] * U[:, self.j]
-        G = np.zeros((Psi.shape[0], self.W.size))
-        for s in range(Psi.shape[0]):
-            G[s] = np.bincount(self.param, vals[s], minlength=self.W.size)
-        return G
+        return np.asarray((self._incidence.T @ vals.T).T)
 
     def torus_metric(self):
         """Diagonal of the mean-square metric of ``M`` over the torus per
         parameter: the mean of ``psi_l^2`` (1 for the constant, 1/2 per
         non-constant factor), summed over the entries a parameter fills."""
-        digits = np.zeros((self.K, max(self.n - 1, 0)), dtype=int)
-        rest = np.arange(self.K)
-        for j in range(self.n - 2, -1, -1):
-            digits[:, j] = rest % 5
-            rest //= 5
-        mean_sq = 0.5 ** np.count_nonzero(digits, axis=1)
+        mean_sq = 0.5 ** np.count_nonzero(_digits(self.n - 1), axis=1)
         h = np.bincount(self.param, mean_sq[self.l], minlength=self.W.size)
         return h
 
