@@ -89,6 +89,18 @@ class InertiaCertificate:
         Linear constraints ``u^T M(q) u >= eps`` the projection needed.
     transform : ndarray of shape (n_joints, n_joints) or None
         The whitening ``T`` (``N = T M T^T``) the eigenvalues refer to.
+    posterior_distance : float or None
+        Squared Mahalanobis distance, in the Bayesian posterior's metric,
+        from the fitted coefficients to the positive-definite ones the
+        projection found (a lower bound where it stopped early); None
+        without a posterior.
+    credible_limit : float or None
+        The bound ``positive_inertia="auto"`` puts on ``posterior_distance``:
+        the 99 % quantile of the chi-square distribution with as many degrees
+        of freedom as the posterior has coefficients. Beyond it the
+        positive-definite model is not credible under the posterior (the data
+        contradict it where they are), and ``"auto"`` keeps the unconstrained
+        model.
     """
 
     status: str
@@ -99,6 +111,8 @@ class InertiaCertificate:
     projected: bool = False
     n_cuts: int = 0
     transform: np.ndarray | None = field(default=None, repr=False)
+    posterior_distance: float | None = None
+    credible_limit: float | None = None
 
     @property
     def positive_definite(self) -> bool:

@@ -18,8 +18,10 @@ metric of mean-square distance between inertia matrices over the torus.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
-from scipy import linalg, optimize, sparse
+from scipy import linalg, optimize, sparse, stats
 
 from ._inertia import (
     CERTIFY_MAX_BOXES,
@@ -44,6 +46,8 @@ CUT_DEPTH = 5.0
 BAND = 20.0
 #: Cutting-plane rounds, and new cuts per round at most.
 MAX_ROUNDS = 60
+#: Rounds of the second stage, where only the constant part of ``M`` moves.
+CONSTANT_ROUNDS = 30
 CUTS_PER_ROUND = 256
 MAX_CUTS = 1024
 #: Above this many inertia coefficients (the 7-joint Lagrangian model has
@@ -121,7 +125,10 @@ class InertiaParameters:
             keep = self.W.ravel()[movable] != 0
             keep |= np.isin(movable, self.param[self.l == 0])  # the constants
             movable = movable[keep]
-        self.movable = movable = np.union1d(movable, active)
+        self._set_movable(np.union1d(movable, active))
+
+    def _set_movable(self, movable):
+        self.movable = movable
         # (movable entries x movable parameters) incidence: cut rows are one
         # sparse product
         on = np.isin(self.param, movable)
@@ -133,6 +140,14 @@ class InertiaParameters:
             ),
             shape=(on.sum(), movable.size),
         )
+
+    def constants(self) -> InertiaParameters:
+        """The same parameters with only the constant terms of ``M`` movable:
+        a constant ``M_ab`` has no derivative, so it changes ``M qdd`` only
+        (an armature-like term), and raising it raises every eigenvalue."""
+        out = copy.copy(self)
+        out._set_movable(np.unique(self.param[self.l == 0]))
+        return out
 
     def coefficients(self, w):
         """``C`` (``(n, n, K)``) of the flat parameters ``w``."""
@@ -193,22 +208,23 @@ def _sigma_times(params, posterior, G):
     return out + tau * torus
 
 
-def _solve_cuts(G, e, w0, params, posterior):
-    """``w = w0 + Sigma G^T mu`` with ``mu >= 0`` the dual solution; returns
-    ``w`` and ``mu``."""
+def _solve_cuts(G, r, w0, params, posterior):
+    """``w = w0 + Sigma G^T mu`` with ``mu >= 0`` the dual solution of
+    ``G (w - w0) >= r`` (``r``: the depth asked for minus each cut's value at
+    ``w0``, the parameters that do not move included); returns ``w``, ``mu``
+    and the squared distance ``(w - w0)^T Sigma^-1 (w - w0) = mu^T Q mu``."""
     scale = 1.0 / np.maximum(np.linalg.norm(G, axis=1), np.finfo(float).tiny)
-    G, e = G * scale[:, None], e * scale  # the same half-spaces, unit normals
+    G, r = G * scale[:, None], r * scale  # the same half-spaces, unit normals
     SG = _sigma_times(params, posterior, G)
     Q = G @ SG
     Q = 0.5 * (Q + Q.T)
     Q[np.diag_indices_from(Q)] += 1e-12 * max(np.trace(Q) / len(Q), 1e-300)
-    r = e - G @ w0[params.movable]
     L = np.linalg.cholesky(Q)
     b = linalg.solve_triangular(L, r, lower=True)
     mu, _ = optimize.nnls(L.T, b, maxiter=50 * len(r))
     w = w0.copy()
     w[params.movable] += SG @ mu
-    return w, mu
+    return w, mu, float(mu @ Q @ mu)
 
 
 def search(imap, rng) -> InertiaCertificate:
@@ -247,6 +263,7 @@ def project(
     eps=PD_MARGIN,
     prove=False,
     max_boxes=CERTIFY_MAX_BOXES,
+    credible=None,
     rng=None,
 ):
     """The nearest coefficients whose ``M`` is positive definite everywhere.
@@ -255,10 +272,21 @@ def project(
     smallest eigenvalue is below ``eps`` (and, with ``prove``, until the
     branch and bound proves ``M > 0`` or runs out of ``max_boxes``).
 
+    First the posterior's metric moves every coefficient (cutting planes,
+    ``MAX_ROUNDS``); where that does not end positive definite, the constant
+    part of ``M`` lifts what is left (``CONSTANT_ROUNDS``).
+
+    With ``credible`` (a probability) and a posterior, the projection stops
+    as soon as its squared posterior distance exceeds the ``credible``
+    quantile of the chi-square distribution over the posterior's
+    coefficients (the distance only grows from round to round), and the
+    input is returned with the certificate of the unconstrained model.
+
     Returns
     -------
     coef : ndarray
-        The projected ``coef_`` (the input where no violation was found).
+        The projected ``coef_`` (the input where no violation was found or
+        the projection is not credible).
     certificate : InertiaCertificate
     """
     rng = np.random.default_rng(0) if rng is None else rng
@@ -266,7 +294,6 @@ def project(
     w0 = params.W.ravel().copy()
     center = structure.center
     imap = InertiaMap(params.coefficients(w0), center)
-    T = imap.T
 
     def verdict(imap):
         if prove:
@@ -276,8 +303,45 @@ def project(
     cert = verdict(imap)
     if cert.status != "not positive definite":
         return coef, cert
-    w, cuts_theta, cuts_u, n_cuts = w0, [], [], 0
-    for _ in range(MAX_ROUNDS):
+    limit = None
+    if credible is not None and posterior:
+        k = sum(post.active.size for post in posterior)
+        limit = float(stats.chi2.ppf(credible, max(k, 1)))
+    w, found, n_cuts, d2 = _cutting_planes(
+        params, posterior, w0, imap, center, verdict, eps, rng, MAX_ROUNDS, limit
+    )
+    if found is None:  # not credible: the unconstrained model stays
+        cert.posterior_distance, cert.credible_limit = d2, limit
+        cert.n_cuts = n_cuts
+        return coef, cert
+    cert = found
+    if cert.status == "not positive definite":
+        # the rounds ran out (6 joints: each cut moves the minimum elsewhere);
+        # the nearest constant part of M lifts what is left
+        params = params.constants()
+        imap = InertiaMap(params.coefficients(w), center, transform=imap.T)
+        w, cert, more, _ = _cutting_planes(
+            params, None, w, imap, center, verdict, eps, rng, CONSTANT_ROUNDS
+        )
+        n_cuts += more
+    W = w.reshape(params.shape)
+    new = structure.coefficients(structure.from_fourier(W))
+    cert.projected, cert.n_cuts = True, n_cuts
+    cert.posterior_distance = d2 if posterior else None
+    cert.credible_limit = limit
+    return new, cert
+
+
+def _cutting_planes(
+    params, posterior, w0, imap, center, verdict, eps, rng, rounds, limit=None
+):
+    """Cuts at the lowest eigenvalues until ``verdict`` finds no violation or
+    ``rounds`` run out; returns ``w``, the certificate (None where the
+    squared distance from ``w0`` passed ``limit``), the number of cuts added
+    and that squared distance."""
+    T, C0 = imap.T, params.coefficients(w0)
+    w, cuts_theta, cuts_u, n_cuts, d2 = w0, [], [], 0, 0.0
+    for _ in range(rounds):
         extra = np.vstack(cuts_theta) if cuts_theta else None
         theta, lam, vec = lowest_eigenvalues(
             imap, rng, extra=extra, n_keep=CUTS_PER_ROUND
@@ -286,7 +350,7 @@ def project(
         if not bad.any():
             cert = verdict(imap)
             if cert.status != "not positive definite":
-                break
+                return w, cert, n_cuts, d2
             theta = imap.relative(cert.angles[None])
             (N,) = imap.whitened(theta)
             lam, vec = np.linalg.eigh(N)
@@ -302,8 +366,12 @@ def project(
         cuts_u.append(vv @ T)  # u = T^T v
         n_cuts += len(th)
         Th, U = np.vstack(cuts_theta), np.vstack(cuts_u)
-        G = params.cut_rows(imap.basis(Th), U)
-        w, mu = _solve_cuts(G, np.full(len(G), CUT_DEPTH * eps), w0, params, posterior)
+        Psi = imap.basis(Th)
+        value = np.einsum("ka,kl,abl,kb->k", U, Psi, C0, U, optimize=True)
+        G = params.cut_rows(Psi, U)
+        w, mu, d2 = _solve_cuts(G, CUT_DEPTH * eps - value, w0, params, posterior)
+        if limit is not None and d2 > limit:
+            return w, None, n_cuts, d2
         imap = InertiaMap(params.coefficients(w), center, transform=T)
         # keep the active cuts (the largest multipliers, at most MAX_CUTS)
         # and the new ones: the dual problem stays small
@@ -313,9 +381,4 @@ def project(
         keep[active] = True
         keep[-len(th) :] = True
         cuts_theta, cuts_u = [Th[keep]], [U[keep]]
-    else:
-        cert = verdict(imap)
-    W = w.reshape(params.shape)
-    new = structure.coefficients(structure.from_fourier(W))
-    cert.projected, cert.n_cuts = True, n_cuts
-    return new, cert
+    return w, verdict(imap), n_cuts, d2

@@ -23,6 +23,11 @@ __all__ = ["PositiveInertiaMixin"]
 #: positive definite after the projection's 60 rounds (about half the fit's
 #: time), nor was a 7-joint xArm7 fit.
 AUTO_ENFORCE_MAX_JOINTS = 5
+#: ``"auto"`` keeps a projection only inside this credible region of the
+#: posterior: beyond it the data contradict a positive-definite ``M`` (a fit
+#: with fewer torque rows than parameters, where forcing one multiplied the
+#: test nMSE by 60-70 on a 4-joint PUMA of 60 samples).
+AUTO_CREDIBLE = 0.99
 
 
 class PositiveInertiaMixin:
@@ -31,12 +36,13 @@ class PositiveInertiaMixin:
     def _store_batch(self, W, info, m):
         super()._store_batch(W, info, m)
         self.inertia_certificate_ = None
-        mode = self.positive_inertia
+        mode, credible = self.positive_inertia, None
         if mode == "auto":
             mode = "off"
             if self.estimation == "bayesian":
                 big = self.n_joints_ > AUTO_ENFORCE_MAX_JOINTS
                 mode = "check" if big else "enforce"
+                credible = AUTO_CREDIBLE
         if mode == "off" or "inertia" not in self.terms_:
             return self
         structure = self._structure
@@ -44,7 +50,10 @@ class PositiveInertiaMixin:
             cert = check(structure, self.coef_)
         else:
             coef, cert = project(
-                structure, self.coef_, getattr(self, "_posterior", None)
+                structure,
+                self.coef_,
+                getattr(self, "_posterior", None),
+                credible=credible,
             )
             self.coef_ = coef
         self.inertia_certificate_ = cert
@@ -54,11 +63,20 @@ class PositiveInertiaMixin:
 
     def _warn_not_pd(self, cert):
         q = ", ".join(f"{v:.3f}" for v in cert.angles)
-        fix = (
-            "the projection did not reach it; refit with more samples"
-            if cert.projected
-            else "use positive_inertia='enforce' or enforce_positive_inertia()"
-        )
+        if cert.projected:
+            fix = "the projection did not reach it; refit with more samples"
+        elif cert.credible_limit is not None:
+            fix = (
+                f"the nearest positive-definite model is outside the posterior's "
+                f"{AUTO_CREDIBLE:.0%} credible region (squared distance at least "
+                f"{cert.posterior_distance:.3g}, limit {cert.credible_limit:.3g}): "
+                f"the data contradict it, and forcing it costs accuracy where the "
+                f"data are. The unconstrained model is kept; refit with more "
+                f"samples, or enforce_positive_inertia() for the positive-definite "
+                f"one"
+            )
+        else:
+            fix = "use positive_inertia='enforce' or enforce_positive_inertia()"
         warn_user(
             f"the learned inertia matrix is not positive definite: its smallest "
             f"(whitened) eigenvalue is {cert.min_eigenvalue:.3g} at q = [{q}]; "

@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 from scipy import optimize
+from sklearn.base import clone
 
 from sklearn_kbm import InertiaCertificate, KBMInverseDynamics
 from sklearn_kbm._inertia import InertiaMap
@@ -207,6 +208,37 @@ def test_the_projection_of_a_wide_model_moves_the_posterior_and_constants(
     assert not np.array_equal(model.coef_, before)
 
 
+def test_the_constant_stage_lifts_what_the_rounds_leave(monkeypatch):
+    """Where the cutting-plane rounds run out (none here), the second stage
+    moves only the constant part of ``M``: the torques change by ``S qdd``
+    with ``S`` constant and symmetric (a least-squares fit of the change on
+    ``qdd`` leaves rounding), and the model is positive definite on 10^5
+    random angles and at minimisers."""
+    import sklearn_kbm._inertia_projection as projection
+
+    robot, X, y, params = _noisy("panda", 3, 300)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        free = KBMInverseDynamics(positive_inertia="off", **params).fit(X, y)
+    assert _lowest(free, 20_000)[0] < 0
+    monkeypatch.setattr(projection, "MAX_ROUNDS", 0)
+    model = clone(free).set_params(positive_inertia="enforce")
+    model.fit(X, y)
+    cert = model.inertia_certificate_
+    assert cert.projected and cert.status == "sampled"
+    lowest, minimised, fraction = _lowest(model)
+    assert lowest > 0 and minimised > 0 and fraction == 0
+    rng = np.random.default_rng(3)
+    Xs = rng.uniform(-np.pi, np.pi, (300, 9))
+    change = model.predict(Xs) - free.predict(Xs)
+    qdd = Xs[:, 6:]
+    S = np.linalg.lstsq(qdd, change, rcond=None)[0]
+    scale = np.abs(change).max()
+    assert scale > 1e-6
+    np.testing.assert_allclose(qdd @ S, change, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(S, S.T, rtol=0, atol=1e-10 * np.abs(S).max())
+
+
 @pytest.mark.parametrize("n", [3, 5])
 def test_sparse_map_equals_the_tensor_contraction(n, monkeypatch):
     """A map with few nonzero tensor functions (a sparse 7-joint fit keeps
@@ -258,16 +290,37 @@ def test_whitening_by_the_mean_or_by_the_rms_over_the_torus():
     np.testing.assert_allclose(T @ rms @ T.T, np.eye(2), atol=1e-14)
 
 
-def test_the_paper_structure_is_made_positive_definite():
+def test_the_paper_structure_is_made_positive_definite_where_credible():
+    """The paper's structure (3 joints, 400 noisy samples, Bayesian): the
+    nearest positive-definite model is far outside the posterior's 99 %
+    credible region, and forcing it multiplies the test nMSE (against
+    Pinocchio's torques) by more than 10 where the data are. ``"auto"`` keeps
+    the unconstrained model and says so; ``"enforce"`` gives the positive-
+    definite one (10^5 random angles and minimisers)."""
     robot = load_robot("ur5", n_joints=3)
     train, _ = paper_regions(3)
     X, y0 = make_inverse_dynamics(robot, 400, q_range=train, random_state=0)
     y = add_paper_noise(y0, 0.05, np.random.default_rng(1))
+    Xt, yt = make_inverse_dynamics(robot, 1000, q_range=train, random_state=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = KBMInverseDynamics(estimation="bayesian").fit(X, y)
-    lowest, minimised, _ = _lowest(model)
+        free = KBMInverseDynamics(estimation="bayesian", positive_inertia="off")
+        free.fit(X, y)
+        forced = clone(free).set_params(positive_inertia="enforce").fit(X, y)
+    with pytest.warns(UserWarning, match="credible region"):
+        auto = KBMInverseDynamics(estimation="bayesian").fit(X, y)
+    cert = auto.inertia_certificate_
+    assert not cert.projected and cert.status == "not positive definite"
+    assert cert.posterior_distance > cert.credible_limit
+    np.testing.assert_array_equal(auto.coef_, free.coef_)
+    lowest, minimised, _ = _lowest(forced)
     assert lowest > 0 and minimised > 0
+    assert forced.inertia_certificate_.posterior_distance > cert.credible_limit
+
+    def error(model):
+        return np.mean((model.predict(Xt) - yt) ** 2 / yt.var(0))
+
+    assert error(forced) > 10 * error(free)
 
 
 def test_a_projected_three_joint_model_is_proved():
