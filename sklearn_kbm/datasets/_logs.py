@@ -169,10 +169,16 @@ def read_joint_log(path, *, topic=None, joint_names=None) -> JointLog:
 
 
 def _read_csv(path):
+    # numpy's C parser into one float array: the memory of the values alone
+    # (an hour of a 6-joint arm at 1 kHz is 3.6 million rows)
     with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    header, body = [h.strip() for h in rows[0]], rows[1:]
-    values = np.array(body, dtype=float)
+        header = [h.strip() for h in next(csv.reader(f))]
+    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+    if values.shape[1] != len(header):
+        raise ValueError(
+            f"{Path(path).name} has {len(header)} names in its header and "
+            f"{values.shape[1]} values per row."
+        )
     col = {h: i for i, h in enumerate(header)}
     data = {}
     for key in ("t", "trajectory"):
@@ -295,10 +301,11 @@ def inverse_dynamics_from_log(
             qdd = savgol_filter(q, deriv=2, **kw)
         else:
             qdd = savgol_filter(qd, deriv=1, **kw)
-        keep = slice(w // 2, q.shape[0] - w // 2) if trim else slice(None)
+        start, stop = (w // 2, q.shape[0] - w // 2) if trim else (0, q.shape[0])
+        keep = slice(start, stop, int(every))
         trimmed += 2 * (w // 2) if trim else 0
-        block = np.hstack([q, qd, qdd])[keep][::every]
-        parts.append((block, tau[keep][::every], np.full(len(block), label)))
+        block = np.hstack([q[keep], qd[keep], qdd[keep]])
+        parts.append((block, tau[keep], np.full(len(block), label)))
         dts.append((dt, w))
     X = np.concatenate([p[0] for p in parts])
     y = np.concatenate([p[1] for p in parts])

@@ -44,7 +44,16 @@ def has_std(name: str) -> bool:
     return name.startswith("gpr") or name.endswith("-bayesian")
 
 
-def make_method(name, robot, *, noise, quick=False, random_state=0, lwpr_init_d=0.1):
+def make_method(
+    name,
+    robot,
+    *,
+    noise,
+    quick=False,
+    random_state=0,
+    lwpr_init_d=0.1,
+    positive_inertia="auto",
+):
     """An unfitted estimator for ``name``.
 
     KBM models use the Fourier basis; the ridge mode chooses ``alpha`` by GCV
@@ -73,6 +82,8 @@ def make_method(name, robot, *, noise, quick=False, random_state=0, lwpr_init_d=
         LWPR's ``init_d``: the initial distance metric of its receptive
         fields, ``init_d * I`` in normalised input units (small values give
         wide fields).
+    positive_inertia : {"auto", "enforce", "check", "off"}, default="auto"
+        The KBM models' ``positive_inertia``.
 
     Returns
     -------
@@ -91,7 +102,11 @@ def make_method(name, robot, *, noise, quick=False, random_state=0, lwpr_init_d=
         _, structure, estimation = name.split("-")
         kw = {"alpha": "auto" if noise > 0 else 0.0} if estimation == "ridge" else {}
         return KBMInverseDynamics(
-            structure=structure, basis="fourier", estimation=estimation, **kw
+            structure=structure,
+            basis="fourier",
+            estimation=estimation,
+            positive_inertia=positive_inertia,
+            **kw,
         )
     if name in ("gpr", "gpr-shared"):
         return make_gpr(

@@ -60,6 +60,8 @@ class Config:
         The methods compared, names from ``METHODS``.
     seed : int, default=0
         Base seed of every data set.
+    positive_inertia : str, default="auto"
+        The KBM models' ``positive_inertia`` (:func:`make_method`).
     """
 
     sizes: tuple = (250, 500, 1000, 2000)
@@ -78,6 +80,7 @@ class Config:
     quick: bool = True
     methods: tuple = DEFAULT_METHODS
     seed: int = 0
+    positive_inertia: str = "auto"
 
     @classmethod
     def quick_config(cls):
@@ -120,7 +123,10 @@ class Config:
         Returns
         -------
         config : Config
-            Tens of samples per fit and one setting per experiment.
+            Tens of samples per fit and one setting per experiment; the KBM
+            models check their inertia matrix and do not project it (the
+            projection of models of tens of samples is most of the time
+            otherwise; its own tests are in the test suite).
         """
         return cls(
             sizes=(60, 120),
@@ -132,6 +138,7 @@ class Config:
             path_points=20,
             mus=(0.5,),
             speed_repeats=2,
+            positive_inertia="check",
         )
 
 
@@ -187,7 +194,13 @@ class _Context:
                 else (Xt, yt)
                 for r, (Xt, yt) in self.tests0.items()
             }
-            model = make_method(method, self.robot, noise=noise, quick=self.cfg.quick)
+            model = make_method(
+                method,
+                self.robot,
+                noise=noise,
+                quick=self.cfg.quick,
+                positive_inertia=self.cfg.positive_inertia,
+            )
             fit_s, res = evaluate(
                 method,
                 model,
@@ -228,7 +241,13 @@ def fig2_learning_curves(ctx):
             if ctx.n_for(method, n) < n:
                 continue
             ctx.progress.set_description(f"{robot.name} fig2 {method} n={n}")
-            model = make_method(method, robot, noise=0.05, quick=cfg.quick)
+            model = make_method(
+                method,
+                robot,
+                noise=0.05,
+                quick=cfg.quick,
+                positive_inertia=cfg.positive_inertia,
+            )
             fit_s, res = evaluate(
                 method,
                 model,
