@@ -11,6 +11,7 @@ from sklearn_kbm.datasets import (
     JointLog,
     inverse_dynamics_from_log,
     load_robot,
+    noise_std,
     read_joint_log,
 )
 
@@ -271,3 +272,61 @@ def test_motor_side_log_through_a_coupled_wrist():
         joint_side_log(t, qm, taum, np.zeros(6))
     with pytest.raises(ValueError, match="one column per motor"):
         joint_side_log(t, qm, taum[:, :5], R)
+
+
+def _noisy_sines(sigma, n=30_000, seed=0):
+    """Slow sinusoids at 1 kHz, velocities with white noise, and the exact
+    accelerations."""
+    t = np.arange(n) * 1e-3
+    w = np.array([0.5, 1.3, 2.1])
+    q = np.sin(w * t[:, None])
+    qd = w * np.cos(w * t[:, None])
+    qdd = -(w**2) * np.sin(w * t[:, None])
+    noisy = qd + sigma * np.random.default_rng(seed).normal(size=qd.shape)
+    return JointLog(t=t, q=q, qd=noisy, tau=np.ones_like(q)), qdd
+
+
+def _qdd_rmse(log, qdd, window):
+    X, _, _, report = inverse_dynamics_from_log(log, window=window)
+    w = report["window"][0]
+    return float(np.sqrt(np.mean((X[:, 6:] - qdd[w // 2 : len(qdd) - w // 2]) ** 2)))
+
+
+def test_noise_std_recovers_white_noise_on_a_smooth_signal():
+    for sigma in (1e-4, 2e-3):
+        log, _ = _noisy_sines(sigma)
+        np.testing.assert_allclose(noise_std(log.qd), sigma, rtol=0.03)
+    assert np.all(noise_std(_noisy_sines(0.0)[0].qd) < 1e-10)
+
+
+@pytest.mark.parametrize("sigma", [2e-4, 2e-3])
+def test_auto_window_is_near_the_best_window(sigma):
+    """The chosen window's acceleration error (against the closed form) is
+    within 1.5x of the best of a grid of windows, and far below the 20 ms
+    default's; its own estimate of that error is within a factor 2."""
+    log, qdd = _noisy_sines(sigma)
+    errors = {w: _qdd_rmse(log, qdd, w) for w in (11, 21, 51, 101, 201, 401, 801)}
+    auto = _qdd_rmse(log, qdd, "auto")
+    assert auto <= 1.5 * min(errors.values())
+    assert auto < errors[21] / 10
+    choice = inverse_dynamics_from_log(log, window="auto")[3]["window_choice"]
+    np.testing.assert_allclose(choice["noise_std"], sigma, rtol=0.05)
+    estimate = min(choice["estimated_rmse"])
+    assert auto / 2 < estimate < 2 * auto
+    assert (
+        choice["chosen"]
+        == inverse_dynamics_from_log(log, window="auto")[3]["window"][0]
+    )
+
+
+def test_auto_window_of_a_noise_free_cubic_is_exact():
+    t = np.arange(2000) * 1e-3
+    q, qd, qdd = _cubic(t)
+    for logged in (qd, None):
+        X, _, _, report = inverse_dynamics_from_log(
+            JointLog(t=t, q=q, qd=logged, tau=np.ones_like(q)), window="auto"
+        )
+        w = report["window"][0]
+        np.testing.assert_allclose(X[:, 4:], qdd[w // 2 : 2000 - w // 2], atol=1e-6)
+    with pytest.raises(ValueError, match="odd integer, None or 'auto'"):
+        inverse_dynamics_from_log(JointLog(t=t, q=q, tau=q), window="best")
