@@ -20,8 +20,12 @@ samples, enforced) and the rigid-body identification of the same samples
 those torques (RK4, zero-order hold, 1 ms). Reported: the joint-angle RMS
 error over joints at 0.5 s and 2 s, the mean over 5 trajectories.
 
+Part 3 (``--auto``): the default ``positive_inertia="auto"`` on the same
+rows: whether it kept the projection (the posterior's 99 % credible region)
+and at what squared posterior distance.
+
 Run: ``python benchmarks/bench_positive_inertia.py [--rows puma560:500,...]
-[--rollout]``; results in ``benchmarks/results/positive_inertia.json``.
+[--skip-table] [--auto] [--rollout]``; results in ``benchmarks/results/positive_inertia.json``.
 """
 
 from __future__ import annotations
@@ -123,6 +127,43 @@ def table_row(name, m, seed=0):
             )
         row[mode] = res
     row["fit_ratio"] = round(row["enforce"]["fit_s"] / row["off"]["fit_s"], 2)
+    return row
+
+
+def auto_row(name, m, seed=0):
+    """What the default ``positive_inertia="auto"`` does on a row's data:
+    whether it kept the projection (inside the posterior's 99 % credible
+    region) or the unconstrained model, the squared posterior distance of the
+    projection against its limit, and the torque nMSE."""
+    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+
+    robot = load_robot(name, n_joints=4)
+    X, y, train, test = _data(robot, m, seed)
+    model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        model.fit(X, y)
+        fit_s = time.perf_counter() - t0
+    cert = model.inertia_certificate_
+    row = dict(
+        robot=name,
+        n_train=m,
+        uptime=os.popen("uptime").read().strip(),
+        fit_s=round(fit_s, 2),
+        status=cert.status,
+        projected=bool(cert.projected),
+        posterior_distance=cert.posterior_distance,
+        credible_limit=cert.credible_limit,
+    )
+    for i, (k, r) in enumerate((("interpolation", train), ("extrapolation", test))):
+        Xt, yt = make_inverse_dynamics(
+            robot, 2000, q_range=r, random_state=seed + 3 + i
+        )
+        row[f"nmse_{k}"] = float(
+            np.mean(np.mean((model.predict(Xt) - yt) ** 2, 0) / np.var(yt, 0))
+        )
     return row
 
 
@@ -307,6 +348,9 @@ def main():
     parser.add_argument("--rollout", action="store_true")
     parser.add_argument("--skip-table", action="store_true")
     parser.add_argument("--seven", type=int, default=0, help="7-joint Panda samples")
+    parser.add_argument(
+        "--auto", action="store_true", help="the default 'auto' on the table's rows"
+    )
     args = parser.parse_args()
     results = json.loads(OUT.read_text()) if OUT.exists() else {}
     if not args.skip_table:
@@ -318,6 +362,13 @@ def main():
                 r for r in rows if (r["robot"], r["n_train"]) != (name, int(m))
             ] + [row]
             print(json.dumps(row), flush=True)
+            OUT.write_text(json.dumps(results, indent=1))
+    if args.auto:
+        results["auto"] = []
+        for spec in args.rows.split(","):
+            name, m = spec.split(":")
+            results["auto"].append(auto_row(name, int(m)))
+            print(json.dumps(results["auto"][-1]), flush=True)
             OUT.write_text(json.dumps(results, indent=1))
     if args.seven:
         results["seven_joints"] = seven_joints(args.seven)

@@ -41,10 +41,30 @@ def regions(robot):
     return seven_regions(robot)
 
 
-def _run(name, method, n, noise, seed, save, queue):
+def _timed(module, name, spent):
+    """Wrap ``module.name`` to add its wall time to ``spent[name]``."""
+    fn = getattr(module, name)
+
+    def wrapper(*args, **kw):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kw)
+        finally:
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
+
+    setattr(module, name, wrapper)
+
+
+def _run(name, method, n, noise, seed, save, rounds, queue):
     import warnings
 
+    import sklearn_kbm._wide as wide
+
     warnings.simplefilter("ignore")
+    wide.WIDE_ROUNDS = rounds
+    spent = {}
+    for fn in ("_screen", "_posterior"):
+        _timed(wide, fn, spent)
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
     from sklearn_kbm.datasets._samplers import add_paper_noise
@@ -84,6 +104,9 @@ def _run(name, method, n, noise, seed, save, queue):
     if method == "kbm":
         row["candidates"] = int(model._posterior[0].active.size)
         row["n_iter"] = int(model.n_iter_)
+        row["rounds"] = rounds
+        row["screening_s"] = round(spent.get("_screen", 0.0), 1)
+        row["posterior_s"] = round(spent.get("_posterior", 0.0), 1)
     for k, (region, r) in enumerate(
         (("interpolation", train), ("extrapolation", test))
     ):
@@ -134,6 +157,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="benchmarks/results/seven_joints.json")
     ap.add_argument("--save-models", default="", help="pickle each fitted model here")
+    ap.add_argument(
+        "--rounds", type=int, default=1, help="screening rounds of the KBM fit"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     rows = json.loads(out.read_text()) if out.exists() else []
@@ -144,7 +170,15 @@ def main(argv=None):
                     continue
                 print(f"uptime: {os.popen('uptime').read().strip()}", flush=True)
                 print(f"{name} {method} n={n} noise={args.noise} ...", flush=True)
-                row = run_one(name, method, n, args.noise, args.seed, args.save_models)
+                row = run_one(
+                    name,
+                    method,
+                    n,
+                    args.noise,
+                    args.seed,
+                    args.save_models,
+                    args.rounds,
+                )
                 rows.append(row)
                 out.write_text(json.dumps(rows, indent=1))
                 e, i = row["extrapolation"], row["interpolation"]

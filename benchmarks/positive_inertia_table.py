@@ -40,6 +40,20 @@ for row in R.get("table", []):
         f"{e['proof_s']} s | {row['fit_ratio']} | "
         f"{e['nmse_interpolation'] / o['nmse_interpolation']:.2f} / {e['nmse_extrapolation'] / o['nmse_extrapolation']:.2f} |"
     )
+if "auto" in R:
+    print()
+    print(
+        "| robot, samples | auto: kept | squared posterior distance / limit | nMSE interp. / extrap. | fit |"
+    )
+    print("|---|---|---|---|---|")
+    for r in R["auto"]:
+        kept = "projection" if r["projected"] else "unconstrained"
+        d = r["posterior_distance"]
+        dist = "-" if d is None else f"{d:.1f} / {r['credible_limit']:.1f}"
+        print(
+            f"| {r['robot']}, {r['n_train']} | {kept} ({r['status']}) | {dist} | "
+            f"{r['nmse_interpolation']:.2e} / {r['nmse_extrapolation']:.2e} | {r['fit_s']} s |"
+        )
 if "rollout" in R:
     print()
     print(json.dumps(R["rollout"]))

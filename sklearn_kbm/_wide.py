@@ -34,6 +34,7 @@ __all__ = [
     "SCREEN_ROWS",
     "SCREEN_MAX_ITER",
     "WIDE_CANDIDATES_MAX",
+    "WIDE_ROUNDS",
     "screening_samples",
     "wide_bytes",
     "fit_wide_bayesian",
@@ -49,15 +50,25 @@ SCREEN_MAX_ITER = 20
 #: Most candidate columns of the second stage (all outputs together).
 WIDE_CANDIDATES_MAX = 6000
 
+#: Screening rounds: each after the first screens the residual of the
+#: posterior on samples the earlier rounds did not see and adds the groups it
+#: carries to the candidates (at most ``WIDE_CANDIDATES_MAX`` more a round).
+WIDE_ROUNDS = 1
+
 #: Design bytes of one chunk of samples in the second stage.
 WIDE_CHUNK_BYTES = 256 * 2**20
 
 
-def screening_samples(n_samples: int, rows_per_sample: int) -> np.ndarray:
+def screening_samples(
+    n_samples: int, rows_per_sample: int, offset: float = 0.0
+) -> np.ndarray:
     """Indices of the screening subset: evenly spread over the samples (a log
-    of trajectories is screened over all of them, not its first seconds)."""
+    of trajectories is screened over all of them, not its first seconds),
+    shifted by ``offset`` of the spacing (a later round's subset)."""
     m = max(min(n_samples, SCREEN_ROWS // rows_per_sample), 1)
-    return np.unique(np.linspace(0, n_samples - 1, m).round().astype(int))
+    spacing = (n_samples - 1) / max(m - 1, 1)
+    at = np.linspace(0, n_samples - 1, m) + offset * spacing
+    return np.unique(np.clip(at.round(), 0, n_samples - 1).astype(int))
 
 
 def wide_bytes(n_params: int, rows_per_sample: int, n_samples: int) -> float:
@@ -65,7 +76,7 @@ def wide_bytes(n_params: int, rows_per_sample: int, n_samples: int) -> float:
     weighted chunk, the sample-space matrix and the candidates' normal
     equations."""
     r = screening_samples(n_samples, rows_per_sample).size * rows_per_sample
-    k = min(n_params, WIDE_CANDIDATES_MAX)
+    k = min(n_params, WIDE_CANDIDATES_MAX * WIDE_ROUNDS)
     chunk = min(WIDE_CHUNK_BYTES, 8.0 * n_samples * rows_per_sample * n_params)
     return 8.0 * (r * n_params + 2 * r * r + k * k) + chunk
 
@@ -94,31 +105,69 @@ def fit_wide_bayesian(estimator, stats, X, Y):
     """
     structure = estimator._structure
     groups = structure.column_layout.groups(estimator.prior_groups)
-    n_groups = int(groups.max()) + 1
     Phi_s, T_s = stats.design
     stats.design = None
     k = T_s.shape[1]
     cap = max(WIDE_CANDIDATES_MAX // k, 1)
-    screens, cands = [], []
-    for j in range(k):
-        t = T_s[:, j]
-        res = evidence_maximisation(
-            None,
-            None,
-            float(t @ t),
-            t.size,
-            groups,
-            max_iter=min(SCREEN_MAX_ITER, estimator.max_iter),
-            tol=estimator.tol,
-            design=(Phi_s, t),
-            keep_posterior=False,
-        )
-        screens.append(res)
-        cands.append(screen_candidates(res.coef, groups, res.group_precision, cap))
+    screens = [_screen(estimator, Phi_s, T_s[:, j], groups) for j in range(k)]
+    cands = [screen_candidates(r.coef, groups, r.group_precision, cap) for r in screens]
+    starts = [(r.noise_precision, r.group_precision) for r in screens]
     del Phi_s, T_s
+    fits = _posterior(estimator, X, Y, groups, starts, cands)
+    rps = structure.rows_per_sample
+    first = screening_samples(X.shape[0], rps)
+    for rnd in range(1, WIDE_ROUNDS):
+        # the residual of the posterior, screened on samples the earlier
+        # screening did not see: the groups it carries are what the
+        # candidates miss
+        idx = screening_samples(X.shape[0], rps, offset=rnd / WIDE_ROUNDS)
+        idx = np.setdiff1d(idx, first)
+        if idx.size == 0:
+            break
+        Phi_s, T_s = estimator._weighted_rows(X[idx], Y[idx], basis="fourier")
+        for j in range(k):
+            res = _screen(estimator, Phi_s, T_s[:, j] - Phi_s @ fits[j].coef, groups)
+            new = screen_candidates(res.coef, groups, res.group_precision, cap)
+            cands[j] = np.union1d(cands[j], new)
+            # the posterior's precisions, and the residual screening's for
+            # the groups the posterior did not have
+            lam = fits[j].group_precision
+            starts[j] = (
+                fits[j].noise_precision,
+                np.where(np.isfinite(lam), lam, res.group_precision),
+            )
+        del Phi_s, T_s
+        fits = _posterior(estimator, X, Y, groups, starts, cands)
+    W, info, converged = mode_info(fits, groups)
+    return W, info, converged
+
+
+def _screen(estimator, Phi, t, groups):
+    """The sample-space evidence iterations of one output on a screening
+    design (precisions and mean only)."""
+    return evidence_maximisation(
+        None,
+        None,
+        float(t @ t),
+        t.size,
+        groups,
+        max_iter=min(SCREEN_MAX_ITER, estimator.max_iter),
+        tol=estimator.tol,
+        design=(Phi, t),
+        keep_posterior=False,
+    )
+
+
+def _posterior(estimator, X, Y, groups, starts, cands):
+    """The second stage: the candidates' normal equations over all samples, a
+    chunk at a time, and the evidence iterations on them from the starting
+    precisions ``starts`` (noise, groups) of each output; the results widened
+    to all ``p`` columns."""
+    n_groups = int(groups.max()) + 1
+    k = len(cands)
     union = np.unique(np.concatenate(cands))
     normal = NormalEquations(union.size, k)
-    p, rps = estimator.n_params_, structure.rows_per_sample
+    p, rps = estimator.n_params_, estimator._structure.rows_per_sample
     # the regressor of the candidate columns alone, weighted (its rows and
     # per-joint factors: about three times its size)
     step = max(WIDE_CHUNK_BYTES // (3 * 8 * union.size * rps), 1)
@@ -130,6 +179,7 @@ def fit_wide_bayesian(estimator, stats, X, Y):
     A = symmetrize_upper(normal.A)
     fits = []
     for j in range(k):
+        beta0, lam0 = starts[j]
         res = evidence_maximisation(
             A,
             normal.B[:, j],
@@ -138,10 +188,10 @@ def fit_wide_bayesian(estimator, stats, X, Y):
             groups[union],
             max_iter=estimator.max_iter,
             tol=estimator.tol,
-            beta_init=screens[j].noise_precision,
-            lambda_init=np.where(
-                np.isfinite(screens[j].group_precision), screens[j].group_precision, 1.0
-            )[: int(groups[union].max()) + 1],
+            beta_init=beta0,
+            lambda_init=np.where(np.isfinite(lam0), lam0, 1.0)[
+                : int(groups[union].max()) + 1
+            ],
             candidates=np.searchsorted(union, cands[j]),
         )
         coef = np.zeros(p)
@@ -151,5 +201,4 @@ def fit_wide_bayesian(estimator, stats, X, Y):
         res.coef, res.group_precision = coef, lam
         res.posterior.active = union[res.posterior.active]
         fits.append(res)
-    W, info, converged = mode_info(fits, groups)
-    return W, info, converged
+    return fits

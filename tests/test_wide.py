@@ -261,3 +261,37 @@ def test_two_stage_fit_of_the_paper_structure(wide, monkeypatch):
     assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
     p, s = model.predict(Xt, return_std=True)
     assert s.shape == yt.shape and np.all(s > 0)
+
+
+def _nmse(model, Xt, yt):
+    return float(np.mean(np.mean((model.predict(Xt) - yt) ** 2, 0) / np.var(yt, 0)))
+
+
+def test_a_second_screening_of_the_residual_adds_what_the_first_missed(
+    wide, monkeypatch
+):
+    """4-joint PUMA, 1000 samples, screening on 100 samples and at most 250
+    candidates: a second round (the posterior's residual screened on other
+    samples) brings the noise-free fit 100x closer to Pinocchio's torques
+    inside the training region and the noisy one to within 25 % of the dense
+    fit's nMSE, where one round stays further."""
+    wide(400)
+    monkeypatch.setattr(wide_module, "WIDE_CANDIDATES_MAX", 250)
+    kw = dict(structure="lagrangian", estimation="bayesian")
+    robot = load_robot("puma560", n_joints=4)
+    train, _ = paper_regions(4)
+    X, y0 = make_inverse_dynamics(robot, 1000, q_range=train, random_state=1)
+    Xt, yt = make_inverse_dynamics(robot, 1000, q_range=train, random_state=3)
+    for y, check in (
+        (y0, lambda e: e[2] < e[1] / 100),
+        (add_paper_noise(y0, 0.05, np.random.default_rng(2)), None),
+    ):
+        errors = {}
+        for rounds in (1, 2):
+            monkeypatch.setattr(wide_module, "WIDE_ROUNDS", rounds)
+            errors[rounds] = _nmse(KBMInverseDynamics(**kw).fit(X, y), Xt, yt)
+        if check is not None:
+            assert check(errors), errors
+    monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
+    dense = _nmse(KBMInverseDynamics(**kw).fit(X, y), Xt, yt)
+    assert errors[2] < 1.25 * dense < errors[1]
