@@ -5,7 +5,8 @@ and measured joint logs (``read_joint_log``, ``joint_side_log``, ``inverse_dynam
 Importing this module does not import Pinocchio; :func:`load_robot` does.
 """
 
-from ._logs import JointLog, inverse_dynamics_from_log, noise_std, read_joint_log
+from ._derivatives import inverse_dynamics_from_log, noise_std
+from ._logs import JointLog, read_joint_log
 from ._robot import Robot, example_robot_data_dir, list_robots, load_robot
 from ._samplers import (
     make_forward_kinematics,
