@@ -47,11 +47,16 @@ if "auto" in R:
     )
     print("|---|---|---|---|---|")
     for r in R["auto"]:
-        kept = "projection" if r["projected"] else "unconstrained"
         d = r["posterior_distance"]
+        if r["projected"]:
+            kept = "the projection"
+        elif d is None:
+            kept = "the fit (positive definite as fitted)"
+        else:
+            kept = "the fit (projection outside the credible region)"
         dist = "-" if d is None else f"{d:.1f} / {r['credible_limit']:.1f}"
         print(
-            f"| {r['robot']}, {r['n_train']} | {kept} ({r['status']}) | {dist} | "
+            f"| {r['robot']}, {r['n_train']} | {kept} | {dist} | "
             f"{r['nmse_interpolation']:.2e} / {r['nmse_extrapolation']:.2e} | {r['fit_s']} s |"
         )
 if "rollout" in R:
