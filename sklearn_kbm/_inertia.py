@@ -50,6 +50,11 @@ WHITEN_FLOOR = 1e-6
 WHITEN_MEAN_MIN = 1e-3
 #: Basis-times-derivative values evaluated at once (bounded memory).
 EVAL_CHUNK = 2_000_000
+
+#: Widest tensor basis (``5**d`` functions) whose values are formed whole by
+#: ``InertiaMap.whitened`` (order 0); wider ones are contracted a joint at a
+#: time.
+OUTER_MAX = 3125
 #: Values and gradients are summed over the nonzero tensor functions alone
 #: where at most this fraction of them carries a coefficient (a sparse
 #: Bayesian fit of 7 joints: 2,905 of 15,625).
@@ -232,6 +237,18 @@ class InertiaMap:
         if self._sparse is not None and order <= 1:
             return self._whitened_sparse(theta, order)
         n, d, m = self.n, self.d, theta.shape[0]
+        if order == 0 and 1 <= d and 5**d <= OUTER_MAX:
+            # values only: the tensor basis by outer products, one product
+            # with the coefficients (3-4x the contraction's speed at d = 3)
+            out = np.empty((m, n * n))
+            step = max(1, EVAL_CHUNK // 5**d)
+            for a in range(0, m, step):
+                F = self._factors(theta[a : a + step], 0)[:, :, 0, :]  # (k, d, 5)
+                B = F[:, 0]
+                for j in range(1, d):
+                    B = (B[:, :, None] * F[:, j, None, :]).reshape(len(B), -1)
+                out[a : a + len(B)] = B @ self.flat
+            return [out.reshape(m, n, n)]
         nn, o = n * n, order + 1
         per = sum(5 ** (d - j) * o ** (j + 1) for j in range(d)) * nn if d else nn
         step = max(1, EVAL_CHUNK // per)
