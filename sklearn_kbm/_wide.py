@@ -17,6 +17,13 @@ stages, each exact for what it sees:
    from the screening's precisions: the posterior mean, its covariance and
    the noise precision of the model come from this stage.
 
+3. **Rounds** (``WIDE_ROUNDS``): the posterior's residual is screened again
+   on samples the first screening did not see, the groups it carries join
+   the candidates, and stage 2 runs again on them from the posterior's
+   precisions. (7-joint Panda, 5 % noise, 2000 samples: two rounds 8.7e-3 /
+   9.3e-2 test nMSE inside / outside the training region, one round
+   1.3e-2 / 1.05e-1.)
+
 The columns that the screening drops are zero with zero variance, as the
 groups the evidence prunes are in the dense fit.
 """
@@ -53,7 +60,7 @@ WIDE_CANDIDATES_MAX = 6000
 #: Screening rounds: each after the first screens the residual of the
 #: posterior on samples the earlier rounds did not see and adds the groups it
 #: carries to the candidates (at most ``WIDE_CANDIDATES_MAX`` more a round).
-WIDE_ROUNDS = 1
+WIDE_ROUNDS = 2
 
 #: Design bytes of one chunk of samples in the second stage.
 WIDE_CHUNK_BYTES = 256 * 2**20
