@@ -74,8 +74,8 @@ def screening_samples(
     shifted by ``offset`` of the spacing (a later round's subset)."""
     m = max(min(n_samples, SCREEN_ROWS // rows_per_sample), 1)
     spacing = (n_samples - 1) / max(m - 1, 1)
-    at = np.linspace(0, n_samples - 1, m) + offset * spacing
-    return np.unique(np.clip(at.round(), 0, n_samples - 1).astype(int))
+    at = (np.linspace(0, n_samples - 1, m) + offset * spacing).round()
+    return np.unique(at[at <= n_samples - 1].astype(int))
 
 
 def wide_bytes(n_params: int, rows_per_sample: int, n_samples: int) -> float:

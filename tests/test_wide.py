@@ -295,3 +295,15 @@ def test_a_second_screening_of_the_residual_adds_what_the_first_missed(
     monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
     dense = _nmse(KBMInverseDynamics(**kw).fit(X, y), Xt, yt)
     assert errors[2] < 1.25 * dense < errors[1]
+
+
+def test_later_screening_subsets_are_spread_and_new():
+    """The second round's subset: the first's size (less the one past the
+    end), evenly spread, none of the first's (half a spacing later)."""
+    first = wide_module.screening_samples(2000, 7)
+    later = wide_module.screening_samples(2000, 7, offset=0.5)
+    assert first.size == wide_module.SCREEN_ROWS // 7 == later.size + 1
+    assert np.intersect1d(first, later).size == 0
+    spacing = 1999 / (first.size - 1)
+    assert np.diff(later).max() <= spacing + 1
+    assert later.min() >= 0 and later.max() <= 1999
