@@ -19,9 +19,11 @@ def _cross(X):
     )
 
 
-def test_lwpr_cross_demo_matches_reference_library():
+@pytest.mark.parametrize("n_epochs", [1, pytest.param(3, marks=pytest.mark.slow)])
+def test_lwpr_cross_demo_matches_reference_library(n_epochs):
     """LWPR's own 2-D demo: the reference library reaches nMSE ~0.02 on the
-    noise-free 41x41 grid after 3 epochs with ~40 receptive fields."""
+    noise-free 41x41 grid after 3 epochs with ~40 receptive fields (one
+    epoch here: 0.027 and 44 fields measured; three are marked slow)."""
     rng = np.random.default_rng(0)
     X = rng.uniform(-1, 1, (10_000, 2))
     y = _cross(X) + rng.normal(0, 0.1, len(X))
@@ -32,7 +34,7 @@ def test_lwpr_cross_demo_matches_reference_library():
         init_alpha=250,
         norm_in=None,
         norm_out=None,
-        n_epochs=3,
+        n_epochs=n_epochs,
         random_state=0,
     ).fit(X, y)
     nmse = np.mean((model.predict(G) - _cross(G)) ** 2) / np.var(_cross(G))

@@ -25,7 +25,10 @@ def _by_design(model, X):
 
 def _dynamics(n, structure, estimation="ridge", friction=True):
     robot = load_robot("puma560", n_joints=n, friction=friction)
-    X, y = make_inverse_dynamics(robot, 400 if n < 5 else 1200, random_state=0)
+    # 5 joints: 200 samples, an under-determined fit (its minimum-norm
+    # coefficients are as generic as any for this check of the evaluator
+    # against the design, and LAPACK's SVD of 1000 rows is quick)
+    X, y = make_inverse_dynamics(robot, 400 if n < 5 else 200, random_state=0)
     model = KBMInverseDynamics(
         structure=structure, friction=friction, estimation=estimation
     ).fit(X, y)
