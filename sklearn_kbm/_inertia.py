@@ -226,7 +226,11 @@ class InertiaMap:
         if d == 0:
             return np.ones((m, 1))
         F = self._factors(theta, 0)[:, :, 0, :]  # (m, d, 5)
-        return np.prod(F[:, np.arange(d)[None, :], self.digits], axis=2)
+        # outer products, the last joint fastest (the order of ``digits``)
+        B = F[:, 0]
+        for j in range(1, d):
+            B = (B[:, :, None] * F[:, j, None, :]).reshape(m, -1)
+        return B
 
     def whitened(self, theta, order=0):
         """``N(theta)`` (``(m, n, n)``) and its derivatives up to ``order``
@@ -238,16 +242,12 @@ class InertiaMap:
             return self._whitened_sparse(theta, order)
         n, d, m = self.n, self.d, theta.shape[0]
         if order == 0 and 1 <= d and 5**d <= OUTER_MAX:
-            # values only: the tensor basis by outer products, one product
-            # with the coefficients (3-4x the contraction's speed at d = 3)
+            # values only: the tensor basis and one product with the
+            # coefficients (3-4x the contraction's speed at d = 3)
             out = np.empty((m, n * n))
             step = max(1, EVAL_CHUNK // 5**d)
             for a in range(0, m, step):
-                F = self._factors(theta[a : a + step], 0)[:, :, 0, :]  # (k, d, 5)
-                B = F[:, 0]
-                for j in range(1, d):
-                    B = (B[:, :, None] * F[:, j, None, :]).reshape(len(B), -1)
-                out[a : a + len(B)] = B @ self.flat
+                out[a : a + step] = self.basis(theta[a : a + step]) @ self.flat
             return [out.reshape(m, n, n)]
         nn, o = n * n, order + 1
         per = sum(5 ** (d - j) * o ** (j + 1) for j in range(d)) * nn if d else nn

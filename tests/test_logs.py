@@ -287,9 +287,12 @@ def _noisy_sines(sigma, n=30_000, seed=0):
 
 
 def _qdd_rmse(log, qdd, window):
+    """The acceleration error of the filtered log (against the closed form)
+    and the filter's report."""
     X, _, _, report = inverse_dynamics_from_log(log, window=window)
     w = report["window"][0]
-    return float(np.sqrt(np.mean((X[:, 6:] - qdd[w // 2 : len(qdd) - w // 2]) ** 2)))
+    err = np.sqrt(np.mean((X[:, 6:] - qdd[w // 2 : len(qdd) - w // 2]) ** 2))
+    return float(err), report
 
 
 def test_noise_std_recovers_white_noise_on_a_smooth_signal():
@@ -305,18 +308,15 @@ def test_auto_window_is_near_the_best_window(sigma):
     within 1.5x of the best of a grid of windows, and far below the 20 ms
     default's; its own estimate of that error is within a factor 2."""
     log, qdd = _noisy_sines(sigma)
-    errors = {w: _qdd_rmse(log, qdd, w) for w in (11, 21, 51, 101, 201, 401, 801)}
-    auto = _qdd_rmse(log, qdd, "auto")
+    errors = {w: _qdd_rmse(log, qdd, w)[0] for w in (11, 21, 51, 101, 201, 401, 801)}
+    auto, report = _qdd_rmse(log, qdd, "auto")
     assert auto <= 1.5 * min(errors.values())
     assert auto < errors[21] / 10
-    choice = inverse_dynamics_from_log(log, window="auto")[3]["window_choice"]
+    choice = report["window_choice"]
     np.testing.assert_allclose(choice["noise_std"], sigma, rtol=0.05)
     estimate = min(choice["estimated_rmse"])
     assert auto / 2 < estimate < 2 * auto
-    assert (
-        choice["chosen"]
-        == inverse_dynamics_from_log(log, window="auto")[3]["window"][0]
-    )
+    assert choice["chosen"] == report["window"][0]
 
 
 def test_auto_window_of_a_noise_free_cubic_is_exact():

@@ -282,19 +282,21 @@ def test_a_second_screening_of_the_residual_adds_what_the_first_missed(
     train, _ = paper_regions(4)
     X, y0 = make_inverse_dynamics(robot, 1000, q_range=train, random_state=1)
     Xt, yt = make_inverse_dynamics(robot, 1000, q_range=train, random_state=3)
-    for y, check in (
-        (y0, lambda e: e[2] < e[1] / 100),
-        (add_paper_noise(y0, 0.05, np.random.default_rng(2)), None),
-    ):
+    y = add_paper_noise(y0, 0.05, np.random.default_rng(2))
+
+    def by_rounds(targets):
         errors = {}
         for rounds in (1, 2):
             monkeypatch.setattr(wide_module, "WIDE_ROUNDS", rounds)
-            errors[rounds] = _nmse(KBMInverseDynamics(**kw).fit(X, y), Xt, yt)
-        if check is not None:
-            assert check(errors), errors
+            errors[rounds] = _nmse(KBMInverseDynamics(**kw).fit(X, targets), Xt, yt)
+        return errors
+
+    exact = by_rounds(y0)
+    assert exact[2] < exact[1] / 100, exact
+    noisy = by_rounds(y)
     monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
     dense = _nmse(KBMInverseDynamics(**kw).fit(X, y), Xt, yt)
-    assert errors[2] < 1.25 * dense < errors[1]
+    assert noisy[2] < 1.25 * dense < noisy[1]
 
 
 def test_later_screening_subsets_are_spread_and_new():

@@ -161,8 +161,10 @@ def inverse_dynamics_from_log(
     windows from the shortest to 1 s (or a quarter of the shortest
     trajectory) the mean squared error of the accelerations: the filter's
     noise variance :math:`\\sigma^2 \\lVert c_w \\rVert^2` plus its squared bias,
-    the mean square difference to the shortest window's estimate less the
-    noise part of that difference. Slow trajectories with noisy velocities
+    the mean square difference to a shorter reference window's estimate less
+    the noise part of that difference (the reference: the shortest window,
+    then the longest candidate within a third of the first choice, whose
+    noise floors the bias estimates far less). Slow trajectories with noisy velocities
     want long windows (0.2 s and more at 1 kHz), fast clean ones short
     windows; the report's ``window_choice`` gives the noise, the candidates
     and their estimated RMS errors.
@@ -182,7 +184,8 @@ def inverse_dynamics_from_log(
         (trajectory labels), ``trimmed`` and ``kept`` sample counts,
         ``n_trajectories``; with ``window="auto"`` also ``window_choice``
         (``noise_std`` per joint, ``candidates``, their ``estimated_rmse``,
-        the ``chosen`` window, its ``seconds``, ``samples_used``).
+        the ``reference`` window, the ``chosen`` window, its ``seconds``,
+        ``samples_used``).
     """
     from scipy.signal import savgol_filter
 
