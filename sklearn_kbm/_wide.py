@@ -151,7 +151,8 @@ def fit_wide_bayesian(estimator, stats, X, Y):
 
 def _screen(estimator, Phi, t, groups):
     """The sample-space evidence iterations of one output on a screening
-    design (precisions and mean only)."""
+    design (precisions and mean only), in single precision where the noise
+    allows (they only choose the candidates and the starting precisions)."""
     return evidence_maximisation(
         None,
         None,
@@ -162,6 +163,7 @@ def _screen(estimator, Phi, t, groups):
         tol=estimator.tol,
         design=(Phi, t),
         keep_posterior=False,
+        single=Phi.astype(np.float32),
     )
 
 

@@ -60,6 +60,42 @@ def test_dual_step_equals_the_dense_formulas(n_joints, m):
     assert_allclose(R.T @ R, C, rtol=1e-12, atol=1e-12 * np.abs(C).max())
 
 
+def test_single_precision_step_on_noisy_data_and_its_fallback():
+    """The screening's single-precision step against the double-precision one
+    (which equals the dense formulas, above): on 5 % noise the rows'
+    signal-to-noise ratio is below ``SINGLE_MAX_SNR``, and the mean, the
+    gammas and the residual agree to single precision's rounding times the
+    conditioning (measured 4e-6 on the mean, 5e-7 on the gammas); where the ratio is higher (the noise precision
+    of nearly noise-free data) the step reads the double-precision design and
+    gives the double-precision results exactly."""
+    from sklearn_kbm._estimation import dual
+
+    Phi, t, groups = _design(4, 100, 0.05)
+    rng = np.random.default_rng(0)
+    scale = np.mean(np.sum(Phi**2, axis=0))
+    lam_act = scale * 10.0 ** rng.uniform(0, 2, groups.max() + 1)[groups]
+    act = np.arange(Phi.shape[1])
+    Phi32 = Phi.astype(np.float32)
+    beta = 1.0 / np.var(t)
+    # precisions scaled to a ratio of 100 (the 5 % noise of the paper gives
+    # about that)
+    lam_act *= dual.row_snr(Phi, act, lam_act, beta) / 100.0
+    snr = dual.row_snr(Phi, act, lam_act, beta)
+    assert_allclose(snr, 100.0)
+    ref = dual_step(Phi, t, act, lam_act, beta)
+    low = dual_step(Phi, t, act, lam_act, beta, Phi32)
+    assert not np.array_equal(low[0], ref[0])  # it did run in single precision
+    assert_allclose(low[0], ref[0], rtol=0, atol=3e-5 * np.abs(ref[0]).max())
+    assert_allclose(low[1], ref[1], rtol=0, atol=5e-6)
+    assert_allclose(low[2], ref[2], rtol=1e-7)
+    assert_allclose(low[3], ref[3], rtol=1e-8)
+    high = 10 * dual.SINGLE_MAX_SNR / snr * beta
+    ref = dual_step(Phi, t, act, lam_act, high)
+    same = dual_step(Phi, t, act, lam_act, high, Phi32)
+    for a, b in zip(ref, same):
+        assert np.array_equal(a, b)
+
+
 def test_dual_evidence_iterations_equal_the_dense_ones():
     """The whole evidence maximisation, in sample space and from the normal
     equations, on a 4-joint design with fewer rows than columns: the same

@@ -27,10 +27,18 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-__all__ = ["DUAL_CHUNK_BYTES", "dual_step", "column_sq_norms"]
+__all__ = ["DUAL_CHUNK_BYTES", "SINGLE_MAX_SNR", "dual_step", "column_sq_norms"]
 
 #: Columns of the design read at once (as a weighted copy) by the dual form.
 DUAL_CHUNK_BYTES = 64 * 2**20
+
+#: Largest signal-to-noise ratio of a row, ``beta * max_i (C_ii - 1 / beta)``,
+#: at which :func:`dual_step` forms ``C`` and solves with its factor in single
+#: precision (when it is given a single-precision copy of the design). Its rounding then perturbs ``C`` by about
+#: ``6e-8 r`` times this ratio relative to ``C``'s smallest eigenvalue: below
+#: 1 % at 1,400 rows. Above it (nearly noise-free data) the step runs in
+#: double precision.
+SINGLE_MAX_SNR = 1e3
 
 
 def _chunks(n_cols, n_rows):
@@ -64,14 +72,25 @@ def _take(Phi, act, sl):
 
 
 def sample_covariance(Phi, act, lam_act, beta):
-    """``C = I / beta + Phi_act diag(1 / lam_act) Phi_act^T`` (shape (r, r))."""
+    """``C = I / beta + Phi_act diag(1 / lam_act) Phi_act^T`` (shape (r, r)),
+    each chunk's product in ``Phi``'s precision, their sum in double."""
     r = Phi.shape[0]
     C = np.zeros((r, r))
     for sl in _chunks(act.size, r):
-        V = _take(Phi, act, sl) * (1.0 / np.sqrt(lam_act[sl]))
+        V = _take(Phi, act, sl) * (1.0 / np.sqrt(lam_act[sl])).astype(Phi.dtype)
         C += V @ V.T
     C.flat[:: r + 1] += 1.0 / beta
     return C
+
+
+def row_snr(Phi, act, lam_act, beta):
+    """``beta * max_i sum_k Phi[i, k]^2 / lam_k``: the largest signal-to-noise
+    ratio of a row under the prior (one read of the design)."""
+    power = np.zeros(Phi.shape[0])
+    for sl in _chunks(act.size, Phi.shape[0]):
+        P = _take(Phi, act, sl)
+        power += (P * P) @ (1.0 / lam_act[sl]).astype(Phi.dtype)
+    return beta * float(power.max(initial=0.0))
 
 
 def cholesky_upper(C):
@@ -91,7 +110,7 @@ def cholesky_upper(C):
     return R / d[None, :]
 
 
-def dual_step(Phi, t, act, lam_act, beta):
+def dual_step(Phi, t, act, lam_act, beta, single=None):
     """One evidence step in sample space.
 
     Parameters
@@ -106,6 +125,12 @@ def dual_step(Phi, t, act, lam_act, beta):
         Their prior precisions.
     beta : float
         Noise precision.
+    single : ndarray of shape (r, p), dtype float32, or None
+        A single-precision copy of ``Phi``. Where the rows' signal-to-noise
+        ratio is at most ``SINGLE_MAX_SNR``, the step reads it instead of
+        ``Phi`` (twice as fast): ``C`` is summed and factored in double
+        precision, and the residual is ``|C^-1 t|^2 / beta^2``. For the
+        screening of wide designs, whose results only choose candidates.
 
     Returns
     -------
@@ -121,24 +146,30 @@ def dual_step(Phi, t, act, lam_act, beta):
         Upper Cholesky factor of ``C``.
     """
     r = Phi.shape[0]
-    R = cholesky_upper(sample_covariance(Phi, act, lam_act, beta))
+    low = single is not None and row_snr(single, act, lam_act, beta) <= SINGLE_MAX_SNR
+    src = single if low else Phi
+    R = cholesky_upper(sample_covariance(src, act, lam_act, beta))
     u = linalg.solve_triangular(R, t, trans="T", check_finite=False)
     u = linalg.solve_triangular(R, u, check_finite=False)
+    Rd = R.astype(src.dtype, copy=False)
+    ud = u.astype(src.dtype, copy=False)
     w = np.empty(act.size)
     gamma = np.empty(act.size)
     fit = np.zeros(r)
     for sl in _chunks(act.size, r):
-        P = _take(Phi, act, sl)
-        w[sl] = (P.T @ u) / lam_act[sl]
-        fit += P @ w[sl]
-        Z = linalg.solve_triangular(R, P, trans="T", check_finite=False)
-        gamma[sl] = np.einsum("ij,ij->j", Z, Z) / lam_act[sl]
+        P = _take(src, act, sl)
+        w[sl] = (P.T @ ud) / lam_act[sl]
+        if not low:
+            fit += P @ w[sl]
+        Z = linalg.solve_triangular(Rd, P, trans="T", check_finite=False)
+        gamma[sl] = np.einsum("ij,ij->j", Z, Z, dtype=np.float64) / lam_act[sl]
     logdet = (
         np.sum(np.log(lam_act))
         + r * np.log(beta)
         + 2.0 * np.sum(np.log(np.abs(np.diag(R))))
     )
-    rss = float(np.sum((t - fit) ** 2))
+    # t - Phi w = u / beta; from the design where C is ill-conditioned
+    rss = float(u @ u) / beta**2 if low else float(np.sum((t - fit) ** 2))
     return w, gamma, logdet, rss, R
 
 

@@ -192,6 +192,7 @@ def evidence_maximisation(
     candidates: np.ndarray | None = None,
     design: tuple | None = None,
     keep_posterior: bool = True,
+    single: np.ndarray | None = None,
 ) -> EvidenceResult:
     """Type-II maximum likelihood of the group-prior linear model.
 
@@ -228,6 +229,10 @@ def evidence_maximisation(
     keep_posterior : bool, default=True
         Return the posterior covariance (in the dual form it holds a copy of
         the active columns of the design); False: ``posterior`` is None.
+    single : ndarray of dtype float32 or None
+        A single-precision copy of the design: the sample-space steps read it
+        where the data's noise allows (:func:`.dual.dual_step`; twice as
+        fast). For screenings, whose results only choose candidates.
 
     Returns
     -------
@@ -250,6 +255,7 @@ def evidence_maximisation(
             lambda_init=lambda_init,
             design=None if design is None else (design[0][:, cand], design[1]),
             keep_posterior=keep_posterior,
+            single=None if single is None else single[:, cand],
         )
         coef = np.zeros(groups.size)
         coef[cand] = sub.coef
@@ -292,7 +298,9 @@ def evidence_maximisation(
         else:
             lam_act = lam[groups[act]]
             if _use_dual(A, design, act):
-                w_act, gamma, logdet, rss, _ = dual_step(*design, act, lam_act, beta)
+                w_act, gamma, logdet, rss, _ = dual_step(
+                    *design, act, lam_act, beta, single
+                )
                 gamma = np.clip(gamma, 0.0, 1.0)
                 w[act] = w_act
             else:
@@ -351,7 +359,9 @@ def evidence_maximisation(
     w = np.zeros(p)
     if act.size and _use_dual(A, design, act):
         lam_act = lam[groups[act]]
-        w[act], _, _, _, R = dual_step(*design, act, lam_act, beta)
+        w[act], _, _, _, R = dual_step(
+            *design, act, lam_act, beta, None if keep_posterior else single
+        )
         posterior = None
         if keep_posterior:
             posterior = DualPosterior(act, design[0][:, act], lam_act, R, beta)
