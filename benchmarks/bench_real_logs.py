@@ -172,7 +172,13 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
             model.fit(X, y)
         fit_s = time.perf_counter() - t0
         row = dict(
-            arm=arm, method=method, n_train=m, capped=m < n, fit_s=round(fit_s, 1)
+            arm=arm,
+            method=method,
+            n_train=m,
+            capped=m < n,
+            fit_s=round(fit_s, 1),
+            uptime=os.popen("uptime").read().strip(),
+            commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
