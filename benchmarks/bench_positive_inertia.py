@@ -18,7 +18,9 @@ at 1 kHz for 2 s and logs its torques; the learned model (5 % noise, 2000
 samples, enforced) and the rigid-body identification of the same samples
 (``RigidBodyRegressor``, the oracle) are then rolled out open loop under
 those torques (RK4, zero-order hold, 1 ms). Reported: the joint-angle RMS
-error over joints at 0.5 s and 2 s, the mean over 5 trajectories.
+error over joints at 0.5 s and 2 s, the mean over ``--trajectories``
+trajectories (default 20), every trajectory's errors, and the ratio of the
+means to the oracle's with a 90 % bootstrap interval over trajectories.
 
 Part 3 (``--auto``): the default ``positive_inertia="auto"`` on the same
 rows: whether it kept the projection (the posterior's 99 % credible region)
@@ -270,10 +272,28 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
             Q = _rollout(accel, q0, qd0, taus, dt)
             for t, k in marks.items():
                 errors[name][t].append(float(np.sqrt(np.mean((Q[k] - Qtrue[k]) ** 2))))
-    return {
+    out = {
         name: {t: float(np.mean(v)) for t, v in per.items()}
         for name, per in errors.items()
-    } | {"n_traj": n_traj, "uptime": os.popen("uptime").read().strip()}
+    }
+    # the ratio of the mean errors to the oracle's, with a bootstrap over
+    # trajectories (the same resample for both)
+    boot = np.random.default_rng(seed + 20).integers(0, n_traj, (2000, n_traj))
+    oracle = errors["rigid_body_oracle"]
+    for name in ("kbm_enforced", "kbm_unconstrained"):
+        out[name]["ratio_to_oracle"] = {}
+        for t in marks:
+            a, b = np.asarray(errors[name][t]), np.asarray(oracle[t])
+            r = a[boot].mean(1) / b[boot].mean(1)
+            out[name]["ratio_to_oracle"][t] = {
+                "ratio": float(a.mean() / b.mean()),
+                "bootstrap_90": np.percentile(r, [5, 95]).round(3).tolist(),
+            }
+    return out | {
+        "per_trajectory": errors,
+        "n_traj": n_traj,
+        "uptime": os.popen("uptime").read().strip(),
+    }
 
 
 def seven_joints(m=1000, seed=0):
@@ -346,6 +366,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rows", default=ROWS)
     parser.add_argument("--rollout", action="store_true")
+    parser.add_argument("--trajectories", type=int, default=20, help="rollouts")
     parser.add_argument("--skip-table", action="store_true")
     parser.add_argument("--seven", type=int, default=0, help="7-joint Panda samples")
     parser.add_argument(
@@ -375,7 +396,7 @@ def main():
         print(json.dumps(results["seven_joints"]), flush=True)
         OUT.write_text(json.dumps(results, indent=1))
     if args.rollout:
-        results["rollout"] = rollouts()
+        results["rollout"] = rollouts(n_traj=args.trajectories)
         print(json.dumps(results["rollout"]), flush=True)
         OUT.write_text(json.dumps(results, indent=1))
 

@@ -16,6 +16,7 @@ from ._samplers import (
 )
 from ._trajectory import figure_eight
 from ._transmission import joint_side_log
+from ._truth import lagrangian_parameters
 
 __all__ = [
     "JointLog",
@@ -24,6 +25,7 @@ __all__ = [
     "figure_eight",
     "inverse_dynamics_from_log",
     "joint_side_log",
+    "lagrangian_parameters",
     "list_robots",
     "load_robot",
     "make_forward_kinematics",

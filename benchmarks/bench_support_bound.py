@@ -1,0 +1,139 @@
+"""The known-support reference: how well a model in KBM's basis does on the
+7-joint arms when it is told which coefficients are not zero.
+
+``datasets.lagrangian_parameters`` gives a rigid-body arm's exact Lagrangian
+parameters in the Fourier basis (134,022 at 7 joints). Most are zero: the
+support is what an arm needs. Two fits on the support columns alone, from the
+same noisy samples as ``bench_seven_joints.py`` (5 % noise, training on +-45
+deg around the centre of each joint's range, 1000 noise-free test samples on
++-45 and +-90 deg), rows weighted by ``1 / sigma`` of their joint: weighted
+least squares, and the package's evidence maximisation with its default
+groups (``"block+joints+order"``), i.e. KBM's Bayesian mode told the support.
+The rigid-body oracle knows the kinematics too (about 70 parameters).
+Reported per robot and sample count: the support's size, the torque error of
+the exact parameters (against Pinocchio), each fit's test nMSE and worst
+joint, and the variance formula of least squares with well-conditioned
+columns, ``mean_j (sigma_j^2 / var_j) p / n_rows``.
+
+Run: ``python benchmarks/bench_support_bound.py --robots panda,xarm7
+--sizes 1000,2000,5000``; results in ``benchmarks/results/support_bound.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).parent / "results" / "support_bound.json"
+
+
+def _structure(n):
+    from sklearn_kbm._lagrangian import LagrangianLayout
+    from sklearn_kbm._structures import LagrangianStructure
+
+    return LagrangianStructure(
+        LagrangianLayout(n),
+        terms=("inertia", "coriolis", "gravity"),
+        basis="fourier",
+        gamma=np.full(n, 0.5),
+        center=np.zeros(n),
+        output_weights=np.ones(n),
+    )
+
+
+def run(name, sizes, noise=0.05, seed=0):
+    from sklearn_kbm._estimation.evidence import evidence_maximisation
+    from sklearn_kbm.datasets import (
+        lagrangian_parameters,
+        load_robot,
+        make_inverse_dynamics,
+    )
+    from sklearn_kbm.datasets._samplers import add_paper_noise
+    from sklearn_kbm.experiments._seven import seven_regions
+
+    robot = load_robot(name)
+    n = robot.n_joints
+    train, test = seven_regions(robot)
+    t0 = time.perf_counter()
+    theta = lagrangian_parameters(robot)
+    truth_s = time.perf_counter() - t0
+    support = np.flatnonzero(np.abs(theta) > 1e-10 * np.abs(theta).max())
+    st = _structure(n)
+    groups = st.column_layout.groups("block+joints+order")
+    tests = []
+    for k, r in enumerate((train, test)):
+        Xt, yt = make_inverse_dynamics(
+            robot, 1000, q_range=r, random_state=seed + 7 + k
+        )
+        tests.append((Xt, yt, st.design_columns(Xt, support)))
+    exact = max(
+        float(np.abs(P @ theta[support] - yt.ravel()).max() / np.abs(yt).max())
+        for _, yt, P in tests
+    )
+    rows = []
+    for m in sizes:
+        X, y0 = make_inverse_dynamics(robot, m, q_range=train, random_state=seed + m)
+        y = add_paper_noise(y0, noise, np.random.default_rng(seed + m + 1))
+        sigma = noise * (y0.max(0) - y0.min(0))
+        t0 = time.perf_counter()
+        P = st.design_columns(X, support)
+        w = np.tile(1.0 / sigma, m)  # rows weighted by 1 / noise sigma
+        A = (P * w[:, None] ** 2).T @ P
+        b = (P * w[:, None] ** 2).T @ y.ravel()
+        T = y.ravel() * w
+        fits = {"least_squares": np.linalg.solve(A, b)}
+        fit_s = time.perf_counter() - t0
+        res = evidence_maximisation(
+            A, b, float(T @ T), T.size, groups[support], max_iter=300, tol=1e-6
+        )
+        fits["bayesian"] = res.coef
+        row = dict(
+            robot=name,
+            n_train=m,
+            noise=noise,
+            support=int(support.size),
+            n_params=int(theta.size),
+            exact_parameters_max_rel_error=exact,
+            truth_s=round(truth_s, 1),
+            fit_s=round(fit_s, 1),
+            uptime=os.popen("uptime").read().strip(),
+        )
+        for region, (_, yt, Pt) in zip(("interpolation", "extrapolation"), tests):
+            formula = float(np.mean(sigma**2 / np.var(yt, 0)) * support.size / (m * n))
+            row[region] = {"variance_formula": formula}
+            for fit, coef in fits.items():
+                pred = (Pt @ coef).reshape(-1, n)
+                per = np.mean((pred - yt) ** 2, 0) / np.var(yt, 0)
+                row[region][fit] = dict(
+                    nmse=float(per.mean()),
+                    nmse_per_joint=per.round(6).tolist(),
+                    worst_rmse_over_sigma=float(
+                        np.max(np.sqrt(np.mean((pred - yt) ** 2, 0)) / sigma)
+                    ),
+                )
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", default="panda,xarm7")
+    ap.add_argument("--sizes", default="1000,2000,5000")
+    ap.add_argument("--noise", type=float, default=0.05)
+    ap.add_argument("--out", default=str(OUT))
+    args = ap.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    rows = []
+    for name in args.robots.split(","):
+        rows += run(name, sizes, args.noise)
+        Path(args.out).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
