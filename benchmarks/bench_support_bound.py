@@ -15,8 +15,15 @@ the exact parameters (against Pinocchio), each fit's test nMSE and worst
 joint, and the variance formula of least squares with well-conditioned
 columns, ``mean_j (sigma_j^2 / var_j) p / n_rows``.
 
+``--inertia``: the same question for the learned inertia matrix of 4-joint
+arms (issue table of ``bench_positive_inertia.py``: 5 % noise, trained on the
+paper's +-45 deg region, 2000 random angles per region): the relative
+Frobenius error of ``M`` of KBM's Bayesian fit (all 666 columns) against that
+of the Bayesian fit told the support.
+
 Run: ``python benchmarks/bench_support_bound.py --robots panda,xarm7
---sizes 1000,2000,5000``; results in ``benchmarks/results/support_bound.json``.
+--sizes 1000,2000,5000 [--inertia]``; results in
+``benchmarks/results/support_bound.json``.
 """
 
 from __future__ import annotations
@@ -121,13 +128,67 @@ def run(name, sizes, noise=0.05, seed=0):
     return rows
 
 
+def inertia_rows(rows="puma560:500,puma560:2000,ur5:500,panda:500,panda:2000"):
+    import sys
+    import warnings
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_positive_inertia import _data
+
+    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm._estimation.evidence import evidence_maximisation
+    from sklearn_kbm.datasets import lagrangian_parameters, load_robot
+
+    out = []
+    for spec in rows.split(","):
+        name, m = spec.split(":")
+        robot = load_robot(name, n_joints=4)
+        X, y, train, test = _data(robot, int(m), 0)
+        theta = lagrangian_parameters(robot)
+        support = np.flatnonzero(np.abs(theta) > 1e-10 * np.abs(theta).max())
+        rng = np.random.default_rng(2)
+        Qs = {
+            "45": rng.uniform(*train.T, (2000, 4)),
+            "90": rng.uniform(*test.T, (2000, 4)),
+        }
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = KBMInverseDynamics(
+                structure="lagrangian", estimation="bayesian", basis="fourier"
+            ).fit(X, y)
+        st = model._structure
+        Phi, T = model._weighted_rows(X, y, basis="fourier")
+        t = T[:, 0]
+        P = Phi[:, support]
+        groups = st.column_layout.groups("block+joints+order")[support]
+        res = evidence_maximisation(P.T @ P, P.T @ t, float(t @ t), t.size, groups)
+        told = np.zeros(theta.size)
+        told[support] = res.coef
+        row = dict(robot=name, n_train=int(m), support=int(support.size))
+        for k, Q in Qs.items():
+            Mt = robot.inertia_matrix(Q)
+            for fit, coef in (("kbm", model.coef_), ("support_known", told)):
+                M = st.inertia_matrix(Q, coef)
+                row[f"{fit}_rel_err_M_{k}"] = round(
+                    float(np.linalg.norm(M - Mt) / np.linalg.norm(Mt)), 4
+                )
+        out.append(row)
+        print(json.dumps(row), flush=True)
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", default="panda,xarm7")
     ap.add_argument("--sizes", default="1000,2000,5000")
     ap.add_argument("--noise", type=float, default=0.05)
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--inertia", action="store_true", help="4-joint M errors only")
     args = ap.parse_args(argv)
+    if args.inertia:
+        path = Path(args.out).with_name("support_bound_inertia.json")
+        path.write_text(json.dumps(inertia_rows(), indent=1))
+        return
     sizes = [int(s) for s in args.sizes.split(",")]
     rows = []
     for name in args.robots.split(","):
