@@ -34,10 +34,12 @@ DUAL_CHUNK_BYTES = 64 * 2**20
 
 #: Largest signal-to-noise ratio of a row, ``beta * max_i (C_ii - 1 / beta)``,
 #: at which :func:`dual_step` forms ``C`` and solves with its factor in single
-#: precision (when it is given a single-precision copy of the design). Its rounding then perturbs ``C`` by about
-#: ``6e-8 r`` times this ratio relative to ``C``'s smallest eigenvalue: below
-#: 1 % at 1,400 rows. Above it (nearly noise-free data) the step runs in
-#: double precision.
+#: precision (when it is given a single-precision copy of the design). Its
+#: rounding perturbs ``C`` by at most about ``6e-8 r`` times this ratio
+#: relative to ``C``'s smallest eigenvalue (8 % at 1,400 rows and the limit;
+#: 5 % noise gives a ratio near 100, and rounding errors add up as ``sqrt(r)``,
+#: not ``r``). Above it (nearly noise-free data) the step runs in double
+#: precision.
 SINGLE_MAX_SNR = 1e3
 
 
