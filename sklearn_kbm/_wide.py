@@ -116,10 +116,11 @@ def fit_wide_bayesian(estimator, stats, X, Y):
     stats.design = None
     k = T_s.shape[1]
     cap = max(WIDE_CANDIDATES_MAX // k, 1)
-    screens = [_screen(estimator, Phi_s, T_s[:, j], groups) for j in range(k)]
+    single = Phi_s.astype(np.float32)  # one copy for every output
+    screens = [_screen(estimator, Phi_s, T_s[:, j], groups, single) for j in range(k)]
     cands = [screen_candidates(r.coef, groups, r.group_precision, cap) for r in screens]
     starts = [(r.noise_precision, r.group_precision) for r in screens]
-    del Phi_s, T_s
+    del Phi_s, T_s, single
     fits = _posterior(estimator, X, Y, groups, starts, cands)
     rps = structure.rows_per_sample
     first = screening_samples(X.shape[0], rps)
@@ -132,8 +133,10 @@ def fit_wide_bayesian(estimator, stats, X, Y):
         if idx.size == 0:
             break
         Phi_s, T_s = estimator._weighted_rows(X[idx], Y[idx], basis="fourier")
+        single = Phi_s.astype(np.float32)
         for j in range(k):
-            res = _screen(estimator, Phi_s, T_s[:, j] - Phi_s @ fits[j].coef, groups)
+            t = T_s[:, j] - Phi_s @ fits[j].coef
+            res = _screen(estimator, Phi_s, t, groups, single)
             new = screen_candidates(res.coef, groups, res.group_precision, cap)
             cands[j] = np.union1d(cands[j], new)
             # the posterior's precisions, and the residual screening's for
@@ -143,16 +146,17 @@ def fit_wide_bayesian(estimator, stats, X, Y):
                 fits[j].noise_precision,
                 np.where(np.isfinite(lam), lam, res.group_precision),
             )
-        del Phi_s, T_s
+        del Phi_s, T_s, single
         fits = _posterior(estimator, X, Y, groups, starts, cands)
     W, info, converged = mode_info(fits, groups)
     return W, info, converged
 
 
-def _screen(estimator, Phi, t, groups):
+def _screen(estimator, Phi, t, groups, single):
     """The sample-space evidence iterations of one output on a screening
-    design (precisions and mean only), in single precision where the noise
-    allows (they only choose the candidates and the starting precisions)."""
+    design (precisions and mean only), reading its single-precision copy
+    ``single`` where the noise allows (they only choose the candidates and the
+    starting precisions)."""
     return evidence_maximisation(
         None,
         None,
@@ -163,7 +167,7 @@ def _screen(estimator, Phi, t, groups):
         tol=estimator.tol,
         design=(Phi, t),
         keep_posterior=False,
-        single=Phi.astype(np.float32),
+        single=single,
     )
 
 
