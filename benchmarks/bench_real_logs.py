@@ -17,6 +17,8 @@ test part is used whole (every ``--test-every``-th sample). Methods:
 
 - ``kbm``: ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
   basis="fourier", friction=True)`` (the 7-joint two-stage fit);
+- ``kbm-noise``: the same with ``output_weights="noise"`` (a noise level per
+  joint, learned by the evidence);
 - ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
   most ``--gpr-cap`` of the training samples (marked);
 - ``rigid-body``: ``RigidBodyRegressor`` on example-robot-data's Panda with
@@ -123,12 +125,13 @@ def _model(method, arm, n_joints, urdf=None):
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.baselines import RigidBodyRegressor, make_gpr
 
-    if method == "kbm":
+    if method in ("kbm", "kbm-noise"):
         return KBMInverseDynamics(
             structure="lagrangian",
             estimation="bayesian",
             basis="fourier",
             friction=True,
+            output_weights="noise" if method == "kbm-noise" else "auto",
         )
     if method == "gpr":
         return make_gpr(
@@ -182,12 +185,14 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         )
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
-            if method in ("kbm", "gpr", "semi"):
+            if method in ("kbm", "kbm-noise", "gpr", "semi"):
                 p, s = model.predict(Xt, return_std=True)
                 cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
             else:
                 p, cov = model.predict(Xt), None
             per = np.mean((p - yt) ** 2, 0) / np.var(yt, 0)
+            if hasattr(model, "noise_std_"):
+                row["noise_std"] = np.asarray(model.noise_std_).round(5).tolist()
             row[name] = dict(
                 nmse=float(per.mean()),
                 nmse_per_joint=per.round(4).tolist(),

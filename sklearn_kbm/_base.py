@@ -32,6 +32,7 @@ from ._fit import (
     fit_from_statistics,
     sample_statistics,
 )
+from ._noise import fit_joint_noise
 
 #: Design rows evaluated at once for predictive standard deviations (at most
 #: ``STD_CHUNK_BYTES`` of design).
@@ -62,6 +63,8 @@ _MODE_ATTRIBUTES = (
     "groups_",
     "n_nonzero_coefs_",
     "support_",
+    "noise_std_",
+    "n_noise_rounds_",
 )
 
 __all__ = ["KBMRegressorBase"]
@@ -115,7 +118,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         """
         X, Y, plan = begin_fit(self, X, y, whole=True)
         stats = sample_statistics(self, plan, X, Y, validate=False)
-        return fit_from_statistics(self, stats, data=(X, Y))
+        warm = {}
+        fit_from_statistics(self, stats, data=(X, Y), warm=warm)
+        del stats
+        if self._weights_from_noise():
+            fit_joint_noise(self, X, Y, plan, warm)
+        return self
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit_batches(self, batches):
@@ -347,6 +355,11 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             and np.ndim(a) == 0
             and float(a) == 0.0
         )
+
+    def _weights_from_noise(self):
+        """Whether the row weights are re-estimated from the fit's noise per
+        output (:mod:`._noise`)."""
+        return False
 
     def _check_mode_parameters(self):
         """Cross-parameter checks of the estimation mode (in ``fit``)."""

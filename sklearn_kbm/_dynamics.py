@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from numbers import Integral, Real
 
+import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
@@ -123,13 +124,19 @@ class KBMInverseDynamics(
         (samples, times ``n_joints`` in the Lagrangian structure).
     criterion : {"bic", "aic"}, default="bic"
         Sparse mode: information criterion that picks the number of terms.
-    output_weights : "auto", None or array-like of shape (n_joints,), default="auto"
+    output_weights : "auto", "noise", None or array-like of shape (n_joints,), default="auto"
         Lagrangian structure only: torque row ``i`` is weighted by
-        ``output_weights[i]`` in the shared least-squares problem. ``"auto"``
+        ``output_weights[i]`` in the shared least-squares problem (one noise
+        precision ``alpha_`` covers the weighted rows, so joint ``i``'s noise
+        is ``1 / (output_weights_[i] sqrt(alpha_))``). ``"auto"``
         uses ``1 / (max - min)`` of each training torque, the inverse of its
         noise scale under the paper's noise model, so that the noise of a large
-        joint does not swamp a small one. In the paper structure each joint has
-        its own parameters and weighting changes nothing.
+        joint does not swamp a small one. ``"noise"`` (Bayesian mode, ``fit``):
+        starts from ``"auto"`` and refits with the weights of the noise the
+        evidence finds on each joint, until they settle (user guide,
+        :ref:`noise-per-joint`): for measured torques, whose sensors differ
+        per joint. In the paper structure each joint has
+        its own parameters (and noise precision) and weighting changes nothing.
     solver : {"auto", "lstsq", "normal"}, default="auto"
         Batch solver of the ridge mode: one LAPACK least squares of the whole
         design matrix, or normal equations accumulated over chunks of samples
@@ -204,6 +211,11 @@ class KBMInverseDynamics(
         Iterations (Bayesian) or selection steps (sparse); 1 for ridge (one
         direct solve).
     output_weights_ : ndarray of shape (n_joints,)
+    noise_std_ : ndarray of shape (n_joints,)
+        Bayesian mode: the learned noise standard deviation of each torque,
+        in its units (the noise part of ``predict(X, return_std=True)``).
+    n_noise_rounds_ : int
+        ``output_weights="noise"``: refits after the first fit.
     features_ : InverseDynamicsFeatures
         Paper structure only.
     layout_ : LagrangianLayout
@@ -248,7 +260,7 @@ class KBMInverseDynamics(
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
-        "output_weights": [StrOptions({"auto"}), None, "array-like"],
+        "output_weights": [StrOptions({"auto", "noise"}), None, "array-like"],
         "n_joints": [Interval(Integral, 1, None, closed="left"), None],
         "positive_inertia": [StrOptions({"auto", "enforce", "check", "off"})],
     }
@@ -313,6 +325,27 @@ class KBMInverseDynamics(
         super().__setstate__(state)
 
     # ------------------------------------------------------------- hooks
+    def _weights_from_noise(self):
+        return isinstance(self.output_weights, str) and (
+            self.output_weights == "noise" and self.structure == "lagrangian"
+        )
+
+    def _check_mode_parameters(self):
+        super()._check_mode_parameters()
+        if self._weights_from_noise() and self.estimation != "bayesian":
+            raise ValueError(
+                f"output_weights='noise' weights the torques by the noise the "
+                f"evidence finds on each joint and needs estimation='bayesian'; "
+                f"got estimation={self.estimation!r} (use output_weights='auto' "
+                f"or an array of weights)."
+            )
+
+    def _store_batch(self, W, info, m):
+        super()._store_batch(W, info, m)
+        if self.estimation == "bayesian":
+            self.noise_std_ = 1.0 / (self.output_weights_ * np.sqrt(self.alpha_))
+        return self
+
     def _check_columns(self, X, *, reset):
         split_joint_columns(X, self.n_joints if reset else self.n_joints_)
 

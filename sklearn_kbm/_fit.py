@@ -170,6 +170,13 @@ def begin_fit(estimator, X, y, *, y_range=None, whole=False, solver=None):
         The fit's plan.
     """
     estimator._validate_params()
+    if not whole and estimator._weights_from_noise():
+        raise ValueError(
+            "output_weights='noise' refits the model with the noise of each "
+            "joint, which needs all the samples at hand; use fit, or pass the "
+            "output_weights_ of a fit with output_weights='noise' (on a subset "
+            "of the samples) as output_weights."
+        )
     X, Y = estimator._validate_Xy(X, y, reset=True)
     if y_range is None:
         y_range = (np.min(Y, axis=0), np.max(Y, axis=0))
@@ -251,7 +258,7 @@ def _normal_residual(estimator, plan, X, Y, W):
     return G
 
 
-def fit_from_statistics(estimator, stats, *, data=None):
+def fit_from_statistics(estimator, stats, *, data=None, warm=None):
     """Estimate the parameters from the statistics and store them.
 
     Parameters
@@ -265,6 +272,12 @@ def fit_from_statistics(estimator, stats, *, data=None):
         least squares on normal equations is then refined by their exact
         residuals (see
         :func:`~._estimation.least_squares.ridge_from_normal_equations`).
+    warm : dict or None
+        The Bayesian mode stores its precisions there (and the two-stage fit
+        of a wide design, plan ``"dual"``, its candidates,
+        :func:`~._wide.fit_wide_bayesian`) and, where they are there, starts
+        from them: a refit of the same samples with other row weights
+        (``output_weights="noise"``).
 
     Returns
     -------
@@ -282,7 +295,7 @@ def fit_from_statistics(estimator, stats, *, data=None):
                 f"the Bayesian fit of {estimator.n_params_} parameters runs in "
                 "sample space and needs all the samples at hand; use fit."
             )
-        W, info, converged = fit_wide_bayesian(estimator, stats, *data)
+        W, info, converged = fit_wide_bayesian(estimator, stats, *data, warm=warm)
         _warn_unconverged(estimator, converged)
     elif stats.normal is None:  # ridge on the design
         report = {}
@@ -318,7 +331,15 @@ def fit_from_statistics(estimator, stats, *, data=None):
                 max_iter=estimator.max_iter,
                 tol=estimator.tol,
                 design=stats.design,
+                starts=None if warm is None else warm.get("starts"),
             )
+            if warm is not None:
+                warm["starts"] = [
+                    (b, lam)
+                    for b, lam in zip(
+                        np.atleast_1d(info["alpha_"]), _rows(info["lambda_"])
+                    )
+                ]
             _warn_unconverged(estimator, converged)
         else:
             estimator._check_max_terms(stats.normal.n_rows, m)
@@ -331,6 +352,11 @@ def fit_from_statistics(estimator, stats, *, data=None):
     if plan.basis != estimator.basis:
         W = structure.from_fourier(W)
     return estimator._store_batch(W, info, m)
+
+
+def _rows(lam):
+    lam = np.asarray(lam)
+    return lam[None] if lam.ndim == 1 else lam
 
 
 def _warn_unconverged(estimator, converged):

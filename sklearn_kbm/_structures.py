@@ -449,12 +449,12 @@ class LagrangianStructure(_DynamicsStructure):
     @staticmethod
     def row_weights(output_weights, y_min, y_max, n):
         """The weight of each joint's torque rows: ``output_weights``, or for
-        ``"auto"`` ``1 / (max - min)`` of each torque, scaled so that the
-        largest joint keeps weight 1."""
+        ``"auto"`` (and the start of ``"noise"``) ``1 / (max - min)`` of each
+        torque, scaled so that the largest joint keeps weight 1."""
         w = output_weights
         if w is None:
             return np.ones(n)
-        if isinstance(w, str):  # "auto"
+        if isinstance(w, str):  # "auto", "noise"
             span = np.reshape(y_max, (n,)) - np.reshape(y_min, (n,))
             ok = span > 0
             ref = span[ok].max() if ok.any() else 1.0

@@ -88,7 +88,7 @@ def wide_bytes(n_params: int, rows_per_sample: int, n_samples: int) -> float:
     return 8.0 * (r * n_params + 2 * r * r + k * k) + chunk
 
 
-def fit_wide_bayesian(estimator, stats, X, Y):
+def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
     """The two-stage evidence fit of a wide design.
 
     Parameters
@@ -100,6 +100,11 @@ def fit_wide_bayesian(estimator, stats, X, Y):
         ``design``, released here).
     X, Y : ndarray
         All the validated samples.
+    warm : dict or None
+        Where it holds the ``"candidates"`` and ``"starts"`` of an earlier fit
+        of these samples (with other row weights: ``output_weights="noise"``),
+        only the second stage runs, on those candidates; the candidates and
+        the posterior's precisions of this fit are stored into it.
 
     Returns
     -------
@@ -112,6 +117,9 @@ def fit_wide_bayesian(estimator, stats, X, Y):
     """
     structure = estimator._structure
     groups = structure.column_layout.groups(estimator.prior_groups)
+    if warm is not None and "candidates" in warm:
+        fits = _posterior(estimator, X, Y, groups, warm["starts"], warm["candidates"])
+        return _finish(fits, groups, warm, warm["candidates"])
     Phi_s, T_s = stats.design
     stats.design = None
     k = T_s.shape[1]
@@ -148,8 +156,14 @@ def fit_wide_bayesian(estimator, stats, X, Y):
             )
         del Phi_s, T_s, single
         fits = _posterior(estimator, X, Y, groups, starts, cands)
-    W, info, converged = mode_info(fits, groups)
-    return W, info, converged
+    return _finish(fits, groups, warm, cands)
+
+
+def _finish(fits, groups, warm, cands):
+    if warm is not None:
+        warm["candidates"] = cands
+        warm["starts"] = [(f.noise_precision, f.group_precision) for f in fits]
+    return mode_info(fits, groups)
 
 
 def _screen(estimator, Phi, t, groups, single):

@@ -398,7 +398,7 @@ BAYES_DENSE_MAX = 6000
 BAYES_CANDIDATES_MAX = 5000
 
 
-def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
+def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None, starts=None):
     """Evidence maximisation of every output of symmetric normal equations.
 
     Parameters
@@ -415,6 +415,10 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
         Relative change of the log evidence at which the iterations stop.
     design : (Phi, T) or None
         The design and targets, where they are at hand (exact residuals).
+    starts : list of (float, ndarray) or None
+        Starting noise and group precisions of each output (those of an
+        earlier fit of the same columns); a pruned group starts at the
+        largest finite precision.
 
     Returns
     -------
@@ -427,6 +431,7 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
         Whether every output converged within ``max_iter``.
     """
     k = normal.B.shape[1]
+    starts = [(None, None)] * k if starts is None else starts
     fits = [
         evidence_maximisation(
             A,
@@ -436,12 +441,24 @@ def evidence_per_output(A, normal, groups, *, max_iter, tol, design=None):
             groups,
             max_iter=max_iter,
             tol=tol,
+            beta_init=starts[j][0],
+            lambda_init=_finite(starts[j][1]),
             candidates=_candidates(A, normal.B[:, j], normal.yy[j], normal.n_rows),
             design=None if design is None else (design[0], design[1][:, j]),
         )
         for j in range(k)
     ]
     return mode_info(fits, groups)
+
+
+def _finite(lam):
+    """Group precisions to start from: a pruned group (``inf``) at the largest
+    finite one."""
+    if lam is None:
+        return None
+    lam = np.asarray(lam, dtype=float)
+    ok = np.isfinite(lam)
+    return np.where(ok, lam, lam[ok].max() if ok.any() else 1.0)
 
 
 def mode_info(fits, groups):
