@@ -22,9 +22,10 @@ test part is used whole (every ``--test-every``-th sample). Methods:
 - ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
   most ``--gpr-cap`` of the training samples (marked);
 - ``rigid-body``: ``RigidBodyRegressor`` on example-robot-data's Panda with
-  friction (the Panda only: no URDF of the Baxter there);
+  friction (the Panda; the Stäubli with its URDF and transmission; no URDF of the Baxter);
 - ``semi``: ``SemiParametricRegressor`` of that identification and the KBM
-  model above of its residual torques (the Panda only).
+  model above of its residual torques (not the Baxter); ``semi-noise``: its
+  residual model with ``output_weights="noise"``.
 
 Printed and written to ``--out`` (JSON): nMSE per joint (MSE / variance of
 the test torques), their mean, the worst joint, the coverage of the 95 %
@@ -148,10 +149,22 @@ def _model(method, arm, n_joints, urdf=None):
                 transmission=_tx40_transmission(),
             )
         return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
-    if method == "semi":
+    if method in ("semi", "semi-noise"):
         from sklearn_kbm import SemiParametricRegressor
 
-        return SemiParametricRegressor(_model("rigid-body", arm, n_joints, urdf))
+        residual = None
+        if method == "semi-noise":
+            residual = KBMInverseDynamics(
+                structure="lagrangian",
+                estimation="bayesian",
+                basis="fourier",
+                friction=True,
+                positive_inertia="off",
+                output_weights="noise",
+            )
+        return SemiParametricRegressor(
+            _model("rigid-body", arm, n_joints, urdf), residual=residual
+        )
     raise ValueError(method)
 
 
@@ -163,7 +176,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
     pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
     rows = []
     for method in methods:
-        if method in ("rigid-body", "semi") and arm == "baxter":
+        if method in ("rigid-body", "semi", "semi-noise") and arm == "baxter":
             continue  # no URDF of the Baxter
         m = min(n, gpr_cap) if method == "gpr" else n
         X, y = Xtr[pick[:m]], ytr[pick[:m]]
@@ -185,14 +198,15 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         )
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
-            if method in ("kbm", "kbm-noise", "gpr", "semi"):
+            if method in ("kbm", "kbm-noise", "gpr", "semi", "semi-noise"):
                 p, s = model.predict(Xt, return_std=True)
                 cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
             else:
                 p, cov = model.predict(Xt), None
             per = np.mean((p - yt) ** 2, 0) / np.var(yt, 0)
-            if hasattr(model, "noise_std_"):
-                row["noise_std"] = np.asarray(model.noise_std_).round(5).tolist()
+            kbm = getattr(model, "residual_", model)
+            if hasattr(kbm, "noise_std_"):
+                row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
             row[name] = dict(
                 nmse=float(per.mean()),
                 nmse_per_joint=per.round(4).tolist(),
