@@ -249,6 +249,18 @@ class KBMInverseDynamics(
     >>> Xt, yt = make_inverse_dynamics(robot, 200, random_state=1)
     >>> bool(abs(model.predict(Xt) - yt).max() < 1e-9)
     True
+
+    Torque sensors whose noise differs per joint (0.5, 0.5 and 0.01 N m), and
+    the noise each joint's torques get from the evidence:
+
+    >>> import numpy as np
+    >>> X, y = make_inverse_dynamics(robot, 400, random_state=0)
+    >>> noisy = y + np.random.default_rng(0).normal(size=y.shape) * [0.5, 0.5, 0.01]
+    >>> model = KBMInverseDynamics(
+    ...     structure="lagrangian", estimation="bayesian", output_weights="noise"
+    ... ).fit(X, noisy)
+    >>> model.noise_std_.round(2)
+    array([0.5 , 0.49, 0.01])
     """
 
     _parameter_constraints: dict = {
