@@ -37,14 +37,17 @@ variance costs ``k^2`` for ``k`` posterior columns.
 from __future__ import annotations
 
 import numpy as np
+from sklearn.exceptions import ConvergenceWarning
 
 from ._fit import FitStatistics, fit_from_statistics, sample_statistics
+from ._warnings import warn_user
 
 __all__ = [
     "LEVERAGE_SAMPLES",
     "NOISE_MAX_RATIO",
     "NOISE_MAX_ROUNDS",
     "NOISE_TOL",
+    "ROUNDING",
     "fit_joint_noise",
     "joint_noise_weights",
 ]
@@ -59,6 +62,10 @@ NOISE_TOL = 0.02
 #: (of the weights to the ``"auto"`` ones): residuals further apart than this
 #: are at rounding level, as on noise-free torques, not noise.
 NOISE_MAX_RATIO = 1e3
+
+#: Residuals below this fraction of every torque's range (RMS) are rounding:
+#: the weights of noise-free torques are kept.
+ROUNDING = 1e-9
 
 #: Most training samples whose posterior variance gives ``gamma_j``.
 LEVERAGE_SAMPLES = 500
@@ -87,6 +94,9 @@ def joint_noise_weights(estimator, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     m = X.shape[0]
     Y = Y.reshape(m, -1)
     rss = np.sum((Y - estimator.predict(X).reshape(m, -1)) ** 2, axis=0)
+    span = np.ptp(Y, axis=0)
+    if np.all(rss <= (ROUNDING * span) ** 2 * m):  # noise-free: nothing to weigh
+        return estimator.output_weights_.copy()
     idx = np.unique(np.linspace(0, m - 1, min(m, LEVERAGE_SAMPLES)).round().astype(int))
     # predictive variance = parameter variance + 1 / (beta w_j^2)
     beta_w2 = estimator.alpha_ * estimator.output_weights_**2
@@ -96,7 +106,6 @@ def joint_noise_weights(estimator, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     tiny = np.finfo(float).tiny
     beta_j = dof / np.maximum(rss, tiny * dof)
     # relative to the "auto" weights, within NOISE_MAX_RATIO of each other
-    span = np.ptp(Y, axis=0)
     r = np.sqrt(beta_j) * np.where(span > 0, span, 1.0)
     r = np.clip(r / r.max(), 1.0 / NOISE_MAX_RATIO, 1.0) / np.where(span > 0, span, 1.0)
     return r / r.min()
@@ -115,9 +124,10 @@ def fit_joint_noise(estimator, X, Y, plan, warm):
     plan : FitPlan
         The fit's plan.
     warm : dict
-        What the previous fit of a wide design left for the next
-        (:func:`~._wide.fit_wide_bayesian`: its candidate columns and
-        precisions); the refits then skip the screening.
+        What the previous fit left for the next: its precisions, from which
+        each refit starts, and on a wide design its candidate columns
+        (:func:`~._wide.fit_wide_bayesian`), so that the refits skip the
+        screening.
 
     Returns
     -------
@@ -125,9 +135,19 @@ def fit_joint_noise(estimator, X, Y, plan, warm):
         Refitted; ``n_noise_rounds_`` says how many refits ran.
     """
     rounds = 0
-    while rounds < NOISE_MAX_ROUNDS:
+    while True:
         w = joint_noise_weights(estimator, X, Y)
-        if np.max(np.abs(w / estimator.output_weights_ - 1.0)) <= NOISE_TOL:
+        moved = float(np.max(np.abs(w / estimator.output_weights_ - 1.0)))
+        if moved <= NOISE_TOL:
+            break
+        if rounds == NOISE_MAX_ROUNDS:
+            warn_user(
+                f"the noise weights per joint still moved by {moved:.1%} after "
+                f"{NOISE_MAX_ROUNDS} refits (output_weights='noise'); the model "
+                f"keeps the last weights. Pass its output_weights_ as "
+                f"output_weights to refit from them.",
+                ConvergenceWarning,
+            )
             break
         estimator.output_weights_ = w
         if plan.solver == "dual" and warm:  # the screening is not run again

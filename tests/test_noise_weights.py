@@ -2,9 +2,12 @@
 the noise put into the torques (a known truth), and the evidence identity it
 rests on."""
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from sklearn.exceptions import ConvergenceWarning
 
 import sklearn_kbm._fit as fit_module
 import sklearn_kbm._noise as noise_module
@@ -94,18 +97,21 @@ def test_the_weights_are_the_fixed_point_of_the_per_joint_evidence(
 
 
 def test_noise_free_torques_stay_exact():
-    """On noise-free torques the residuals are rounding: the weights stay
-    within NOISE_MAX_RATIO of the range weights and the fit stays exact."""
+    """On noise-free torques the residuals are rounding: the range weights
+    are kept (no refit, no warning) and the fit stays exact."""
     robot = load_robot("puma560", n_joints=3)
     X, y = make_inverse_dynamics(robot, 300, random_state=4)
     Xt, yt = make_inverse_dynamics(robot, 300, random_state=5)
     model = KBMInverseDynamics(
         structure="lagrangian", estimation="bayesian", output_weights="noise"
-    ).fit(X, y)
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        model.fit(X, y)
     assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
     auto = np.ptp(y, axis=0).max() / np.ptp(y, axis=0)
-    ratio = model.output_weights_ / auto
-    assert ratio.max() / ratio.min() <= noise_module.NOISE_MAX_RATIO * (1 + 1e-12)
+    assert_allclose(model.output_weights_, auto)
+    assert model.n_noise_rounds_ == 0
 
 
 def test_the_wide_fit_refits_from_its_candidates(monkeypatch):
@@ -153,3 +159,18 @@ def test_noise_weights_say_what_they_need():
     paper = KBMInverseDynamics(estimation="bayesian", output_weights="noise").fit(X, y)
     assert_allclose(paper.noise_std_, 1.0 / np.sqrt(paper.alpha_))
     assert not hasattr(paper, "n_noise_rounds_")
+
+
+def test_weights_that_have_not_settled_are_reported(monkeypatch):
+    """With no refit allowed, the weights of the first fit are kept and the
+    fit warns by how much the noise weights would still move."""
+    monkeypatch.setattr(noise_module, "NOISE_MAX_ROUNDS", 0)
+    X, y, *_ = _noisy(2, 200, 9, FRACTIONS[:2] * [1.0, 20.0])
+    model = KBMInverseDynamics(
+        structure="lagrangian", estimation="bayesian", output_weights="noise"
+    )
+    with pytest.warns(ConvergenceWarning, match=r"still moved by \d+\.\d%"):
+        model.fit(X, y)
+    assert model.n_noise_rounds_ == 0
+    auto = np.ptp(y, axis=0).max() / np.ptp(y, axis=0)
+    assert_allclose(model.output_weights_, auto)
