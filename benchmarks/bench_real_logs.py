@@ -152,15 +152,10 @@ def _model(method, arm, n_joints, urdf=None):
     if method in ("semi", "semi-noise"):
         from sklearn_kbm import SemiParametricRegressor
 
-        residual = None
-        if method == "semi-noise":
-            residual = KBMInverseDynamics(
-                structure="lagrangian",
-                estimation="bayesian",
-                basis="fourier",
-                friction=True,
-                positive_inertia="off",
-                output_weights="noise",
+        residual = None  # the package's default residual model
+        if method == "semi-noise":  # that model with a noise level per joint
+            residual = _model("kbm-noise", arm, n_joints).set_params(
+                positive_inertia="off"
             )
         return SemiParametricRegressor(
             _model("rigid-body", arm, n_joints, urdf), residual=residual
@@ -196,6 +191,9 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
+        kbm = getattr(model, "residual_", model)
+        if hasattr(kbm, "noise_std_"):
+            row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
             if method in ("kbm", "kbm-noise", "gpr", "semi", "semi-noise"):
@@ -204,9 +202,6 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
             else:
                 p, cov = model.predict(Xt), None
             per = np.mean((p - yt) ** 2, 0) / np.var(yt, 0)
-            kbm = getattr(model, "residual_", model)
-            if hasattr(kbm, "noise_std_"):
-                row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
             row[name] = dict(
                 nmse=float(per.mean()),
                 nmse_per_joint=per.round(4).tolist(),

@@ -334,12 +334,9 @@ def fit_from_statistics(estimator, stats, *, data=None, warm=None):
                 starts=None if warm is None else warm.get("starts"),
             )
             if warm is not None:
-                warm["starts"] = [
-                    (b, lam)
-                    for b, lam in zip(
-                        np.atleast_1d(info["alpha_"]), _rows(info["lambda_"])
-                    )
-                ]
+                warm["starts"] = list(
+                    zip(np.atleast_1d(info["alpha_"]), np.atleast_2d(info["lambda_"]))
+                )
             _warn_unconverged(estimator, converged)
         else:
             estimator._check_max_terms(stats.normal.n_rows, m)
@@ -352,11 +349,6 @@ def fit_from_statistics(estimator, stats, *, data=None, warm=None):
     if plan.basis != estimator.basis:
         W = structure.from_fourier(W)
     return estimator._store_batch(W, info, m)
-
-
-def _rows(lam):
-    lam = np.asarray(lam)
-    return lam[None] if lam.ndim == 1 else lam
 
 
 def _warn_unconverged(estimator, converged):

@@ -106,8 +106,9 @@ def joint_noise_weights(estimator, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     tiny = np.finfo(float).tiny
     beta_j = dof / np.maximum(rss, tiny * dof)
     # relative to the "auto" weights, within NOISE_MAX_RATIO of each other
-    r = np.sqrt(beta_j) * np.where(span > 0, span, 1.0)
-    r = np.clip(r / r.max(), 1.0 / NOISE_MAX_RATIO, 1.0) / np.where(span > 0, span, 1.0)
+    span = np.where(span > 0, span, 1.0)
+    r = np.sqrt(beta_j) * span
+    r = np.clip(r / r.max(), 1.0 / NOISE_MAX_RATIO, 1.0) / span
     return r / r.min()
 
 

@@ -74,18 +74,23 @@ def test_the_noise_of_each_joint_is_learned_and_the_intervals_hold(heteroscedast
 def test_the_weights_are_the_fixed_point_of_the_per_joint_evidence(
     heteroscedastic, monkeypatch
 ):
-    """At the end, the weights recomputed from the fit equal those it used
-    (within NOISE_TOL), and the joints' shares gamma_j of well-determined
-    parameters, from the posterior variance of their rows, add up to the
+    """MacKay's update of a noise precision per joint holds at the end, from
+    the public predictions over all the training samples: with ``gamma_j`` the
+    part of joint j's predictive variance that is not noise,
+    ``(m - gamma_j) / rss_j = 1 / noise_std_j^2`` (to 2 NOISE_TOL: weights
+    settled within NOISE_TOL, squared). The joints' ``gamma_j`` add up to the
     posterior's own ``sum_k 1 - lambda_k Sigma_kk`` (to rounding: both are
     ``tr(Sigma beta Phi^T W Phi)``)."""
     X, y, *_, noise = heteroscedastic
+    mu, sd = noise.predict(X, return_std=True)
+    rss = np.sum((y - mu) ** 2, axis=0)
+    gamma_j = np.sum(sd**2 / noise.noise_std_**2 - 1.0, axis=0)
+    beta_j = (X.shape[0] - gamma_j) / rss
+    assert_allclose(beta_j * noise.noise_std_**2, 1.0, rtol=2 * NOISE_TOL)
+    # and the package's own update (gamma_j from LEVERAGE_SAMPLES) agrees
     assert_allclose(
         joint_noise_weights(noise, X, y), noise.output_weights_, rtol=NOISE_TOL
     )
-    var = noise._predict_std(X) ** 2
-    beta_w2 = noise.alpha_ * noise.output_weights_**2
-    gamma_j = np.sum(var * beta_w2 - 1.0, axis=0)
     post = noise._posterior[0]
     lam = noise.lambda_[noise.groups_[post.active]]
     gamma = np.sum(1.0 - lam * np.diag(post.covariance()))
