@@ -118,11 +118,12 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         """
         X, Y, plan = begin_fit(self, X, y, whole=True)
         stats = sample_statistics(self, plan, X, Y, validate=False)
-        warm = {}
-        fit_from_statistics(self, stats, data=(X, Y), warm=warm)
+        warm, noise = {}, self._weights_from_noise()
+        fit_from_statistics(self, stats, data=(X, Y), warm=warm, final=not noise)
         del stats
-        if self._weights_from_noise():
+        if noise:
             fit_joint_noise(self, X, Y, plan, warm)
+            self._finish_batch()
         return self
 
     @_fit_context(prefer_skip_nested_validation=True)
@@ -383,6 +384,11 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             setattr(self, key, value)
         self.n_samples_seen_ = m
         self._P = None  # RLS restarts from rls_init after a batch fit
+        return self
+
+    def _finish_batch(self):
+        """What a batch fit does once its coefficients are final (nothing
+        here; the inverse dynamics' positive-definite inertia)."""
         return self
 
     def _require_posterior(self):

@@ -258,7 +258,7 @@ def _normal_residual(estimator, plan, X, Y, W):
     return G
 
 
-def fit_from_statistics(estimator, stats, *, data=None, warm=None):
+def fit_from_statistics(estimator, stats, *, data=None, warm=None, final=True):
     """Estimate the parameters from the statistics and store them.
 
     Parameters
@@ -278,6 +278,10 @@ def fit_from_statistics(estimator, stats, *, data=None, warm=None):
         :func:`~._wide.fit_wide_bayesian`) and, where they are there, starts
         from them: a refit of the same samples with other row weights
         (``output_weights="noise"``).
+    final : bool, default=True
+        Whether this is the model the fit returns: its ``_finish_batch``
+        step (the positive-definite inertia of the dynamics) runs. False for
+        the fits of ``output_weights="noise"``, whose weights move again.
 
     Returns
     -------
@@ -348,7 +352,8 @@ def fit_from_statistics(estimator, stats, *, data=None, warm=None):
             )
     if plan.basis != estimator.basis:
         W = structure.from_fourier(W)
-    return estimator._store_batch(W, info, m)
+    estimator._store_batch(W, info, m)
+    return estimator._finish_batch() if final else estimator
 
 
 def _warn_unconverged(estimator, converged):

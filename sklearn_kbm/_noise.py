@@ -29,6 +29,10 @@ model is refitted, until no weight moves by more than ``NOISE_TOL``
 shared parameters are estimated by weighted (generalised) least squares, each
 torque trusted as far as its noise allows.
 
+The weights are those of the evidence's posterior: the refits skip the
+positive-inertia step (``final=False``), which the fit runs once on the model
+it returns (at 7 joints its check took 274 s, as long as a refit).
+
 ``gamma_j`` is summed over at most ``LEVERAGE_SAMPLES`` training samples
 (evenly spread) and scaled to all of them: at 7 joints one row's posterior
 variance costs ``k^2`` for ``k`` posterior columns.
@@ -155,7 +159,7 @@ def fit_joint_noise(estimator, X, Y, plan, warm):
             stats = FitStatistics(plan, X.shape[0], X.min(axis=0), X.max(axis=0))
         else:
             stats = sample_statistics(estimator, plan, X, Y, validate=False)
-        fit_from_statistics(estimator, stats, data=(X, Y), warm=warm)
+        fit_from_statistics(estimator, stats, data=(X, Y), warm=warm, final=False)
         rounds += 1
     estimator.n_noise_rounds_ = rounds
     return estimator

@@ -36,6 +36,14 @@ class PositiveInertiaMixin:
     def _store_batch(self, W, info, m):
         super()._store_batch(W, info, m)
         self.inertia_certificate_ = None
+        return self
+
+    def _finish_batch(self):
+        """The search, projection or check of ``positive_inertia`` on the
+        final coefficients of a batch fit (not on the intermediate refits of
+        ``output_weights="noise"``: at 7 joints the check alone takes as long
+        as a refit)."""
+        super()._finish_batch()
         mode, credible = self.positive_inertia, None
         if mode == "auto":
             mode = "off"

@@ -179,3 +179,36 @@ def test_weights_that_have_not_settled_are_reported(monkeypatch):
     assert model.n_noise_rounds_ == 0
     auto = np.ptp(y, axis=0).max() / np.ptp(y, axis=0)
     assert_allclose(model.output_weights_, auto)
+
+
+def test_the_inertia_is_made_positive_definite_once_on_the_final_model(monkeypatch):
+    """The refits of the noise weights skip the positive-inertia step (at 7
+    joints its check costs as much as a refit); it runs once, on the model the
+    fit returns, whose ``M(q)`` is then positive definite on 20,000 random
+    angles of the torus (eigenvalues, an independent check) though the same
+    fit unconstrained is not."""
+    import sklearn_kbm._physical as physical
+
+    robot = load_robot("panda", n_joints=4)
+    X, y = make_inverse_dynamics(robot, 500, q_range=np.pi / 4, random_state=10)
+    rng = np.random.default_rng(11)
+    y = y + rng.normal(size=y.shape) * np.ptp(y, axis=0) * [0.02, 0.02, 0.1, 0.05]
+    calls = []
+    project = physical.project
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return project(*args, **kwargs)
+
+    monkeypatch.setattr(physical, "project", counted)
+    kw = dict(structure="lagrangian", estimation="bayesian", output_weights="noise")
+    model = KBMInverseDynamics(**kw).fit(X, y)
+    assert model.n_noise_rounds_ >= 1
+    assert len(calls) == 1
+    q = rng.uniform(-np.pi, np.pi, size=(20000, 4))
+    assert np.linalg.eigvalsh(model.inertia_matrix(q)).min() > 0
+    off = KBMInverseDynamics(**kw, positive_inertia="off").fit(X, y)
+    assert len(calls) == 1 and off.inertia_certificate_ is None
+    assert np.linalg.eigvalsh(off.inertia_matrix(q)).min() < 0
+    # the noise weights are the unconstrained posterior's: the same in both
+    assert_allclose(model.output_weights_, off.output_weights_)
