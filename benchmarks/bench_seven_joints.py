@@ -61,7 +61,8 @@ def _run(name, method, n, noise, seed, save, rounds, queue):
     import sklearn_kbm._wide as wide
 
     warnings.simplefilter("ignore")
-    wide.WIDE_ROUNDS = rounds
+    if rounds is not None:  # else the package's default
+        wide.WIDE_ROUNDS = rounds
     spent = {}
     for fn in ("_screen", "_posterior"):
         _timed(wide, fn, spent)
@@ -104,7 +105,7 @@ def _run(name, method, n, noise, seed, save, rounds, queue):
     if method == "kbm":
         row["candidates"] = int(model._posterior[0].active.size)
         row["n_iter"] = int(model.n_iter_)
-        row["rounds"] = rounds
+        row["rounds"] = wide.WIDE_ROUNDS
         row["screening_s"] = round(spent.get("_screen", 0.0), 1)
         row["posterior_s"] = round(spent.get("_posterior", 0.0), 1)
     for k, (region, r) in enumerate(
@@ -158,7 +159,10 @@ def main(argv=None):
     ap.add_argument("--out", default="benchmarks/results/seven_joints.json")
     ap.add_argument("--save-models", default="", help="pickle each fitted model here")
     ap.add_argument(
-        "--rounds", type=int, default=1, help="screening rounds of the KBM fit"
+        "--rounds",
+        type=int,
+        default=None,
+        help="screening rounds of the KBM fit (default: the package's, WIDE_ROUNDS)",
     )
     args = ap.parse_args(argv)
     out = Path(args.out)
