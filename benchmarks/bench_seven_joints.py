@@ -55,7 +55,7 @@ def _timed(module, name, spent):
     setattr(module, name, wrapper)
 
 
-def _run(name, method, n, noise, seed, save, rounds, queue):
+def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
     import warnings
 
     import sklearn_kbm._wide as wide
@@ -63,6 +63,8 @@ def _run(name, method, n, noise, seed, save, rounds, queue):
     warnings.simplefilter("ignore")
     if rounds is not None:  # else the package's default
         wide.WIDE_ROUNDS = rounds
+    if group_share is not None:
+        wide.WIDE_GROUP_SHARE = group_share
     spent = {}
     for fn in ("_screen", "_posterior"):
         _timed(wide, fn, spent)
@@ -106,6 +108,7 @@ def _run(name, method, n, noise, seed, save, rounds, queue):
         row["candidates"] = int(model._posterior[0].active.size)
         row["n_iter"] = int(model.n_iter_)
         row["rounds"] = wide.WIDE_ROUNDS
+        row["group_share"] = wide.WIDE_GROUP_SHARE
         row["screening_s"] = round(spent.get("_screen", 0.0), 1)
         row["posterior_s"] = round(spent.get("_posterior", 0.0), 1)
     for k, (region, r) in enumerate(
@@ -164,6 +167,13 @@ def main(argv=None):
         default=None,
         help="screening rounds of the KBM fit (default: the package's, WIDE_ROUNDS)",
     )
+    ap.add_argument(
+        "--group-share",
+        type=float,
+        default=None,
+        help="fraction of each round's candidates taken as whole groups "
+        "(default: the package's, WIDE_GROUP_SHARE)",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     rows = json.loads(out.read_text()) if out.exists() else []
@@ -182,6 +192,7 @@ def main(argv=None):
                     args.seed,
                     args.save_models,
                     args.rounds,
+                    args.group_share,
                 )
                 rows.append(row)
                 out.write_text(json.dumps(rows, indent=1))

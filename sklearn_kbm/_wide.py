@@ -62,6 +62,11 @@ WIDE_CANDIDATES_MAX = 6000
 #: carries to the candidates (at most ``WIDE_CANDIDATES_MAX`` more a round).
 WIDE_ROUNDS = 2
 
+#: Fraction of each round's candidates taken as whole prior groups (ranked by
+#: the energy of the screening's mean); the rest are the largest single
+#: coefficients (:func:`~._estimation.dual.screen_candidates`).
+WIDE_GROUP_SHARE = 1.0
+
 #: Design bytes of one chunk of samples in the second stage.
 WIDE_CHUNK_BYTES = 256 * 2**20
 
@@ -126,7 +131,7 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
     cap = max(WIDE_CANDIDATES_MAX // k, 1)
     single = Phi_s.astype(np.float32)  # one copy for every output
     screens = [_screen(estimator, Phi_s, T_s[:, j], groups, single) for j in range(k)]
-    cands = [screen_candidates(r.coef, groups, r.group_precision, cap) for r in screens]
+    cands = [_candidates(r, groups, cap) for r in screens]
     starts = [(r.noise_precision, r.group_precision) for r in screens]
     del Phi_s, T_s, single
     fits = _posterior(estimator, X, Y, groups, starts, cands)
@@ -145,7 +150,7 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
         for j in range(k):
             t = T_s[:, j] - Phi_s @ fits[j].coef
             res = _screen(estimator, Phi_s, t, groups, single)
-            new = screen_candidates(res.coef, groups, res.group_precision, cap)
+            new = _candidates(res, groups, cap)
             cands[j] = np.union1d(cands[j], new)
             # the posterior's precisions, and the residual screening's for
             # the groups the posterior did not have
@@ -157,6 +162,16 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
         del Phi_s, T_s, single
         fits = _posterior(estimator, X, Y, groups, starts, cands)
     return _finish(fits, groups, warm, cands)
+
+
+def _candidates(screen, groups, cap):
+    return screen_candidates(
+        screen.coef,
+        groups,
+        screen.group_precision,
+        cap,
+        group_share=WIDE_GROUP_SHARE,
+    )
 
 
 def _finish(fits, groups, warm, cands):

@@ -139,6 +139,24 @@ def test_screen_candidates_takes_the_groups_by_energy():
     assert screen_candidates(coef, groups, lam, 1).tolist() == [1]
 
 
+def test_screen_candidates_gives_a_share_to_single_columns():
+    """With ``group_share``, whole groups fill only that share of the budget;
+    the rest are the largest single coefficients of the other columns (never
+    of pruned groups, never zeros)."""
+    groups = np.array([0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 3])
+    coef = np.array([3.0, 0.1, 0.1, 0.1, 2.0, 0.0, 0.2, 0.05, 0.5, 0.4, 9.0])
+    lam = np.array([1.0, 1.0, 1.0, np.inf])
+    # energies: g0 9.03, g1 4.0425, g2 0.41; g3 pruned (its 9.0 never taken)
+    assert screen_candidates(coef, groups, lam, 6).tolist() == [0, 1, 2, 3, 4, 6]
+    half = screen_candidates(coef, groups, lam, 6, group_share=0.5)
+    # group 0 would exceed 3 columns: its largest three, then columns 4, 8, 9
+    assert half.tolist() == [0, 1, 2, 4, 8, 9]
+    # a share that holds every live group takes them whole (zeros included),
+    # and nothing of the pruned one
+    wide = screen_candidates(coef, groups, lam, 20, group_share=0.5)
+    assert wide.tolist() == list(range(10))
+
+
 @pytest.fixture
 def wide(monkeypatch):
     """The two-stage path for every Bayesian fit of more than 50 parameters."""

@@ -182,13 +182,16 @@ def screen_candidates(
     max_columns: int,
     *,
     energy: float = 1.0 - 1e-12,
+    group_share: float = 1.0,
 ) -> np.ndarray:
     """Columns of the groups that carry the posterior mean of a screening fit.
 
     The groups whose precision is finite are ranked by the energy
     ``sum_{k in g} w_k^2`` of their posterior mean and taken in that order
-    until they hold ``energy`` of the total; a group that would exceed
-    ``max_columns`` columns gives its largest coefficients to fill them.
+    until they hold ``energy`` of the total or ``group_share`` of
+    ``max_columns``; a group that would exceed them gives its largest
+    coefficients to fill them. The rest of ``max_columns`` goes to the
+    largest ``|w_k|`` of the other columns, whatever their group.
 
     Parameters
     ----------
@@ -202,12 +205,28 @@ def screen_candidates(
         Most columns returned.
     energy : float
         Fraction of the energy of ``coef`` the groups taken must hold.
+    group_share : float, default=1.0
+        Fraction of ``max_columns`` taken as whole groups.
 
     Returns
     -------
     columns : ndarray of int
         Sorted column indices.
     """
+    by_groups = _whole_groups(
+        coef, groups, group_precision, int(round(group_share * max_columns)), energy
+    )
+    rest = max_columns - by_groups.size
+    if rest <= 0 or group_share >= 1.0:
+        return by_groups
+    live = np.isfinite(group_precision[groups]) & (coef != 0)
+    live[by_groups] = False
+    idx = np.flatnonzero(live)
+    extra = idx[np.argsort(-np.abs(coef[idx]), kind="stable")[:rest]]
+    return np.union1d(by_groups, extra)
+
+
+def _whole_groups(coef, groups, group_precision, max_columns, energy):
     n_groups = group_precision.size
     gv = np.bincount(groups, weights=coef**2, minlength=n_groups)
     gv[~np.isfinite(group_precision)] = 0.0
