@@ -42,6 +42,18 @@ def _scores(model, Xt, yt, ytn):
     return nmse, coverage
 
 
+def _count_calls(monkeypatch, module, name):
+    """Wrap ``module.name`` so that each call appends to the returned list."""
+    calls, fn = [], getattr(module, name)
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return fn(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, counted)
+    return calls
+
+
 @pytest.fixture(scope="module")
 def heteroscedastic():
     """4-joint PUMA, 1500 samples on +-45 degrees, noise of FRACTIONS; the
@@ -125,14 +137,7 @@ def test_the_wide_fit_refits_from_its_candidates(monkeypatch):
     per joint is still the one put in (to 10 %)."""
     monkeypatch.setattr(fit_module, "wide_params", lambda: 50)
     monkeypatch.setattr(wide_module, "SCREEN_ROWS", 300)
-    calls = []
-    screen = wide_module._screen
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return screen(*args, **kwargs)
-
-    monkeypatch.setattr(wide_module, "_screen", counted)
+    calls = _count_calls(monkeypatch, wide_module, "_screen")
     X, y, *_, sigma = _noisy(3, 600, 6, FRACTIONS[:3])
     model = KBMInverseDynamics(
         structure="lagrangian", estimation="bayesian", output_weights="noise"
@@ -193,14 +198,7 @@ def test_the_inertia_is_made_positive_definite_once_on_the_final_model(monkeypat
     X, y = make_inverse_dynamics(robot, 500, q_range=np.pi / 4, random_state=10)
     rng = np.random.default_rng(11)
     y = y + rng.normal(size=y.shape) * np.ptp(y, axis=0) * [0.02, 0.02, 0.1, 0.05]
-    calls = []
-    project = physical.project
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return project(*args, **kwargs)
-
-    monkeypatch.setattr(physical, "project", counted)
+    calls = _count_calls(monkeypatch, physical, "project")
     kw = dict(structure="lagrangian", estimation="bayesian", output_weights="noise")
     model = KBMInverseDynamics(**kw).fit(X, y)
     assert model.n_noise_rounds_ >= 1
