@@ -25,7 +25,9 @@ test part is used whole (every ``--test-every``-th sample). Methods:
   friction (the Panda; the Stäubli with its URDF and transmission; no URDF of the Baxter);
 - ``semi``: ``SemiParametricRegressor`` of that identification and the KBM
   model above of its residual torques (not the Baxter); ``semi-noise``: its
-  residual model with ``output_weights="noise"``.
+  residual model with ``output_weights="noise"``; ``semi-gate``: the
+  default residual model gated per joint on the last 20 % of the training
+  rows (``gate="validation"``; the rows are in time order).
 
 Printed and written to ``--out`` (JSON): nMSE per joint (MSE / variance of
 the test torques), their mean, the worst joint, the coverage of the 95 %
@@ -96,6 +98,7 @@ def _split_baxter(path, window):
 TX40_RATIOS = (32.0, 32.0, 45.0, -48.0, 45.0, 32.0)
 TX40_OFFSET = (0.0, -np.pi / 2, np.pi / 2, 0.0, 0.0, 0.0)
 TX40_DT = 2e-4  # 5 kHz
+SEMI = ("semi", "semi-noise", "semi-gate")
 
 
 def _tx40_transmission():
@@ -149,7 +152,7 @@ def _model(method, arm, n_joints, urdf=None):
                 transmission=_tx40_transmission(),
             )
         return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
-    if method in ("semi", "semi-noise"):
+    if method in SEMI:
         from sklearn_kbm import SemiParametricRegressor
 
         residual = None  # the package's default residual model
@@ -158,7 +161,9 @@ def _model(method, arm, n_joints, urdf=None):
                 positive_inertia="off"
             )
         return SemiParametricRegressor(
-            _model("rigid-body", arm, n_joints, urdf), residual=residual
+            _model("rigid-body", arm, n_joints, urdf),
+            residual=residual,
+            gate="validation" if method == "semi-gate" else None,
         )
     raise ValueError(method)
 
@@ -171,7 +176,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
     pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
     rows = []
     for method in methods:
-        if method in ("rigid-body", "semi", "semi-noise") and arm == "baxter":
+        if method in ("rigid-body", *SEMI) and arm == "baxter":
             continue  # no URDF of the Baxter
         m = min(n, gpr_cap) if method == "gpr" else n
         X, y = Xtr[pick[:m]], ytr[pick[:m]]
@@ -194,9 +199,16 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         kbm = getattr(model, "residual_", model)
         if hasattr(kbm, "noise_std_"):
             row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
+        if getattr(model, "validation_mse_", None) is not None:
+            row["gate"] = model.gate_.round(4).tolist()
+            row["interval_scale"] = model.interval_scale_.round(4).tolist()
+            row["validation_mse"] = {
+                k: v.round(6).tolist() for k, v in model.validation_mse_.items()
+            }
+            print(f"  gate {row['gate']}, interval scale {row['interval_scale']}")
         for name, (Xt, yt) in data["tests"].items():
             Xt, yt = Xt[::test_every], yt[::test_every]
-            if method in ("kbm", "kbm-noise", "gpr", "semi", "semi-noise"):
+            if method in ("kbm", "kbm-noise", "gpr", *SEMI):
                 p, s = model.predict(Xt, return_std=True)
                 cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
             else:

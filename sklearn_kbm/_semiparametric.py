@@ -9,18 +9,35 @@ torques the physics leaves unexplained; it predicts their sum, with the
 residual model's standard deviation. The learners never import Pinocchio:
 the physics model is given (e.g.
 :class:`~sklearn_kbm.baselines.RigidBodyRegressor`).
+
+A residual model fitted to a short log can add more variance than signal: its
+evidence counts correlated rows as independent. ``gate="validation"`` checks
+it on a later stretch of the training rows, as a test on new motion would:
+physics and residual are fitted on the first rows, and on the last
+``validation_fraction`` each joint's residual torque gets the least-squares
+factor ``c_j`` in ``[0, 1]`` of ``y_j - physics_j`` on ``residual_j``, and its
+standard deviation the factor ``s_j`` that makes the mean squared
+standardised error of the gated prediction 1 there. Both models are then
+refitted on all rows; ``tau_j = physics_j + c_j residual_j`` with standard
+deviation ``s_j std_j``.
 """
 
 from __future__ import annotations
 
+import inspect
+from numbers import Real
+
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
-from sklearn.utils._param_validation import HasMethods
+from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._dynamics import KBMInverseDynamics
 
-__all__ = ["SemiParametricRegressor"]
+__all__ = ["MIN_VALIDATION_ROWS", "SemiParametricRegressor"]
+
+#: ``gate="validation"`` needs at least this many rows on each side of the split.
+MIN_VALIDATION_ROWS = 10
 
 
 class SemiParametricRegressor(RegressorMixin, BaseEstimator):
@@ -46,6 +63,18 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         basis="fourier", friction=True, positive_inertia="off")``: the
         residual's inertia matrix is a correction, which need not be positive
         definite. Cloned.
+    gate : {"validation"} or None, default=None
+        None: the prediction is ``physics + residual`` with the residual
+        model's standard deviation. ``"validation"``: each joint's residual
+        torque is scaled by ``gate_[j]`` in ``[0, 1]`` and its standard
+        deviation by ``interval_scale_[j]``, both measured on the last
+        ``validation_fraction`` of the training rows with models fitted on
+        the rows before them (user guide, "Your robot's log"). Pass the rows
+        in time order (by trajectory, then time) so that the check is on
+        motion the fit has not seen; :meth:`fit` takes about twice as long.
+    validation_fraction : float, default=0.2
+        Share of the training rows, the last ones, that ``gate="validation"``
+        holds out.
 
     Attributes
     ----------
@@ -53,6 +82,15 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         The fitted physics model.
     residual_ : estimator
         The fitted residual model.
+    gate_ : ndarray of shape (n_joints,)
+        Factor of each joint's residual torque: ones without ``gate``.
+    interval_scale_ : ndarray of shape (n_joints,) or None
+        Factor of each joint's standard deviation: ones without ``gate``;
+        None where the residual model has no ``return_std``.
+    validation_mse_ : dict or None
+        ``gate="validation"``: the mean squared error per joint on the held-out
+        rows of the physics model alone (``"physics"``), of the physics plus
+        the residual (``"sum"``) and of the gated sum (``"gated"``).
     n_features_in_ : int
         ``3 * n_joints``.
 
@@ -79,11 +117,15 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints: dict = {
         "physics": [HasMethods(["fit", "predict"])],
         "residual": [HasMethods(["fit", "predict"]), None],
+        "gate": [StrOptions({"validation"}), None],
+        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
     }
 
-    def __init__(self, physics, *, residual=None):
+    def __init__(self, physics, *, residual=None, gate=None, validation_fraction=0.2):
         self.physics = physics
         self.residual = residual
+        self.gate = gate
+        self.validation_fraction = validation_fraction
 
     def _residual_model(self):
         if self.residual is None:
@@ -95,6 +137,10 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
                 positive_inertia="off",
             )
         return clone(self.residual)
+
+    def _has_std(self):
+        predict = self._residual_model().predict
+        return "return_std" in inspect.signature(predict).parameters
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y):
@@ -113,13 +159,53 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
             The fitted model.
         """
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True)
+        n_out = 1 if y.ndim == 1 else y.shape[1]
+        self.gate_ = np.ones(n_out)
+        self.interval_scale_ = np.ones(n_out) if self._has_std() else None
+        self.validation_mse_ = None
+        if self.gate == "validation":
+            self._fit_gate(X, y)
         self.physics_ = clone(self.physics).fit(X, y)
-        self.residual_ = self._residual_model().fit(X, self._left(X, y))
+        self.residual_ = self._residual_model().fit(X, _left(self.physics_, X, y))
         return self
 
-    def _left(self, X, y):
-        """The torques ``y`` that the physics model leaves unexplained."""
-        return y - np.reshape(self.physics_.predict(X), np.shape(y))
+    def _fit_gate(self, X, y):
+        """``gate_``, ``interval_scale_`` and ``validation_mse_`` from models
+        fitted on the rows before the last ``validation_fraction``."""
+        m = X.shape[0]
+        n_val = int(round(self.validation_fraction * m))
+        if min(n_val, m - n_val) < MIN_VALIDATION_ROWS:
+            raise ValueError(
+                f"gate='validation' holds out {n_val} of {m} rows "
+                f"(validation_fraction={self.validation_fraction}) and needs at "
+                f"least {MIN_VALIDATION_ROWS} on each side; pass more rows or "
+                f"another validation_fraction."
+            )
+        a, b = slice(0, m - n_val), slice(m - n_val, m)
+        physics = clone(self.physics).fit(X[a], y[a])
+        residual = self._residual_model().fit(X[a], _left(physics, X[a], y[a]))
+        r = _left(physics, X[b], y[b]).reshape(n_val, -1)
+        if self._has_std():
+            p, std = residual.predict(X[b], return_std=True)
+            std = np.reshape(std, r.shape)
+        else:
+            p, std = residual.predict(X[b]), None
+        p = np.reshape(p, r.shape)
+        pp = np.sum(p**2, axis=0)
+        c = np.clip(np.sum(r * p, axis=0) / np.where(pp > 0, pp, 1.0), 0.0, 1.0)
+        err = r - c * p
+        self.gate_ = c
+        self.validation_mse_ = {
+            "physics": np.mean(r**2, axis=0),
+            "sum": np.mean((r - p) ** 2, axis=0),
+            "gated": np.mean(err**2, axis=0),
+        }
+        self.interval_scale_ = None
+        if std is not None:
+            tiny = np.finfo(float).tiny
+            self.interval_scale_ = np.sqrt(
+                np.mean((err / np.maximum(std, tiny)) ** 2, 0)
+            )
 
     def partial_fit(self, X, y):
         """Adapt the residual model online (the physics model stays fixed).
@@ -138,7 +224,7 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, reset=False)
-        self.residual_.partial_fit(X, self._left(X, y))
+        self.residual_.partial_fit(X, _left(self.physics_, X, y))
         return self
 
     def predict(self, X, return_std=False):
@@ -150,7 +236,8 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
             Rows ``[q, qd, qdd]``.
         return_std : bool, default=False
             Also return the residual model's predictive standard deviation
-            (the physics model's parameters taken as known).
+            (the physics model's parameters taken as known), times
+            ``interval_scale_``.
 
         Returns
         -------
@@ -162,13 +249,29 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         check_is_fitted(self)
         X = validate_data(self, X, reset=False)
         base = self.physics_.predict(X)
+        gate = self.gate_.reshape(np.shape(base)[1:])
         if not return_std:
-            return base + np.reshape(self.residual_.predict(X), np.shape(base))
+            r = self.residual_.predict(X)
+            return base + gate * np.reshape(r, np.shape(base))
+        if self.interval_scale_ is None:
+            raise ValueError(
+                f"predict(return_std=True) needs a residual model with "
+                f"standard deviations; {type(self.residual_).__name__} has none."
+            )
         r, std = self.residual_.predict(X, return_std=True)
-        return base + np.reshape(r, np.shape(base)), np.reshape(std, np.shape(base))
+        scale = self.interval_scale_.reshape(gate.shape)
+        return (
+            base + gate * np.reshape(r, np.shape(base)),
+            scale * np.reshape(std, np.shape(base)),
+        )
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.target_tags.multi_output = True
         tags.target_tags.single_output = False
         return tags
+
+
+def _left(physics, X, y):
+    """The torques ``y`` that the fitted ``physics`` model leaves unexplained."""
+    return y - np.reshape(physics.predict(X), np.shape(y))

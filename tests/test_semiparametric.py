@@ -69,3 +69,83 @@ def test_partial_fit_adapts_the_residual_to_a_payload(puma3):
     after = np.mean((model.predict(Xt) - yt) ** 2)
     assert after < 0.5 * before
     assert np.array_equal(model.physics_.coef_, coef)
+
+
+def test_the_gate_keeps_a_residual_that_is_exact(puma3):
+    """Noise-free torques with friction the physics lacks: the residual model
+    is exact on the held-out rows, so each gate is 1 (the least-squares
+    factor of a vector on itself) and the prediction is the ungated one."""
+    X, y = make_inverse_dynamics(puma3, 400, random_state=7)
+    Xt, yt = make_inverse_dynamics(puma3, 100, random_state=8)
+    model = SemiParametricRegressor(
+        RigidBodyRegressor(robot=puma3), gate="validation"
+    ).fit(X, y)
+    assert_allclose(model.gate_, 1.0, atol=1e-8)
+    assert np.abs(model.predict(Xt) - yt).max() < 1e-8 * np.abs(yt).max()
+    mse = model.validation_mse_
+    assert np.all(mse["sum"] < 1e-12 * mse["physics"])
+
+
+def test_the_gate_and_the_interval_scale_are_the_validation_least_squares(puma3):
+    """On noisy torques the gate and the interval scale equal what the split
+    gives by hand: models fitted on the first 75 % of the rows, the
+    least-squares factor of the held-out residual on the predicted one
+    (clipped to [0, 1]), and the root mean square standardised error."""
+    X, y = make_inverse_dynamics(puma3, 400, noise=0.05, random_state=9)
+    physics = RigidBodyRegressor(robot=puma3, friction=True)
+    residual = KBMInverseDynamics(
+        structure="lagrangian", estimation="bayesian", positive_inertia="off"
+    )
+    model = SemiParametricRegressor(
+        physics, residual=residual, gate="validation", validation_fraction=0.25
+    ).fit(X, y)
+    a, b = slice(0, 300), slice(300, 400)
+    ph = RigidBodyRegressor(robot=puma3, friction=True).fit(X[a], y[a])
+    res = KBMInverseDynamics(
+        structure="lagrangian", estimation="bayesian", positive_inertia="off"
+    ).fit(X[a], y[a] - ph.predict(X[a]))
+    r = y[b] - ph.predict(X[b])
+    p, s = res.predict(X[b], return_std=True)
+    c = np.array(
+        [np.linalg.lstsq(p[:, [j]], r[:, j], rcond=None)[0][0] for j in range(3)]
+    )
+    assert_allclose(model.gate_, np.clip(c, 0, 1), rtol=1e-8, atol=1e-12)
+    e = r - model.gate_ * p
+    assert_allclose(model.interval_scale_, np.sqrt(np.mean((e / s) ** 2, 0)), rtol=1e-8)
+    Xt, _ = make_inverse_dynamics(puma3, 50, random_state=10)
+    mean, std = model.predict(Xt, return_std=True)
+    rt, st = model.residual_.predict(Xt, return_std=True)
+    assert_allclose(mean, model.physics_.predict(Xt) + model.gate_ * rt, rtol=1e-12)
+    assert_allclose(std, model.interval_scale_ * st, rtol=1e-12)
+
+
+def test_the_gate_closes_on_a_residual_that_fits_only_noise(puma3):
+    """An exact physics model and a 1-nearest-neighbour residual that
+    memorises the noise: its held-out predictions are noise independent of
+    the held-out noise, so the gates close (near 0) and the gated model is
+    closer to the noise-free torques than the ungated one."""
+    from sklearn.neighbors import KNeighborsRegressor
+
+    arm = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(arm, 600, noise=0.05, random_state=11)
+    Xt, yt = make_inverse_dynamics(arm, 300, random_state=12)
+    kw = dict(residual=KNeighborsRegressor(n_neighbors=1))
+    gated = SemiParametricRegressor(
+        RigidBodyRegressor(robot=arm), gate="validation", **kw
+    ).fit(X, y)
+    plain = SemiParametricRegressor(RigidBodyRegressor(robot=arm), **kw).fit(X, y)
+    assert np.all(gated.gate_ < 0.3)
+    err = np.mean((gated.predict(Xt) - yt) ** 2, 0)
+    assert np.all(err < 0.5 * np.mean((plain.predict(Xt) - yt) ** 2, 0))
+    assert gated.interval_scale_ is None
+    with pytest.raises(ValueError, match="needs a residual model with standard"):
+        gated.predict(Xt, return_std=True)
+
+
+def test_the_gate_needs_rows_on_both_sides(puma3):
+    X, y = make_inverse_dynamics(puma3, 30, random_state=13)
+    model = SemiParametricRegressor(
+        RigidBodyRegressor(robot=puma3), gate="validation", validation_fraction=0.2
+    )
+    with pytest.raises(ValueError, match="holds out 6 of 30 rows"):
+        model.fit(X, y)
