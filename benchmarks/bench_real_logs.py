@@ -21,10 +21,12 @@ test part is used whole (every ``--test-every``-th sample). Methods:
   joint, learned by the evidence);
 - ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
   most ``--gpr-cap`` of the training samples (marked);
-- ``rigid-body``: ``RigidBodyRegressor`` on example-robot-data's Panda with
-  friction (the Panda; the Stäubli with its URDF and transmission; no URDF of the Baxter);
+- ``rigid-body``: ``RigidBodyRegressor`` with friction on example-robot-data's
+  Panda and Baxter (``load_robot("baxter_left_arm")``; the data's README says
+  example-robot-data has no Baxter, but its 6.0 release ships one), and on the
+  Stäubli with its URDF and transmission;
 - ``semi``: ``SemiParametricRegressor`` of that identification and the KBM
-  model above of its residual torques (not the Baxter); ``semi-noise``: its
+  model above of its residual torques; ``semi-noise``: its
   residual model with ``output_weights="noise"``; ``semi-gate``: the
   default residual model gated per joint on the last 20 % of the training
   rows (``gate="validation"``; the rows are in time order).
@@ -122,7 +124,7 @@ def _split_staubli(path, window, every=10):
 def _robot(arm, urdf):
     from sklearn_kbm.datasets import load_robot
 
-    return load_robot(urdf if arm == "staubli" else arm)
+    return load_robot({"staubli": urdf, "baxter": "baxter_left_arm"}.get(arm, arm))
 
 
 def _model(method, arm, n_joints, urdf=None):
@@ -176,8 +178,6 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
     pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
     rows = []
     for method in methods:
-        if method in ("rigid-body", *SEMI) and arm == "baxter":
-            continue  # no URDF of the Baxter
         m = min(n, gpr_cap) if method == "gpr" else n
         X, y = Xtr[pick[:m]], ytr[pick[:m]]
         model = _model(method, arm, ytr.shape[1], urdf)

@@ -141,9 +141,12 @@ def test_list_robots():
         "so101",
         "kinova",
         "talos_left_arm",
+        "baxter_left_arm",
     ):
         assert required in names
     assert load_robot("panda").n_joints == 7  # the two prismatic fingers dropped
+    baxter = load_robot("baxter_left_arm")  # head, grippers and right arm locked
+    assert baxter.joint_names == [f"left_{j}" for j in "s0 s1 e0 e1 w0 w1 w2".split()]
 
 
 def test_reduced_puma_equals_full_with_distal_joints_at_rest():

@@ -39,6 +39,19 @@ _ERD_ARMS = {
         ("gripper_left_joint",),
         "arm_left_7_link",
     ),
+    # the left arm of the two-armed Baxter: head, grippers and right arm locked
+    "baxter_left_arm": (
+        "baxter_description/urdf/baxter.urdf",
+        (
+            "head_pan",
+            "l_gripper_l_finger_joint",
+            "l_gripper_r_finger_joint",
+            *(f"right_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")),
+            "r_gripper_l_finger_joint",
+            "r_gripper_r_finger_joint",
+        ),
+        "left_gripper",
+    ),
     "double_pendulum": (
         "double_pendulum_description/urdf/double_pendulum.urdf",
         (),
