@@ -15,7 +15,9 @@ the branch-and-bound proof (``certify_inertia``) with its time.
 Part 2, rollouts (``--rollout``). A computed-torque controller on the true
 PUMA 560 (4 joints, Pinocchio) tracks sum-of-sines references within +-45 deg
 at 1 kHz for 2 s and logs its torques; the learned model (5 % noise, 2000
-samples, enforced) and the rigid-body identification of the same samples
+samples, enforced), the same Bayesian fit told which of its parameters are
+not zero (``datasets.lagrangian_parameters``: the best of this basis without
+the kinematics) and the rigid-body identification of the same samples
 (``RigidBodyRegressor``, the oracle) are then rolled out open loop under
 those torques (RK4, zero-order hold, 1 ms). Reported: the joint-angle RMS
 error over joints at 0.5 s and 2 s, the mean over ``--trajectories``
@@ -211,6 +213,32 @@ def _accel_of_predictor(predict, n):
     return accel
 
 
+def _told_the_support(robot, X, y):
+    """KBM's Bayesian fit (Fourier basis, default groups) on the columns of
+    the arm's exact Lagrangian parameters that are not zero
+    (``datasets.lagrangian_parameters``): the best this basis does from these
+    samples without the kinematics (``bench_support_bound.py``)."""
+    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm._estimation.evidence import evidence_maximisation
+    from sklearn_kbm.datasets import lagrangian_parameters
+
+    model = KBMInverseDynamics(
+        structure="lagrangian",
+        estimation="bayesian",
+        basis="fourier",
+        positive_inertia="off",
+    ).fit(X, y)
+    theta = lagrangian_parameters(robot)
+    support = np.flatnonzero(np.abs(theta) > 1e-10 * np.abs(theta).max())
+    Phi, T = model._weighted_rows(X, y, basis="fourier")
+    P, t = Phi[:, support], T[:, 0]
+    groups = model._structure.column_layout.groups("block+joints+order")[support]
+    res = evidence_maximisation(P.T @ P, P.T @ t, float(t @ t), t.size, groups)
+    model.coef_ = np.zeros(theta.size)
+    model.coef_[support] = res.coef
+    return model
+
+
 def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.baselines import RigidBodyRegressor
@@ -228,6 +256,7 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
             structure="lagrangian", estimation="bayesian", positive_inertia="off"
         ).fit(X, y)
         rb = RigidBodyRegressor(robot=robot).fit(X, y)
+        told = _told_the_support(robot, X, y)
 
     def true_accel(q, qd, tau):
         b = robot.inverse_dynamics(np.r_[q, qd, np.zeros(n)][None])[0]
@@ -236,6 +265,7 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
     models = {
         "kbm_enforced": lambda q, qd, tau: kbm.forward_dynamics(q, qd, tau),
         "kbm_unconstrained": lambda q, qd, tau: free.forward_dynamics(q, qd, tau),
+        "kbm_told_the_support": lambda q, qd, tau: told.forward_dynamics(q, qd, tau),
         "rigid_body_oracle": _accel_of_predictor(rb.predict, n),
     }
     steps = int(round(seconds / dt))
@@ -280,7 +310,7 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
     # trajectories (the same resample for both)
     boot = np.random.default_rng(seed + 20).integers(0, n_traj, (2000, n_traj))
     oracle = errors["rigid_body_oracle"]
-    for name in ("kbm_enforced", "kbm_unconstrained"):
+    for name in ("kbm_enforced", "kbm_unconstrained", "kbm_told_the_support"):
         out[name]["ratio_to_oracle"] = {}
         for t in marks:
             a, b = np.asarray(errors[name][t]), np.asarray(oracle[t])
