@@ -29,7 +29,8 @@ test part is used whole (every ``--test-every``-th sample). Methods:
   model above of its residual torques; ``semi-noise``: its
   residual model with ``output_weights="noise"``; ``semi-gate``: the
   default residual model gated per joint on the last 20 % of the training
-  rows (``gate="validation"``; the rows are in time order).
+  rows (``gate="validation"``; the rows are in time order; on the Baxter,
+  the last training trajectories that hold them, ``groups``).
 
 Printed and written to ``--out`` (JSON): nMSE per joint (MSE / variance of
 the test torques), their mean, the worst joint, the coverage of the 95 %
@@ -90,7 +91,8 @@ def _split_baxter(path, window):
         sel = groups == label
         name = names[int(label)] if int(label) < len(names) else str(label)
         tests[name] = (X[sel], y[sel])
-    return {"train": (X[~is_test], y[~is_test]), "tests": tests}, report
+    train = {"train": (X[~is_test], y[~is_test]), "train_groups": groups[~is_test]}
+    return train | {"tests": tests}, report
 
 
 #: Stäubli TX40 (FIGAROH's example data): motor angles q_m = R q with the
@@ -183,9 +185,12 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         model = _model(method, arm, ytr.shape[1], urdf)
         print(f"uptime: {os.popen('uptime').read().strip()}", flush=True)
         t0 = time.perf_counter()
+        kw = {}
+        if method == "semi-gate" and "train_groups" in data:  # whole trajectories
+            kw["groups"] = data["train_groups"][pick[:m]]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model.fit(X, y)
+            model.fit(X, y, **kw)
         fit_s = time.perf_counter() - t0
         row = dict(
             arm=arm,

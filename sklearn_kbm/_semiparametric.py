@@ -14,7 +14,8 @@ A residual model fitted to a short log can add more variance than signal: its
 evidence counts correlated rows as independent. ``gate="validation"`` checks
 it on a later stretch of the training rows, as a test on new motion would:
 physics and residual are fitted on the first rows, and on the last
-``validation_fraction`` each joint's residual torque gets the least-squares
+``validation_fraction`` (whole trajectories where ``groups`` are given)
+each joint's residual torque gets the least-squares
 factor ``c_j`` in ``[0, 1]`` of ``y_j - physics_j`` on ``residual_j``, and its
 standard deviation the factor ``s_j`` that makes the mean squared
 standardised error of the gated prediction 1 there. Both models are then
@@ -70,11 +71,13 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         deviation by ``interval_scale_[j]``, both measured on the last
         ``validation_fraction`` of the training rows with models fitted on
         the rows before them (user guide, "Your robot's log"). Pass the rows
-        in time order (by trajectory, then time) so that the check is on
-        motion the fit has not seen; :meth:`fit` takes about twice as long.
+        in time order (by trajectory, then time), or their trajectories as
+        ``groups`` to :meth:`fit`, so that the check is on motion the fit has
+        not seen; :meth:`fit` takes about twice as long.
     validation_fraction : float, default=0.2
         Share of the training rows, the last ones, that ``gate="validation"``
-        holds out.
+        holds out; with ``groups``, the last trajectories that hold at least
+        this share.
 
     Attributes
     ----------
@@ -143,7 +146,7 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         return "return_std" in inspect.signature(predict).parameters
 
     @_fit_context(prefer_skip_nested_validation=False)
-    def fit(self, X, y):
+    def fit(self, X, y, groups=None):
         """Fit the physics model, then the residual model to what it leaves.
 
         Parameters
@@ -152,6 +155,12 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
             Rows ``[q, qd, qdd]``.
         y : array-like of shape (n_samples, n_joints)
             Joint torques.
+        groups : array-like of shape (n_samples,) or None, default=None
+            Trajectory of each row (e.g. from
+            :func:`~sklearn_kbm.datasets.inverse_dynamics_from_log`). With
+            ``gate="validation"`` the held-out rows are whole trajectories:
+            the last ones in order of first appearance, as few as hold
+            ``validation_fraction`` of the rows. Not used without a gate.
 
         Returns
         -------
@@ -164,24 +173,16 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         self.interval_scale_ = np.ones(n_out) if self._has_std() else None
         self.validation_mse_ = None
         if self.gate == "validation":
-            self._fit_gate(X, y)
+            self._fit_gate(X, y, _held_out(self.validation_fraction, X.shape[0], groups))
         self.physics_ = clone(self.physics).fit(X, y)
         self.residual_ = self._residual_model().fit(X, _left(self.physics_, X, y))
         return self
 
-    def _fit_gate(self, X, y):
+    def _fit_gate(self, X, y, b):
         """``gate_``, ``interval_scale_`` and ``validation_mse_`` from models
-        fitted on the rows before the last ``validation_fraction``."""
-        m = X.shape[0]
-        n_val = int(round(self.validation_fraction * m))
-        if min(n_val, m - n_val) < MIN_VALIDATION_ROWS:
-            raise ValueError(
-                f"gate='validation' holds out {n_val} of {m} rows "
-                f"(validation_fraction={self.validation_fraction}) and needs at "
-                f"least {MIN_VALIDATION_ROWS} on each side; pass more rows or "
-                f"another validation_fraction."
-            )
-        a, b = slice(0, m - n_val), slice(m - n_val, m)
+        fitted on the rows outside the held-out mask ``b``."""
+        a = ~b
+        n_val = int(b.sum())
         physics = clone(self.physics).fit(X[a], y[a])
         residual = self._residual_model().fit(X[a], _left(physics, X[a], y[a]))
         r = _left(physics, X[b], y[b]).reshape(n_val, -1)
@@ -270,6 +271,47 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         tags.target_tags.multi_output = True
         tags.target_tags.single_output = False
         return tags
+
+
+def _held_out(fraction, m, groups):
+    """Mask of the rows ``gate="validation"`` holds out: the last ``fraction``
+    of them, or the last groups (in order of first appearance) that hold it."""
+    b = np.zeros(m, dtype=bool)
+    if groups is None:
+        n_val = int(round(fraction * m))
+        b[m - n_val :] = True
+        where = f"holds out {n_val} of {m} rows (validation_fraction={fraction})"
+    else:
+        groups = np.asarray(groups)
+        if groups.shape != (m,):
+            raise ValueError(
+                f"groups has shape {groups.shape}; it needs one trajectory id "
+                f"per row, shape ({m},)."
+            )
+        labels, first, counts = np.unique(
+            groups, return_index=True, return_counts=True
+        )
+        order = np.argsort(first)[::-1]  # the last trajectory first
+        n_held = np.searchsorted(np.cumsum(counts[order]), fraction * m) + 1
+        held = labels[order[: min(n_held, labels.size)]]
+        b = np.isin(groups, held)
+        where = (
+            f"holds out {int(b.sum())} of {m} rows in {held.size} of "
+            f"{labels.size} trajectories (validation_fraction={fraction})"
+        )
+        if held.size == labels.size:
+            raise ValueError(
+                f"gate='validation' {where}, which leaves none to fit; pass "
+                f"rows of more trajectories, a smaller validation_fraction or "
+                f"no groups."
+            )
+    if min(b.sum(), m - b.sum()) < MIN_VALIDATION_ROWS:
+        raise ValueError(
+            f"gate='validation' {where} and needs at least "
+            f"{MIN_VALIDATION_ROWS} on each side; pass more rows or another "
+            f"validation_fraction."
+        )
+    return b
 
 
 def _left(physics, X, y):

@@ -86,20 +86,31 @@ def test_the_gate_keeps_a_residual_that_is_exact(puma3):
     assert np.all(mse["sum"] < 1e-12 * mse["physics"])
 
 
-def test_the_gate_and_the_interval_scale_are_the_validation_least_squares(puma3):
+@pytest.mark.parametrize(
+    "fraction, groups, cut",
+    [
+        (0.25, None, 300),  # the last quarter of the rows
+        (0.2, np.repeat(np.arange(4), 100), 300),  # the last of 4 trajectories
+        (0.2, np.repeat([5, 2], [250, 150]), 250),  # a whole trajectory, 37.5 %
+    ],
+)
+def test_the_gate_and_the_interval_scale_are_the_validation_least_squares(
+    puma3, fraction, groups, cut
+):
     """On noisy torques the gate and the interval scale equal what the split
-    gives by hand: models fitted on the first 75 % of the rows, the
-    least-squares factor of the held-out residual on the predicted one
-    (clipped to [0, 1]), and the root mean square standardised error."""
+    gives by hand: models fitted on the rows before ``cut`` (the last rows, or
+    the last trajectory whole), the least-squares factor of the held-out
+    residual on the predicted one (clipped to [0, 1]), and the root mean
+    square standardised error."""
     X, y = make_inverse_dynamics(puma3, 400, noise=0.05, random_state=9)
     physics = RigidBodyRegressor(robot=puma3, friction=True)
     residual = KBMInverseDynamics(
         structure="lagrangian", estimation="bayesian", positive_inertia="off"
     )
     model = SemiParametricRegressor(
-        physics, residual=residual, gate="validation", validation_fraction=0.25
-    ).fit(X, y)
-    a, b = slice(0, 300), slice(300, 400)
+        physics, residual=residual, gate="validation", validation_fraction=fraction
+    ).fit(X, y, groups=groups)
+    a, b = slice(0, cut), slice(cut, 400)
     ph = RigidBodyRegressor(robot=puma3, friction=True).fit(X[a], y[a])
     res = KBMInverseDynamics(
         structure="lagrangian", estimation="bayesian", positive_inertia="off"
@@ -112,6 +123,7 @@ def test_the_gate_and_the_interval_scale_are_the_validation_least_squares(puma3)
     assert_allclose(model.gate_, np.clip(c, 0, 1), rtol=1e-8, atol=1e-12)
     e = r - model.gate_ * p
     assert_allclose(model.interval_scale_, np.sqrt(np.mean((e / s) ** 2, 0)), rtol=1e-8)
+    assert_allclose(model.validation_mse_["physics"], np.mean(r**2, 0), rtol=1e-12)
     Xt, _ = make_inverse_dynamics(puma3, 50, random_state=10)
     mean, std = model.predict(Xt, return_std=True)
     rt, st = model.residual_.predict(Xt, return_std=True)
@@ -149,3 +161,12 @@ def test_the_gate_needs_rows_on_both_sides(puma3):
     )
     with pytest.raises(ValueError, match="holds out 6 of 30 rows"):
         model.fit(X, y)
+
+
+def test_the_gate_needs_a_trajectory_to_fit_and_one_id_per_row(puma3):
+    X, y = make_inverse_dynamics(puma3, 60, random_state=14)
+    model = SemiParametricRegressor(RigidBodyRegressor(robot=puma3), gate="validation")
+    with pytest.raises(ValueError, match="in 1 of 1 trajectories .* leaves none"):
+        model.fit(X, y, groups=np.zeros(60))
+    with pytest.raises(ValueError, match=r"one trajectory id per row, shape \(60,\)"):
+        model.fit(X, y, groups=np.zeros(59))
