@@ -173,7 +173,9 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         self.interval_scale_ = np.ones(n_out) if self._has_std() else None
         self.validation_mse_ = None
         if self.gate == "validation":
-            self._fit_gate(X, y, _held_out(self.validation_fraction, X.shape[0], groups))
+            self._fit_gate(
+                X, y, _held_out(self.validation_fraction, X.shape[0], groups)
+            )
         self.physics_ = clone(self.physics).fit(X, y)
         self.residual_ = self._residual_model().fit(X, _left(self.physics_, X, y))
         return self
@@ -288,9 +290,7 @@ def _held_out(fraction, m, groups):
                 f"groups has shape {groups.shape}; it needs one trajectory id "
                 f"per row, shape ({m},)."
             )
-        labels, first, counts = np.unique(
-            groups, return_index=True, return_counts=True
-        )
+        labels, first, counts = np.unique(groups, return_index=True, return_counts=True)
         order = np.argsort(first)[::-1]  # the last trajectory first
         n_held = np.searchsorted(np.cumsum(counts[order]), fraction * m) + 1
         held = labels[order[: min(n_held, labels.size)]]
