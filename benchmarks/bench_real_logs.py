@@ -13,14 +13,18 @@ Accelerations come from :func:`sklearn_kbm.datasets.inverse_dynamics_from_log`
 (Savitzky-Golay derivative of the logged velocities, per trajectory; window 21
 samples, cubic, as in the issue's reference numbers). ``--n`` training samples
 are drawn at random from the training part (the same for every method); the
-test part is used whole (every ``--test-every``-th sample). Methods:
+test part is used whole (every ``--test-every``-th sample). The methods and
+the runner are the package's (``sklearn_kbm.experiments.log_method`` and
+``run_log``, what ``kbm-bench --log PATH --urdf ARM`` runs on any log); this
+script adds the three logs' formats, splits and arms:
 
 - ``kbm``: ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
   basis="fourier", friction=True)`` (the 7-joint two-stage fit);
 - ``kbm-noise``: the same with ``output_weights="noise"`` (a noise level per
   joint, learned by the evidence);
 - ``gpr``: one ARD GPR per joint (``make_gpr``, one optimiser restart), on at
-  most ``--gpr-cap`` of the training samples (marked);
+  most ``--gpr-cap`` of the training samples (a random subset; marked);
+- ``lwpr``: ``LWPRRegressor(init_d=0.1, n_epochs=3)``;
 - ``rigid-body``: ``RigidBodyRegressor`` with friction on example-robot-data's
   Panda and Baxter (``load_robot("baxter_left_arm")``; the data's README says
   example-robot-data has no Baxter, but its 6.0 release ships one), and on the
@@ -45,8 +49,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -102,7 +104,6 @@ def _split_baxter(path, window):
 TX40_RATIOS = (32.0, 32.0, 45.0, -48.0, 45.0, 32.0)
 TX40_OFFSET = (0.0, -np.pi / 2, np.pi / 2, 0.0, 0.0, 0.0)
 TX40_DT = 2e-4  # 5 kHz
-SEMI = ("semi", "semi-noise", "semi-gate")
 
 
 def _tx40_transmission():
@@ -129,113 +130,57 @@ def _robot(arm, urdf):
     return load_robot({"staubli": urdf, "baxter": "baxter_left_arm"}.get(arm, arm))
 
 
-def _model(method, arm, n_joints, urdf=None):
-    from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm.baselines import RigidBodyRegressor, make_gpr
+def _physics(arm, urdf):
+    """The rigid-body identification of each arm, with friction."""
+    from sklearn_kbm.baselines import RigidBodyRegressor
 
-    if method in ("kbm", "kbm-noise"):
-        return KBMInverseDynamics(
-            structure="lagrangian",
-            estimation="bayesian",
-            basis="fourier",
+    if arm == "staubli":
+        # motor-side torques: the rotors' inertia and the motors' friction
+        # through the transmission (its coupled wrist)
+        return RigidBodyRegressor(
+            robot=_robot(arm, urdf),
             friction=True,
-            output_weights="noise" if method == "kbm-noise" else "auto",
+            armature=True,
+            transmission=_tx40_transmission(),
         )
-    if method == "gpr":
-        return make_gpr(
-            3 * n_joints, n_restarts_optimizer=1, per_output=True, random_state=0
-        )
-    if method == "rigid-body":
-        if arm == "staubli":
-            # motor-side torques: the rotors' inertia and the motors' friction
-            # through the transmission (its coupled wrist)
-            return RigidBodyRegressor(
-                robot=_robot(arm, urdf),
-                friction=True,
-                armature=True,
-                transmission=_tx40_transmission(),
-            )
-        return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
-    if method in SEMI:
-        from sklearn_kbm import SemiParametricRegressor
-
-        residual = None  # the package's default residual model
-        if method == "semi-noise":  # that model with a noise level per joint
-            residual = _model("kbm-noise", arm, n_joints).set_params(
-                positive_inertia="off"
-            )
-        return SemiParametricRegressor(
-            _model("rigid-body", arm, n_joints, urdf),
-            residual=residual,
-            gate="validation" if method == "semi-gate" else None,
-        )
-    raise ValueError(method)
+    return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
 
 
 def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None):
-    """Fit and score every method; ``save(row)`` after each (a long run that
-    is stopped keeps what it measured)."""
-    Xtr, ytr = data["train"]
-    rng = np.random.default_rng(seed)
-    pick = np.sort(rng.choice(Xtr.shape[0], min(n, Xtr.shape[0]), replace=False))
-    rows = []
-    for method in methods:
-        m = min(n, gpr_cap) if method == "gpr" else n
-        X, y = Xtr[pick[:m]], ytr[pick[:m]]
-        model = _model(method, arm, ytr.shape[1], urdf)
-        print(f"uptime: {os.popen('uptime').read().strip()}", flush=True)
-        t0 = time.perf_counter()
-        kw = {}
-        if method == "semi-gate" and "train_groups" in data:  # whole trajectories
-            kw["groups"] = data["train_groups"][pick[:m]]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            model.fit(X, y, **kw)
-        fit_s = time.perf_counter() - t0
-        row = dict(
+    """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
+    runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
+    set's scores at the top level of the row."""
+    from sklearn_kbm.experiments import run_log
+
+    data = dict(data)
+    data["tests"] = {
+        k: (X[::test_every], y[::test_every]) for k, (X, y) in data["tests"].items()
+    }
+
+    def flat(row):
+        row = dict(row)
+        row.update(row.pop("tests"))
+        row |= dict(
             arm=arm,
-            method=method,
-            n_train=m,
-            capped=m < n,
-            fit_s=round(fit_s, 1),
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
-        kbm = getattr(model, "residual_", model)
-        if hasattr(kbm, "noise_std_"):
-            row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
-        if getattr(model, "validation_mse_", None) is not None:
-            row["gate"] = model.gate_.round(4).tolist()
-            row["interval_scale"] = model.interval_scale_.round(4).tolist()
-            row["validation_mse"] = {
-                k: v.round(6).tolist() for k, v in model.validation_mse_.items()
-            }
-            print(f"  gate {row['gate']}, interval scale {row['interval_scale']}")
-        for name, (Xt, yt) in data["tests"].items():
-            Xt, yt = Xt[::test_every], yt[::test_every]
-            if method in ("kbm", "kbm-noise", "gpr", *SEMI):
-                p, s = model.predict(Xt, return_std=True)
-                cov = np.mean(np.abs(yt - p) <= 1.959964 * s, axis=0)
-            else:
-                p, cov = model.predict(Xt), None
-            per = np.mean((p - yt) ** 2, 0) / np.var(yt, 0)
-            row[name] = dict(
-                nmse=float(per.mean()),
-                nmse_per_joint=per.round(4).tolist(),
-                worst_joint=int(np.argmax(per)),
-                coverage_per_joint=None if cov is None else cov.round(3).tolist(),
-                n_test=int(yt.shape[0]),
-            )
-            print(
-                f"{arm} {method} n={m}{' (capped)' if m < n else ''} fit {fit_s:.0f} s | "
-                f"{name}: nMSE {per.mean():.3g}, worst joint {np.argmax(per)} at "
-                f"{per.max():.3g}, coverage {None if cov is None else cov.round(2).tolist()}",
-                flush=True,
-            )
-        rows.append(row)
         if save is not None:
             save(row)
-    return rows
+
+    needs_urdf = arm in ("panda", "baxter") or urdf is not None
+    return run_log(
+        data,
+        methods,
+        sizes=(n,),
+        caps={"gpr": gpr_cap},
+        physics=_physics(arm, urdf) if needs_urdf else None,
+        seed=seed,
+        save=flat,
+        log=lambda line: print(
+            f"{arm} {line} | uptime {os.popen('uptime').read().strip()}", flush=True
+        ),
+    )
 
 
 def main(argv=None):

@@ -29,7 +29,10 @@ autodoc_default_options = {
     "inherited-members": False,
     "exclude-members": ",".join(
         ["score", "set_output", "set_params", "get_params", "get_metadata_routing"]
-        + [f"set_{m}_request" for m in ("fit", "partial_fit", "predict", "score", "transform")]
+        + [
+            f"set_{m}_request"
+            for m in ("fit", "partial_fit", "predict", "score", "transform")
+        ]
     ),
 }
 numpydoc_show_class_members = False
@@ -52,4 +55,6 @@ html_static_path = []
 
 # the gallery runs matplotlib without a screen
 os.environ.setdefault("MPLBACKEND", "Agg")
-warnings.filterwarnings("ignore", category=UserWarning, message="Matplotlib is currently using agg")
+warnings.filterwarnings(
+    "ignore", category=UserWarning, message="Matplotlib is currently using agg"
+)

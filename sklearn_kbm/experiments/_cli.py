@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS
 from ._methods import DEFAULT_METHODS, METHODS
 from ._seven import SEVEN_METHODS, run_seven, seven_table
 from ._suite import Config, run_suite
@@ -188,8 +189,16 @@ def _parser():
     )
     parser.add_argument(
         "--methods",
-        default=",".join(DEFAULT_METHODS),
-        help="comma-separated subset of " + ",".join(METHODS),
+        default=None,
+        help="comma-separated subset of "
+        + ",".join(METHODS)
+        + "; default: "
+        + ",".join(DEFAULT_METHODS)
+        + " (with --log: a subset of "
+        + ",".join(LOG_METHODS)
+        + ", default "
+        + ",".join(DEFAULT_LOG_METHODS)
+        + ")",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of every data set")
     parser.add_argument(
@@ -199,6 +208,42 @@ def _parser():
         help="largest GPR training set in every experiment (overrides the mode's caps)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    logs = parser.add_argument_group(
+        "a measured log",
+        "kbm-bench --log PATH [--urdf ARM] compares the methods on your robot's "
+        "log instead of the paper's experiments (user guide: Your robot's log)",
+    )
+    logs.add_argument(
+        "--log",
+        help="a joint log: .npz, .csv or a ROS bag (sklearn_kbm.datasets.read_joint_log)",
+    )
+    logs.add_argument(
+        "--urdf",
+        help="the logged arm, for the rigid-body identification and the "
+        "semi-parametric model: a URDF path or a load_robot name (NAME:K, its "
+        "first K joints)",
+    )
+    logs.add_argument(
+        "--window",
+        type=int,
+        default=None,
+        help="derivative filter window in samples (default about 20 ms)",
+    )
+    logs.add_argument(
+        "--every", type=int, default=1, help="keep every k-th filtered sample"
+    )
+    logs.add_argument(
+        "--sizes",
+        default=None,
+        help="comma-separated training sizes (default 500,1000,2000,5000; "
+        "--quick 500,1000; --tiny 60)",
+    )
+    logs.add_argument(
+        "--test-fraction",
+        type=float,
+        default=0.3,
+        help="share of the rows that test: the last in time, or the last trajectories",
+    )
     return parser
 
 
@@ -223,6 +268,8 @@ def main(argv=None) -> int:
     """
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.log:
+        return _main_log(args, parser)
 
     from ._plots import plot_all
 
@@ -233,7 +280,9 @@ def main(argv=None) -> int:
         if args.quick
         else Config.full_config()
     )
-    cfg.methods = tuple(m for m in args.methods.split(",") if m)
+    cfg.methods = tuple(
+        m for m in (args.methods or ",".join(DEFAULT_METHODS)).split(",") if m
+    )
     cfg.seed = args.seed
     if args.gpr_max is not None:
         for caps in (cfg.caps, cfg.table_caps):
@@ -294,6 +343,87 @@ def main(argv=None) -> int:
         f"wrote {out / 'results.json'} and the figures in {out}/<robot>/ "
         f"({results['meta']['total_seconds']:.0f} s)"
     )
+    return 0
+
+
+#: Training sizes and GPR caps of ``--log`` per mode.
+LOG_SIZES = {
+    "full": ((500, 1000, 2000, 5000), {"gpr": 2000}),
+    "quick": ((500, 1000), {"gpr": 1000}),
+    "tiny": ((60,), {"gpr": 60}),
+}
+
+
+def _main_log(args, parser) -> int:
+    """``kbm-bench --log``: read, filter, split, run the methods, write the rows."""
+    from sklearn_kbm.datasets import inverse_dynamics_from_log, read_joint_log
+
+    from ._logs import log_table, run_log, split_log
+
+    mode = "tiny" if args.tiny else "quick" if args.quick else "full"
+    sizes, caps = LOG_SIZES[mode]
+    caps = dict(caps)
+    if args.sizes:
+        sizes = tuple(int(k) for k in args.sizes.split(",") if k)
+    if args.gpr_max is not None:
+        caps["gpr"] = args.gpr_max
+    methods = [
+        m for m in (args.methods or ",".join(DEFAULT_LOG_METHODS)).split(",") if m
+    ]
+    bad = [m for m in methods if m not in LOG_METHODS]
+    if bad:
+        parser.error(
+            f"unknown methods {bad} for --log; choose from {', '.join(LOG_METHODS)}"
+        )
+    log = read_joint_log(args.log)
+    X, y, groups, report = inverse_dynamics_from_log(
+        log, window=args.window, every=args.every
+    )
+    physics = None
+    if args.urdf:
+        from sklearn_kbm.baselines import RigidBodyRegressor
+
+        robot = _load(args.urdf, "all", parser)
+        if robot.n_joints != y.shape[1]:
+            parser.error(
+                f"the log has {y.shape[1]} joints and --urdf {args.urdf} has "
+                f"{robot.n_joints}; give NAME:K or a URDF of the logged joints"
+            )
+        physics = RigidBodyRegressor(robot=robot, friction=True)
+    elif args.methods is None:
+        methods = [m for m in methods if m not in NEEDS_KINEMATICS]
+    else:
+        need = [m for m in methods if m in NEEDS_KINEMATICS]
+        if need:
+            parser.error(f"{need} need the arm's kinematics: pass --urdf")
+    data = split_log(X, y, groups, test_fraction=args.test_fraction)
+    n_test = {k: len(v[1]) for k, v in data["tests"].items()}
+    print(
+        f"{args.log}: {report['n_trajectories']} trajectories at "
+        f"{report['rate_hz']:.4g} Hz, window {report['window']}, {len(y)} rows; "
+        f"{len(data['train'][1])} train, tests {n_test}",
+        flush=True,
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = {"log": str(args.log), "filter": report, "rows": []}
+
+    def save(row):
+        results["rows"].append(row)
+        (out / "log_results.json").write_text(json.dumps(_jsonable(results), indent=1))
+
+    rows = run_log(
+        data,
+        methods,
+        sizes=sizes,
+        caps=caps,
+        physics=physics,
+        seed=args.seed,
+        save=save,
+        log=(lambda line: None) if args.quiet else print,
+    )
+    print(log_table(rows))
+    print(f"wrote {out / 'log_results.json'}")
     return 0
 
 

@@ -1,0 +1,83 @@
+"""``kbm-bench --log``: a simulated log of a 3-joint PUMA with friction, from
+the file to the comparison, against Pinocchio's torques."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sklearn_kbm.datasets import load_robot
+from sklearn_kbm.experiments import log_method, main, split_log
+
+
+@pytest.fixture(scope="module")
+def log_file(tmp_path_factory):
+    """Five sum-of-sines trajectories at 500 Hz, torques by RNEA with the
+    arm's viscous and Coulomb friction."""
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    t = np.arange(1500) * 2e-3
+    parts = []
+    for k in range(5):
+        rng = np.random.default_rng(k)
+        amp, w, ph = rng.uniform(0.3, 1, 3), rng.uniform(1, 4, 3), rng.uniform(0, 6, 3)
+        q = amp * np.sin(w * t[:, None] + ph)
+        qd = amp * w * np.cos(w * t[:, None] + ph)
+        qdd = -amp * w**2 * np.sin(w * t[:, None] + ph)
+        parts.append((q, qd, robot.inverse_dynamics(np.hstack([q, qd, qdd]))))
+    path = tmp_path_factory.mktemp("log") / "arm.npz"
+    np.savez(
+        path,
+        t=np.tile(t, 5),
+        q=np.vstack([p[0] for p in parts]),
+        qd=np.vstack([p[1] for p in parts]),
+        tau=np.vstack([p[2] for p in parts]),
+        trajectory=np.repeat(np.arange(5), t.size),
+    )
+    return path
+
+
+def test_kbm_bench_log_scores_held_out_trajectories(log_file, tmp_path):
+    """The last two of five trajectories (40 % of the rows, the fewest that
+    hold 30 %) test; the identification with friction and KBM, which span
+    these torques, are exact on them, and so is the gated semi-parametric
+    model; GPR stops at its cap, marked."""
+    argv = ["--log", str(log_file), "--urdf", "puma560:3", "--sizes", "300"]
+    argv += ["--methods", "rigid-body,kbm,semi-gate,gpr", "--gpr-max", "40"]
+    assert main(argv + ["--quiet", "--out", str(tmp_path)]) == 0
+    res = json.loads((tmp_path / "log_results.json").read_text())
+    assert res["filter"]["n_trajectories"] == 5
+    rows = {r["method"]: r for r in res["rows"]}
+    assert set(rows) == {"rigid-body", "kbm", "semi-gate", "gpr"}
+    for name in ("rigid-body", "kbm", "semi-gate"):
+        tests = rows[name]["tests"]
+        assert list(tests) == ["all test trajectories", "3", "4"]
+        n = [tests[k]["n_test"] for k in tests]
+        assert n[0] == n[1] + n[2] and n[1] == n[2]
+        for scores in tests.values():
+            assert max(scores["nmse_per_joint"]) < 1e-12, (name, scores)
+    assert rows["kbm"]["tests"]["3"]["coverage_per_joint"] is not None
+    assert rows["rigid-body"]["tests"]["3"]["coverage_per_joint"] is None
+    assert rows["gpr"]["n_train"] == 40 and rows["gpr"]["capped"]
+    assert not rows["kbm"]["capped"] and rows["kbm"]["n_train"] == 300
+    assert len(rows["semi-gate"]["gate"]) == 3
+
+
+def test_one_trajectory_splits_by_time():
+    X = np.arange(200.0)[:, None] * np.ones((1, 6))
+    y = np.arange(200.0)[:, None] * np.ones((1, 2))
+    data = split_log(X, y, np.zeros(200, int))
+    (Xtr, _), [(name, (Xt, _))] = data["train"], data["tests"].items()
+    assert name == "last 30 %" and Xt.shape[0] == 60
+    assert Xtr[:, 0].max() < Xt[:, 0].min()
+
+
+def test_kbm_bench_log_says_what_is_missing(log_file, tmp_path, capsys):
+    argv = ["--log", str(log_file), "--out", str(tmp_path), "--quiet", "--tiny"]
+    with pytest.raises(SystemExit):
+        main(argv + ["--methods", "semi"])
+    assert "need the arm's kinematics: pass --urdf" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(argv + ["--urdf", "puma560:4"])
+    assert "the log has 3 joints and --urdf puma560:4 has 4" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="needs the arm's kinematics"):
+        log_method("rigid-body", 3)
