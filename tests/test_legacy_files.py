@@ -15,8 +15,12 @@ def _check(models):
     assert len(models) == 6
     for i, model in enumerate(models):
         X = expected[f"X{i}"]
-        # bit for bit: the same arithmetic on the same coefficients
-        np.testing.assert_array_equal(model.predict(X), expected[f"y{i}"])
+        # the same coefficients to rounding (not bit for bit: another numpy
+        # or BLAS build may sum in another order, 2.5e-15 relative measured)
+        y = expected[f"y{i}"]
+        np.testing.assert_allclose(
+            model.predict(X), y, rtol=1e-12, atol=1e-12 * np.abs(y).max()
+        )
         if f"std{i}" in expected:
             std = model.predict(X, return_std=True)[1]
             np.testing.assert_allclose(std, expected[f"std{i}"], rtol=1e-12)
