@@ -275,6 +275,20 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         return tags
 
 
+def last_groups(groups, fraction, *, keep=0):
+    """The last groups, in order of first appearance, that hold ``fraction``
+    of the rows (at least one; at most all but ``keep``).
+
+    Returns the held labels in order of appearance and the number of groups.
+    """
+    groups = np.asarray(groups)
+    labels, first, counts = np.unique(groups, return_index=True, return_counts=True)
+    order = np.argsort(first)[::-1]  # the last group first
+    n_held = np.searchsorted(np.cumsum(counts[order]), fraction * groups.size) + 1
+    n_held = max(1, min(n_held, labels.size - keep))
+    return labels[order[:n_held]][::-1], labels.size
+
+
 def _held_out(fraction, m, groups):
     """Mask of the rows ``gate="validation"`` holds out: the last ``fraction``
     of them, or the last groups (in order of first appearance) that hold it."""
@@ -290,16 +304,13 @@ def _held_out(fraction, m, groups):
                 f"groups has shape {groups.shape}; it needs one trajectory id "
                 f"per row, shape ({m},)."
             )
-        labels, first, counts = np.unique(groups, return_index=True, return_counts=True)
-        order = np.argsort(first)[::-1]  # the last trajectory first
-        n_held = np.searchsorted(np.cumsum(counts[order]), fraction * m) + 1
-        held = labels[order[: min(n_held, labels.size)]]
+        held, n_groups = last_groups(groups, fraction)
         b = np.isin(groups, held)
         where = (
             f"holds out {int(b.sum())} of {m} rows in {held.size} of "
-            f"{labels.size} trajectories (validation_fraction={fraction})"
+            f"{n_groups} trajectories (validation_fraction={fraction})"
         )
-        if held.size == labels.size:
+        if held.size == n_groups:
             raise ValueError(
                 f"gate='validation' {where}, which leaves none to fit; pass "
                 f"rows of more trajectories, a smaller validation_fraction or "

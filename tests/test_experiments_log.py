@@ -69,6 +69,21 @@ def test_one_trajectory_splits_by_time():
     (Xtr, _), [(name, (Xt, _))] = data["train"], data["tests"].items()
     assert name == "last 30 %" and Xt.shape[0] == 60
     assert Xtr[:, 0].max() < Xt[:, 0].min()
+    assert data["train_groups"] is None  # a time split has no trajectories
+
+
+def test_split_log_keeps_a_training_trajectory():
+    """Trajectories 7, 3, 5 (in order of appearance; 50, 30, 20 rows): 30 % is
+    held by the last one and the one before it (20 + 30 rows); asking for 95 %
+    still leaves the first one to train."""
+    groups = np.repeat([7, 3, 5], [50, 30, 20])
+    X, y = np.zeros((100, 6)), np.arange(100.0)[:, None] * np.ones((1, 2))
+    data = split_log(X, y, groups, test_fraction=0.3)
+    assert list(data["tests"]) == ["all test trajectories", "3", "5"]
+    assert data["tests"]["all test trajectories"][0].shape[0] == 50
+    np.testing.assert_array_equal(data["train_groups"], np.full(50, 7))
+    data = split_log(X, y, groups, test_fraction=0.95)
+    np.testing.assert_array_equal(data["train"][1][:, 0], np.arange(50.0))
 
 
 def test_kbm_bench_log_says_what_is_missing(log_file, tmp_path, capsys):

@@ -19,6 +19,8 @@ import warnings
 import numpy as np
 from sklearn.base import clone
 
+from .._semiparametric import last_groups
+
 __all__ = [
     "DEFAULT_LOG_METHODS",
     "LOG_METHODS",
@@ -128,21 +130,19 @@ def split_log(X, y, groups, *, test_fraction: float = 0.3, names=None) -> dict:
     Returns
     -------
     data : dict
-        ``"train"``: ``(X, y)``; ``"train_groups"``; ``"tests"``: name ->
+        ``"train"``: ``(X, y)``; ``"train_groups"`` (``None`` for one
+        trajectory, split by time); ``"tests"``: name ->
         ``(X, y)`` (``"last 30 %"``, or ``"all test trajectories"`` and each
         one alone).
     """
-    labels, first, counts = np.unique(groups, return_index=True, return_counts=True)
-    if labels.size == 1:
+    if np.unique(groups).size == 1:
         cut = int(round((1 - test_fraction) * X.shape[0]))
         return {
             "train": (X[:cut], y[:cut]),
-            "train_groups": groups[:cut],
+            "train_groups": None,
             "tests": {f"last {100 * test_fraction:.0f} %": (X[cut:], y[cut:])},
         }
-    order = np.argsort(first)[::-1]
-    k = np.searchsorted(np.cumsum(counts[order]), test_fraction * X.shape[0]) + 1
-    held = labels[order[: min(k, labels.size - 1)]][::-1]
+    held, _ = last_groups(groups, test_fraction, keep=1)
     test = np.isin(groups, held)
     tests = {"all test trajectories": (X[test], y[test])}
     for label in held:
@@ -239,11 +239,7 @@ def run_log(
                 pick = np.sort(sub)
             model = log_method(name, ytr.shape[1], physics=physics, random_state=seed)
             kw = {}
-            if (
-                name == "semi-gate"
-                and groups is not None
-                and np.unique(groups).size > 1
-            ):
+            if name == "semi-gate" and groups is not None:
                 kw["groups"] = groups[pick]  # held out: whole trajectories
             t0 = time.perf_counter()
             with warnings.catch_warnings():
