@@ -162,6 +162,8 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         row.update(row.pop("tests"))
         row |= dict(
             arm=arm,
+            # the KBM models' friction: at the motors on the Stäubli
+            kbm_friction="motors" if arm == "staubli" else "joints",
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
@@ -175,6 +177,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
         sizes=(n,),
         caps={"gpr": gpr_cap},
         physics=_physics(arm, urdf) if needs_urdf else None,
+        transmission=_tx40_transmission() if arm == "staubli" else None,
         seed=seed,
         save=flat,
         log=lambda line: print(

@@ -121,7 +121,8 @@ class DynamicsComponentsMixin:
         Returns
         -------
         f : ndarray of shape (n_samples, n_joints)
-            Learned friction torques [N m].
+            Learned friction torques [N m], at the joints (with a
+            ``transmission``, the motors' friction ``R^T f(R qd)``).
         f_std : ndarray of shape (n_samples, n_joints)
             Their standard deviations; only if ``return_std``.
         """

@@ -13,6 +13,7 @@ from ._basis import check_center, check_gamma
 from ._components import DynamicsComponentsMixin
 from ._features import _CENTER, _GAMMA, check_terms, split_joint_columns
 from ._forward import ForwardDynamicsMixin
+from ._friction import check_transmission
 from ._physical import PositiveInertiaMixin
 from ._structures import DYNAMICS_STRUCTURES, LagrangianStructure, PaperStructure
 from .evaluators import (
@@ -70,7 +71,17 @@ class KBMInverseDynamics(
         ``qd_i`` (measured velocities are noisy and their sign flips near
         zero); their mean is then a constant torque offset per joint. 0: the
         sign. Used where ``friction`` includes Coulomb friction.
-    gamma : float or array-like of shape (n_joints,), default=0.5
+    transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
+        The motors' transmission ``R`` (``q_motor = R q``; reduction ratios
+        alone for a diagonal one), for friction that acts at the motors: the
+        friction terms become functions of the motor velocities ``u = R qd``
+        and reach the joints through ``R^T``, ``tau_f = R^T f(u)`` with a
+        viscous coefficient and two Coulomb levels per motor. On an arm whose
+        wrist motors each turn two joints (a coupled wrist), a motor's
+        friction then brakes both joints with the sign of its own velocity,
+        which joint-side friction cannot represent. Needs ``friction``. The
+        rotors' inertia ``R^T J R`` is a constant part of ``M``, which the
+        model learns anyway. Diagonal, it spans the same model as None. or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
         within ``center +- a`` the best-conditioned part of the basis, which
         helps noise-free least squares on a restricted range. On noisy data it
@@ -211,6 +222,8 @@ class KBMInverseDynamics(
         Iterations (Bayesian) or selection steps (sparse); 1 for ridge (one
         direct solve).
     output_weights_ : ndarray of shape (n_joints,)
+    transmission_ : ndarray of shape (n_joints, n_joints) or None
+        ``R`` as a matrix (friction at the motors), or None.
     noise_std_ : ndarray of shape (n_joints,)
         Bayesian mode: the learned noise standard deviation of each torque,
         in its units (the noise part of ``predict(X, return_std=True)``).
@@ -269,6 +282,7 @@ class KBMInverseDynamics(
         "terms": [tuple, list, str],
         "friction": ["boolean", StrOptions({"viscous", "coulomb"})],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "transmission": ["array-like", None],
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
@@ -284,6 +298,7 @@ class KBMInverseDynamics(
         terms=_RIGID,
         friction=False,
         coulomb_velocity=0.0,
+        transmission=None,
         gamma=0.5,
         center=0.0,
         basis="bezier",
@@ -308,6 +323,7 @@ class KBMInverseDynamics(
         self.terms = terms
         self.friction = friction
         self.coulomb_velocity = coulomb_velocity
+        self.transmission = transmission
         self.gamma = gamma
         self.center = center
         self.basis = basis
@@ -331,8 +347,10 @@ class KBMInverseDynamics(
     def __setstate__(self, state):
         state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
         state.setdefault("positive_inertia", "off")
+        state.setdefault("transmission", None)
         if "coef_" in state:
             state.setdefault("coulomb_velocity_", 0.0)
+            state.setdefault("transmission_", None)
             state.setdefault("inertia_certificate_", None)
         super().__setstate__(state)
 
@@ -378,6 +396,12 @@ class KBMInverseDynamics(
             )
         self.n_joints_ = n
         self.coulomb_velocity_ = float(self.coulomb_velocity)
+        self.transmission_ = check_transmission(self.transmission, n)
+        if self.transmission_ is not None and not self.friction:
+            raise ValueError(
+                "transmission moves the friction terms to the motors and needs "
+                "friction=True, 'viscous' or 'coulomb'; got friction=False."
+            )
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
         for key in ("features_", "layout_"):  # left from a fit in another structure
@@ -394,6 +418,7 @@ class KBMInverseDynamics(
             output_weights=self.output_weights,
             y_range=y_range,
             coulomb_velocity=self.coulomb_velocity_,
+            transmission=self.transmission_,
         )
         for key, value in fitted.items():
             setattr(self, key, value)

@@ -22,7 +22,7 @@ from ._basis import (
     tensor_basis,
 )
 from ._columns import ColumnLayout, Segment
-from ._friction import coulomb_columns
+from ._friction import check_transmission, coulomb_columns, motor_velocities
 
 __all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
@@ -294,11 +294,18 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     coulomb_velocity : float, default=0.0
         Velocity scale ``v`` (rad/s) of smooth Coulomb columns; 0: the sign
         of the velocity.
+    transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
+        The motors' transmission ``R`` (``q_motor = R q``; reduction ratios
+        alone for a diagonal one). Given, the friction columns are those of
+        the motor velocities ``u = R qd`` (``u_k`` and its Coulomb columns
+        instead of ``qd_j``'s): friction that acts at the motors.
 
     Attributes
     ----------
     n_joints_ : int
     n_output_features_ : int
+    transmission_ : ndarray of shape (n_joints, n_joints) or None
+        ``R`` as a matrix.
     term_slices_ : dict of str to slice
         Columns of each term.
     column_layout_ : ColumnLayout
@@ -325,6 +332,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         "basis": [StrOptions({"bezier", "fourier"})],
         "n_joints": [Interval(Integral, 1, None, closed="left"), None],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "transmission": ["array-like", None],
     }
 
     def __init__(
@@ -336,6 +344,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         basis="bezier",
         n_joints=None,
         coulomb_velocity=0.0,
+        transmission=None,
     ):
         self.terms = terms
         self.gamma = gamma
@@ -343,9 +352,13 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         self.basis = basis
         self.n_joints = n_joints
         self.coulomb_velocity = coulomb_velocity
+        self.transmission = transmission
 
     def __setstate__(self, state):
         state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
+        state.setdefault("transmission", None)
+        if "n_joints_" in state:
+            state.setdefault("transmission_", None)
         super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=True)
@@ -371,6 +384,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         self.terms_ = check_terms(self.terms)
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
+        self.transmission_ = check_transmission(self.transmission, n)
         K = n_basis_functions(4, n - 1)
         sizes = {
             "inertia": n * K,
@@ -437,16 +451,18 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
                     basis=self.basis,
                 )
             elif t == "viscous":
-                out[:, s] = qd
+                out[:, s] = motor_velocities(qd, self.transmission_)
             else:
-                out[:, s] = np.hstack(coulomb_columns(qd, self.coulomb_velocity))
+                u = motor_velocities(qd, self.transmission_)
+                out[:, s] = np.hstack(coulomb_columns(u, self.coulomb_velocity))
         return out
 
     def _n_joints_of_layout(self):
         return self.n_joints_
 
     def get_feature_names_out(self, input_features=None):
-        """Readable names, e.g. ``"qdd0*B4_1(q1) B4_0(q2)"``, ``"qd0*qd2*..."``.
+        """Readable names, e.g. ``"qdd0*B4_1(q1) B4_0(q2)"``, ``"qd0*qd2*..."``
+        (friction of motor ``k``: ``"qdm{k}"``, ``"[qdm{k}>0]"``).
 
         Parameters
         ----------
@@ -469,6 +485,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         else:
             cols = list(_check_feature_names_in(self, input_features))
         q, qd, qdd = cols[:n], cols[n : 2 * n], cols[2 * n :]
+        # friction of the motor velocities u = R qd where a transmission is set
+        u = qd if self.transmission_ is None else [f"qdm{k}" for k in range(n)]
         b4 = basis_function_names(q[1:], degree=4, basis=self.basis)
         names = []
         for t in self.terms_:
@@ -480,9 +498,9 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             elif t == "gravity":
                 names += basis_function_names(q, degree=2, basis=self.basis)
             elif t == "viscous":
-                names += list(qd)
+                names += list(u)
             else:
-                names += [f"[{v}>0]" for v in qd] + [f"[{v}<0]" for v in qd]
+                names += [f"[{v}>0]" for v in u] + [f"[{v}<0]" for v in u]
         return np.asarray(names, dtype=object)
 
     def __sklearn_tags__(self):

@@ -9,13 +9,46 @@ zero their sign flips at random while the friction of a real joint changes
 smoothly. The smooth switches always add up to 1, so ``(c+ + c-) / 2`` is a
 constant torque offset per joint. Every design and evaluator takes its
 columns from here.
+
+With a transmission ``R`` (``q_motor = R q``) friction acts at the motors:
+the columns are functions of the motor velocities ``u = R qd``, and motor
+``k``'s friction torque ``f_k(u_k)`` reaches joint ``i`` as ``R[k, i]
+f_k(u_k)`` (the torque ``R^T f``). A motor that turns with two joints (a
+coupled wrist) then brakes both with the sign of its own velocity.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["coulomb_columns", "coulomb_odd_even"]
+__all__ = [
+    "check_transmission",
+    "coulomb_columns",
+    "coulomb_odd_even",
+    "motor_velocities",
+]
+
+
+def check_transmission(transmission, n: int, *, what: str = "the model"):
+    """``R`` of shape ``(n, n)`` (float; a 1-D ``transmission`` is its
+    diagonal), or None."""
+    if transmission is None:
+        return None
+    R = np.asarray(transmission, dtype=float)
+    R = np.diag(R) if R.ndim == 1 else R
+    if R.shape != (n, n) or not np.all(np.isfinite(R)):
+        raise ValueError(
+            f"transmission has shape {np.shape(transmission)}; {what} has {n} "
+            f"joints: give {n} finite reduction ratios or the ({n}, {n}) matrix "
+            "R with q_motor = R q."
+        )
+    return R
+
+
+def motor_velocities(qd: np.ndarray, transmission=None) -> np.ndarray:
+    """``u = R qd`` for rows (or one vector) of joint velocities ``qd``;
+    ``qd`` itself without a transmission."""
+    return qd if transmission is None else qd @ transmission.T
 
 
 def coulomb_columns(qd: np.ndarray, velocity: float = 0.0):

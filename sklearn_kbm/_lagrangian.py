@@ -19,7 +19,7 @@ import numpy as np
 
 from ._basis import joint_factors, n_basis_functions, tensor_from_factors
 from ._columns import ColumnLayout, Segment
-from ._friction import coulomb_columns
+from ._friction import coulomb_columns, motor_velocities
 
 __all__ = ["LagrangianLayout", "lagrangian_regressor"]
 
@@ -43,14 +43,20 @@ class LagrangianLayout:
     coulomb : (start, stop) or None
         ``2 n`` columns ``[qd_i > 0]`` then ``[qd_i < 0]``: Coulomb friction
         with a different level for each direction (as in the toolbox's PUMA).
+    transmission : ndarray of shape (n, n) or None
+        With ``R``, friction column ``k`` is motor ``k``'s: a function of
+        ``u_k = (R qd)_k`` acting on torque ``i`` with ``R[k, i]``.
     n_params : int
     columns : ColumnLayout
         Per-column description (blocks ``"M_ab"``, ``"V"``, ``"viscous"``,
         ``"coulomb"``; joints; orders) and the change of basis.
     """
 
-    def __init__(self, n_joints: int, *, friction=()):
+    transmission = None  # layouts of files before the transmission
+
+    def __init__(self, n_joints: int, *, friction=(), transmission=None):
         n = n_joints
+        self.transmission = transmission
         self.n_joints = n
         self.pairs = []
         col = 0
@@ -122,7 +128,8 @@ def lagrangian_regressor(
     ``terms`` selects the parts: ``"inertia"`` (``M qdd``), ``"coriolis"``
     (``Mdot qd - 1/2 d(qd^T M qd)/dq``), ``"gravity"`` (``dV/dq``),
     ``"viscous"`` and ``"coulomb"`` (if the layout has them; the Coulomb
-    columns of :func:`~._friction.coulomb_columns` with ``coulomb_velocity``). ``columns``
+    columns of :func:`~._friction.coulomb_columns` with ``coulomb_velocity``;
+    of the motor velocities with the layout's transmission). ``columns``
     (sorted indices) computes only those columns: ``Y`` is then
     ``(m, n, columns.size)``, at a cost proportional to their number (the
     design of a sparse model).
@@ -192,18 +199,20 @@ def lagrangian_regressor(
             )
             dPhi = dPhi[:, 1:, :] if local is None else dPhi[:, local + 1, :]
             Y[:, :, blk] = np.transpose(dPhi, (0, 2, 1))
+    R = layout.transmission
+    U = motor_velocities(Qd, R)
     for name, width in (("viscous", n), ("coulomb", 2 * n)):
         span = getattr(layout, name)
         if span is None or name not in terms:
             continue
+        cols = (U,) if name == "viscous" else coulomb_columns(U, coulomb_velocity)
         full = np.zeros((m, n, width))
         idx = np.arange(n)
-        if name == "viscous":
-            full[:, idx, idx] = Qd
-        else:
-            full[:, idx, idx], full[:, idx, n + idx] = coulomb_columns(
-                Qd, coulomb_velocity
-            )
+        for c, u in enumerate(cols):
+            if R is None:
+                full[:, idx, c * n + idx] = u
+            else:  # motor k's column acts on torque i with R[k, i]
+                full[:, :, c * n : (c + 1) * n] = R.T[None] * u[:, None, :]
         blk, local = positions(*span)
         Y[:, :, blk] = full if local is None else full[:, :, local]
     return Y

@@ -55,7 +55,9 @@ def lagrangian_to_paper(theta, layout, terms) -> np.ndarray:
     -------
     W : ndarray of shape (n_joints, p_paper) or (n_joints, p_paper, r)
         Row ``i``: the coefficients of torque ``i`` on the paper's columns
-        ``B_(M,C,h)`` with ``terms`` (Fourier basis).
+        ``B_(M,C,h)`` with ``terms`` (Fourier basis; friction columns of
+        the motor velocities where the layout has a transmission, as
+        ``InverseDynamicsFeatures(transmission=R)`` builds them).
     """
     n = layout.n_joints
     theta = np.asarray(theta, dtype=float)
@@ -91,7 +93,10 @@ def lagrangian_to_paper(theta, layout, terms) -> np.ndarray:
         g0, g1 = layout.gravity
         V = np.vstack([np.zeros((1, r)), T[g0:g1]]).reshape((3,) * n + (r,))
         blocks.append(np.stack([_derivative(V, i, 2).reshape(-1, r) for i in range(n)]))
-    eye = np.eye(n)[:, :, None]
+    # friction column k acts on torque i with R[k, i] (the identity without
+    # a transmission)
+    R = getattr(layout, "transmission", None)
+    eye = (np.eye(n) if R is None else R.T)[:, :, None]
     if "viscous" in terms:
         v0, v1 = layout.viscous
         blocks.append(eye * T[v0:v1][None])

@@ -218,7 +218,9 @@ class _DynamicsStructure(_Structure):
                     f"{names} always 0, so the {'/'.join(terms)} terms "
                     f"that multiply {'them' if len(dead) > 1 else 'it'} are unseen"
                 )
-        if "coulomb" in self.terms:
+        if "coulomb" in self.terms and self.transmission is None:
+            # (with a transmission the levels are the motors': their
+            # velocities' ranges are not the columns')
             for j in range(n):
                 a, b = lo[n + j], hi[n + j]
                 if not (a == b == 0) and (a >= 0 or b <= 0):
@@ -269,6 +271,7 @@ class PaperStructure(_DynamicsStructure):
         )
         self.features = features
         self.coulomb_velocity = features.coulomb_velocity
+        self.transmission = getattr(features, "transmission_", None)
         self.n_params = features.n_output_features_
         self.n_columns = n_joints
 
@@ -286,6 +289,7 @@ class PaperStructure(_DynamicsStructure):
         output_weights,
         y_range,
         coulomb_velocity=0.0,
+        transmission=None,
     ):
         """The fitted attributes of this structure, from the first samples
         (each torque has its own parameters: row weights change nothing)."""
@@ -295,6 +299,7 @@ class PaperStructure(_DynamicsStructure):
             center=center,
             basis=basis,
             coulomb_velocity=coulomb_velocity,
+            transmission=transmission,
         ).fit(X)
         return {"features_": features, "output_weights_": np.ones(n_joints)}
 
@@ -406,6 +411,7 @@ class LagrangianStructure(_DynamicsStructure):
         coulomb_velocity=0.0,
     ):
         self.coulomb_velocity = float(coulomb_velocity)
+        self.transmission = layout.transmission
         super().__init__(
             n_joints=layout.n_joints,
             terms=terms,
@@ -437,11 +443,14 @@ class LagrangianStructure(_DynamicsStructure):
         output_weights,
         y_range,
         coulomb_velocity=0.0,
+        transmission=None,
     ):
         """The fitted attributes of this structure, from the first samples
         and the range ``y_range`` (minimum, maximum) of the training torques."""
         friction = tuple(t for t in terms if t in ("viscous", "coulomb"))
-        layout = LagrangianLayout(n_joints, friction=friction)
+        layout = LagrangianLayout(
+            n_joints, friction=friction, transmission=transmission if friction else None
+        )
         check_n_columns(layout.n_params, 0, f"Lagrangian model of {n_joints} joints")
         weights = cls.row_weights(output_weights, *y_range, n_joints)
         return {"layout_": layout, "output_weights_": weights}

@@ -10,11 +10,9 @@ from sklearn_kbm.datasets import load_robot
 from sklearn_kbm.experiments import log_method, main, split_log
 
 
-@pytest.fixture(scope="module")
-def log_file(tmp_path_factory):
-    """Five sum-of-sines trajectories at 500 Hz, torques by RNEA with the
-    arm's viscous and Coulomb friction."""
-    robot = load_robot("puma560", n_joints=3, friction=True)
+def _write_log(path, torques):
+    """Five sum-of-sines trajectories of 3 joints at 500 Hz, torques
+    ``torques(X)`` of the rows ``[q, qd, qdd]``."""
     t = np.arange(1500) * 2e-3
     parts = []
     for k in range(5):
@@ -23,8 +21,7 @@ def log_file(tmp_path_factory):
         q = amp * np.sin(w * t[:, None] + ph)
         qd = amp * w * np.cos(w * t[:, None] + ph)
         qdd = -amp * w**2 * np.sin(w * t[:, None] + ph)
-        parts.append((q, qd, robot.inverse_dynamics(np.hstack([q, qd, qdd]))))
-    path = tmp_path_factory.mktemp("log") / "arm.npz"
+        parts.append((q, qd, torques(np.hstack([q, qd, qdd]))))
     np.savez(
         path,
         t=np.tile(t, 5),
@@ -34,6 +31,15 @@ def log_file(tmp_path_factory):
         trajectory=np.repeat(np.arange(5), t.size),
     )
     return path
+
+
+@pytest.fixture(scope="module")
+def log_file(tmp_path_factory):
+    """Torques by RNEA with the arm's viscous and Coulomb friction."""
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    return _write_log(
+        tmp_path_factory.mktemp("log") / "arm.npz", robot.inverse_dynamics
+    )
 
 
 def test_kbm_bench_log_scores_held_out_trajectories(log_file, tmp_path):
@@ -96,3 +102,31 @@ def test_kbm_bench_log_says_what_is_missing(log_file, tmp_path, capsys):
     assert "the log has 3 joints and --urdf puma560:4 has 4" in capsys.readouterr().err
     with pytest.raises(ValueError, match="needs the arm's kinematics"):
         log_method("rigid-body", 3)
+
+
+def test_kbm_bench_log_with_friction_at_coupled_motors(tmp_path, capsys):
+    """RNEA plus the friction and rotor inertia of motors behind a coupled
+    transmission (motor 2 turns with joints 1 and 2), ``R`` given as a file:
+    the identification, KBM and the semi-parametric model with that
+    transmission are exact on the held-out trajectories."""
+    robot = load_robot("puma560", n_joints=3)
+    R = np.diag([62.6, -107.8, 53.7])
+    R[2, 1] = 53.7
+    J, fv, fc = np.array([3e-5, 5e-5, 4e-5]), np.array([4e-4, 6e-4, 5e-4]), 0.05
+
+    def torques(X):
+        u, a = X[:, 3:6] @ R.T, X[:, 6:] @ R.T
+        return robot.inverse_dynamics(X) + (J * a + fv * u + fc * np.sign(u)) @ R
+
+    log = _write_log(tmp_path / "motors.npz", torques)
+    np.save(tmp_path / "R.npy", R)
+    argv = ["--log", str(log), "--urdf", "puma560:3", "--sizes", "300", "--quiet"]
+    argv += ["--out", str(tmp_path), "--transmission", str(tmp_path / "R.npy")]
+    assert main(argv + ["--methods", "rigid-body,kbm,semi"]) == 0
+    res = json.loads((tmp_path / "log_results.json").read_text())
+    for row in res["rows"]:
+        per = row["tests"]["all test trajectories"]["nmse_per_joint"]
+        assert max(per) < 1e-12, (row["method"], per)
+    with pytest.raises(SystemExit):
+        main(argv[:-2] + ["--transmission", "1,2", "--methods", "kbm"])
+    assert "3 finite reduction ratios" in capsys.readouterr().err

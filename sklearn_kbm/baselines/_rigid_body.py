@@ -10,6 +10,8 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._friction import check_transmission
+
 __all__ = ["RigidBodyRegressor"]
 
 
@@ -128,17 +130,8 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
 
     def _transmission(self, n):
         """``R`` (identity without a transmission)."""
-        if self.transmission is None:
-            return np.eye(n)
-        R = np.asarray(self.transmission, dtype=float)
-        R = np.diag(R) if R.ndim == 1 else R
-        if R.shape != (n, n):
-            raise ValueError(
-                f"transmission has shape {R.shape}; {self.robot.name} has {n} "
-                f"joints: give {n} reduction ratios or the ({n}, {n}) matrix R "
-                "with q_motor = R q."
-            )
-        return R
+        R = check_transmission(self.transmission, n, what=self.robot.name)
+        return np.eye(n) if R is None else R
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y):

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._friction import coulomb_odd_even
+from .._friction import coulomb_odd_even, motor_velocities
 from .._paper_map import lagrangian_to_paper
 from ._snapshot import Snapshot, fitted_structure
 from ._sparse import (
@@ -295,18 +295,19 @@ class LagrangianTorqueEvaluator(Snapshot):
         self._fric = None
         if not fr:
             return
-        F = lagrangian_to_paper(self.theta, self.layout, fr)  # (n, n or 2n or 3n)
-        i, col = np.arange(n), 0
-        rows = np.zeros((3, n))  # coefficients of [qd, sign qd, sign^2 qd]
+        # (n, n or 2n or 3n): torque i on [u, [u > 0], [u < 0]] of the motor
+        # velocities u (u = qd without a transmission)
+        F = lagrangian_to_paper(self.theta, self.layout, fr)
+        self._fric = np.zeros((n, 3, n))  # on [u, sign u, sign^2 u]
+        col = 0
         if "viscous" in fr:
-            rows[0], col = F[i, i], n
+            self._fric[:, 0], col = F[:, :n], n
         if "coulomb" in fr:
-            pos, neg = F[i, col + i], F[i, col + n + i]
-            rows[1], rows[2] = (pos - neg) / 2.0, (pos + neg) / 2.0
-        # as one (n, 3 n) product with [qd, sign qd, sign^2 qd]
-        self._fric = np.zeros((n, 3, n))
-        self._fric[i, :, i] = rows.T
+            pos, neg = F[:, col : col + n], F[:, col + n : col + 2 * n]
+            self._fric[:, 1], self._fric[:, 2] = (pos - neg) / 2.0, (pos + neg) / 2.0
+        # as one (n, 3 n) product with [u, sign u, sign^2 u]
         self._fric = self._fric.reshape(n, 3 * n)
+        self._motors = getattr(self.layout, "transmission", None)
         self._uf = np.empty((3, n))
 
     # ----------------------------------------------------------- evaluation
@@ -353,8 +354,11 @@ class LagrangianTorqueEvaluator(Snapshot):
             tau += acc
         if self._fric is not None:
             uf = self._uf
-            uf[0] = qd
-            coulomb_odd_even(qd, self.coulomb_velocity, out=uf[1:])
+            if self._motors is None:
+                uf[0] = qd
+            else:
+                np.dot(self._motors, qd, out=uf[0])  # the motors' velocities
+            coulomb_odd_even(uf[0], self.coulomb_velocity, out=uf[1:])
             tau += self._fric @ uf.reshape(-1)
         return tau
 
@@ -436,7 +440,8 @@ class LagrangianTorqueEvaluator(Snapshot):
                 acc[:, 0] = np.einsum("ma,ma->m", dF[:, 0, :3], R[:, npairs:, 0])
             tau += acc
         if self._fric is not None:
-            odd, even = coulomb_odd_even(qd, self.coulomb_velocity)
-            uf = np.concatenate([qd, odd, even], axis=1)  # (m, 3 n)
+            u = motor_velocities(qd, self._motors)
+            odd, even = coulomb_odd_even(u, self.coulomb_velocity)
+            uf = np.concatenate([u, odd, even], axis=1)  # (m, 3 n)
             tau += uf @ self._fric.T
         return tau

@@ -150,6 +150,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             terms=structure.terms,
             center=structure.center,
             coulomb_velocity=structure.coulomb_velocity,
+            transmission=structure.transmission,
             forgetting_factor=forgetting_factor,
             rls_init=rls_init,
             drift=drift,
@@ -169,6 +170,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         rls_init,
         drift=0.0,
         coulomb_velocity=0.0,
+        transmission=None,
     ):
         super()._build(
             coef,
@@ -176,6 +178,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             terms=terms,
             center=center,
             coulomb_velocity=coulomb_velocity,
+            transmission=transmission,
         )
         self._S = S.tocsr()  # (n * k * K4, p)
         kK = self._k * self._nb
@@ -204,6 +207,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             terms=self.terms,
             center=self.center,
             coulomb_velocity=self.coulomb_velocity,
+            transmission=self.transmission,
             forgetting_factor=self.forgetting_factor,
             rls_init=P0,
             drift=self.drift,

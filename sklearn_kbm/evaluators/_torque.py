@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import blas
 
-from .._friction import coulomb_odd_even
+from .._friction import coulomb_odd_even, motor_velocities
 from ._frequency import FrequencyBasis
 from ._snapshot import Snapshot, fitted_structure
 
@@ -92,12 +92,24 @@ class TorqueEvaluator(Snapshot):
             terms=structure.terms,
             center=structure.center,
             coulomb_velocity=structure.coulomb_velocity,
+            transmission=structure.transmission,
         )
 
-    def _build(self, coef, *, n_joints, terms, center, coulomb_velocity=0.0):
+    def _build(
+        self,
+        coef,
+        *,
+        n_joints,
+        terms,
+        center,
+        coulomb_velocity=0.0,
+        transmission=None,
+    ):
         n = int(n_joints)
         self.n_joints = n
         self.coulomb_velocity = float(coulomb_velocity)
+        # friction of the motors' velocities R qd (None: the joints')
+        self.transmission = None if transmission is None else np.array(transmission)
         self.terms = tuple(terms)
         self.coef = np.ascontiguousarray(coef, dtype=float)
         self.center = np.broadcast_to(np.asarray(center, dtype=float), (n,)).copy()
@@ -156,6 +168,7 @@ class TorqueEvaluator(Snapshot):
             terms=self.terms,
             center=self.center,
             coulomb_velocity=self.coulomb_velocity,
+            transmission=self.transmission,
         )
 
     def _state(self):  # the coefficients, which nlms_step adapts
@@ -296,6 +309,10 @@ class TorqueEvaluator(Snapshot):
             np.multiply(qd[:, None], qd, out=self._u_qq)
         if self._u_grav is not None:
             self._u_grav[...] = self._basis.head  # cos, sin of joint 1
+        if self.transmission is not None and (
+            self._u_qd is not None or self._u_sign is not None
+        ):
+            qd = self.transmission @ qd  # friction: the motors' velocities
         if self._u_qd is not None:
             self._u_qd[...] = qd
         if self._u_sign is not None:
@@ -330,11 +347,12 @@ class TorqueEvaluator(Snapshot):
         if "gravity" in sl:
             g = sl["gravity"].start
             U[:, g], U[:, g + 1 : g + 3] = 1.0, head
+        u = motor_velocities(qd, self.transmission)
         if "viscous" in sl:
-            U[:, sl["viscous"]] = qd
+            U[:, sl["viscous"]] = u
         if "coulomb" in sl:
             c = sl["coulomb"].start
-            odd, even = coulomb_odd_even(qd, self.coulomb_velocity)
+            odd, even = coulomb_odd_even(u, self.coulomb_velocity)
             U[:, c : c + n], U[:, c + n : c + 2 * n] = odd, even
         Z = (b @ self._H.T).reshape(m, n, self._k)
         return np.einsum("mik,mk->mi", Z, U)

@@ -224,6 +224,11 @@ def _parser():
         "first K joints)",
     )
     logs.add_argument(
+        "--transmission",
+        help="friction at the motors through R (q_motor = R q): comma-separated "
+        "reduction ratios, or a .npy or text file of the n x n matrix R",
+    )
+    logs.add_argument(
         "--window",
         type=int,
         default=None,
@@ -354,6 +359,25 @@ LOG_SIZES = {
 }
 
 
+def _transmission(spec, n, parser):
+    """``--transmission``: ratios ``"32,32,45"`` or a file of the matrix."""
+    from sklearn_kbm._friction import check_transmission
+
+    if not spec:
+        return None
+    path = Path(spec)
+    try:
+        if path.suffix == ".npy":
+            R = np.load(path)
+        elif path.exists():
+            R = np.loadtxt(path, delimiter="," if path.suffix == ".csv" else None)
+        else:
+            R = np.array([float(r) for r in spec.split(",") if r])
+        return check_transmission(R, n, what="the log")
+    except (OSError, ValueError) as exc:
+        parser.error(f"--transmission {spec}: {exc}")
+
+
 def _main_log(args, parser) -> int:
     """``kbm-bench --log``: read, filter, split, run the methods, write the rows."""
     from sklearn_kbm.datasets import inverse_dynamics_from_log, read_joint_log
@@ -380,6 +404,7 @@ def _main_log(args, parser) -> int:
         log, window=args.window, every=args.every
     )
     physics = None
+    R = _transmission(args.transmission, y.shape[1], parser)
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 
@@ -389,7 +414,10 @@ def _main_log(args, parser) -> int:
                 f"the log has {y.shape[1]} joints and --urdf {args.urdf} has "
                 f"{robot.n_joints}; give NAME:K or a URDF of the logged joints"
             )
-        physics = RigidBodyRegressor(robot=robot, friction=True)
+        # with a transmission, the motors' friction and rotor inertia
+        physics = RigidBodyRegressor(
+            robot=robot, friction=True, armature=R is not None, transmission=R
+        )
     elif args.methods is None:
         methods = [m for m in methods if m not in NEEDS_KINEMATICS]
     else:
@@ -418,6 +446,7 @@ def _main_log(args, parser) -> int:
         sizes=sizes,
         caps=caps,
         physics=physics,
+        transmission=R,
         seed=args.seed,
         save=save,
         log=(lambda line: None) if args.quiet else print,

@@ -55,7 +55,14 @@ NEEDS_KINEMATICS = ("rigid-body", "semi", "semi-noise", "semi-gate")
 DEFAULT_LOG_METHODS = ("rigid-body", "kbm-noise", "semi-gate", "gpr", "lwpr")
 
 
-def log_method(name: str, n_joints: int, *, physics=None, random_state: int = 0):
+def log_method(
+    name: str,
+    n_joints: int,
+    *,
+    physics=None,
+    transmission=None,
+    random_state: int = 0,
+):
     """An unfitted estimator for ``name`` on a log of ``n_joints`` joints.
 
     Parameters
@@ -67,6 +74,10 @@ def log_method(name: str, n_joints: int, *, physics=None, random_state: int = 0)
     physics : estimator or None, default=None
         The rigid-body identification (e.g. ``RigidBodyRegressor(robot=robot,
         friction=True)``); needed by the methods of ``NEEDS_KINEMATICS``.
+    transmission : array-like or None, default=None
+        The motors' transmission ``R`` (``q_motor = R q``) where friction acts
+        at the motors: KBM's friction terms (also the semi-parametric
+        residual's) are then the motors' (``KBMInverseDynamics(transmission=R)``).
     random_state : int, default=0
         Seed of GPR's optimiser restart and LWPR's shuffling.
 
@@ -90,6 +101,7 @@ def log_method(name: str, n_joints: int, *, physics=None, random_state: int = 0)
             estimation="bayesian",
             basis="fourier",
             friction=True,
+            transmission=transmission,
             output_weights="noise" if name == "kbm-noise" else "auto",
         )
     if name == "gpr":
@@ -104,8 +116,12 @@ def log_method(name: str, n_joints: int, *, physics=None, random_state: int = 0)
     if name == "rigid-body":
         return clone(physics)
     residual = None  # the semi-parametric model's default residual model
-    if name == "semi-noise":
-        residual = log_method("kbm-noise", n_joints).set_params(positive_inertia="off")
+    if name == "semi-noise" or transmission is not None:
+        residual = log_method(
+            "kbm-noise" if name == "semi-noise" else "kbm",
+            n_joints,
+            transmission=transmission,
+        ).set_params(positive_inertia="off")
     return SemiParametricRegressor(
         clone(physics),
         residual=residual,
@@ -184,6 +200,7 @@ def run_log(
     sizes=(2000,),
     caps=None,
     physics=None,
+    transmission=None,
     seed: int = 0,
     save=None,
     log=print,
@@ -203,6 +220,8 @@ def run_log(
         Method -> largest training set (the row says ``capped``).
     physics : estimator or None, default=None
         The rigid-body identification (see :func:`log_method`).
+    transmission : array-like or None, default=None
+        Friction at the motors for the KBM methods (see :func:`log_method`).
     seed : int, default=0
         Seed of the draw and of the methods.
     save : callable or None, default=None
@@ -237,7 +256,13 @@ def run_log(
             if m < full.size:
                 sub = np.random.default_rng(seed + 1).choice(full, m, replace=False)
                 pick = np.sort(sub)
-            model = log_method(name, ytr.shape[1], physics=physics, random_state=seed)
+            model = log_method(
+                name,
+                ytr.shape[1],
+                physics=physics,
+                transmission=transmission,
+                random_state=seed,
+            )
             kw = {}
             if name == "semi-gate" and groups is not None:
                 kw["groups"] = groups[pick]  # held out: whole trajectories
