@@ -166,7 +166,7 @@ def test_rigid_body_oracle_with_friction_at_coupled_motors():
     np.testing.assert_allclose(
         diag.predict(Xt), joint.predict(Xt), rtol=0, atol=1e-9 * scale
     )
-    with pytest.raises(ValueError, match="3 reduction ratios"):
+    with pytest.raises(ValueError, match="3 finite reduction ratios"):
         RigidBodyRegressor(transmission=[1.0, 2.0], **kw).fit(X, y)
 
 
