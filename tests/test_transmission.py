@@ -85,17 +85,20 @@ def test_evaluators_have_the_motor_friction(data, lagrangian, form):
     the adaptive one agree with ``predict`` to rounding, with smooth Coulomb
     switches too."""
     X, y, Xt, _ = data
-    for model in (
+    models = [
         lagrangian,
         KBMInverseDynamics(
             structure="lagrangian", friction=True, transmission=R, coulomb_velocity=0.05
         ).fit(X, y),
-    ):
+    ]
+    if form == "paper":  # the paper's structure has only this evaluator
+        models.append(KBMInverseDynamics(friction=True, transmission=R).fit(X, y))
+    for model in models:
         ref = model.predict(Xt[:20])
         scale = np.abs(ref).max()
         evaluators = [model.fast_predictor(form=form)]
-        if form == "paper":  # the adaptive evaluator is of the paper's form
-            evaluators.append(model.adaptive_predictor())
+        if form == "paper" and model.structure == "lagrangian":
+            evaluators.append(model.adaptive_predictor())  # of the paper's form
         for ev in evaluators:
             ev = pickle.loads(pickle.dumps(ev))
             one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt[:20]])

@@ -71,6 +71,9 @@ class TorqueEvaluator(Snapshot):
         "viscous", "coulomb")`` in the order of ``coef``'s column blocks.
     center : ndarray of shape (n_joints,)
         The angle (radians) that each joint's Fourier factors are centred on.
+    transmission : ndarray of shape (n_joints, n_joints) or None
+        The model's ``R``: its friction terms are of the motor velocities
+        ``R qd`` (None: of the joint velocities).
 
     Examples
     --------
