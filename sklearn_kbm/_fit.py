@@ -103,7 +103,8 @@ class FitStatistics:
     n_samples : int
         Samples summed.
     x_min, x_max : ndarray of shape (n_features,)
-        Column-wise range of the inputs (the excitation diagnostics).
+        Column-wise range of the structure's excitation inputs (``X``, and
+        the motor velocities where a transmission is set; the diagnostics).
     normal : NormalEquations or None
         The normal equations of the weighted rows (None: ridge on the design).
     design : tuple (Phi, T) or None
@@ -213,7 +214,8 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     """
     if validate:
         X, y = estimator._validate_Xy(X, y, reset=False)
-    lo, hi = X.min(axis=0), X.max(axis=0)
+    Z = estimator._structure.excitation_inputs(X)
+    lo, hi = Z.min(axis=0), Z.max(axis=0)
     if plan.solver in ("dual", "lstsq") and out is not None:
         raise ValueError("statistics that keep the design cannot be merged.")
     if plan.solver == "dual":  # the design of the screening samples is kept

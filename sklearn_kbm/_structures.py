@@ -72,6 +72,10 @@ class _Structure:
     #: space (:mod:`._wide`; the inverse-dynamics structures) or is refused
     wide_bayesian = False
 
+    def excitation_inputs(self, X):
+        """The inputs whose ranges :meth:`missing_excitation` reads: ``X``."""
+        return X
+
     def row_scale(self, n_rows):
         """Per-row weights of the design and targets, or None (unweighted)."""
         return None
@@ -175,6 +179,8 @@ class _DynamicsStructure(_Structure):
     """What both inverse-dynamics structures share: ``X = [q, qd, qdd]``."""
 
     wide_bayesian = True
+    #: ``R`` of friction at the motors (None: at the joints)
+    transmission = None
 
     def __init__(self, *, n_joints, terms, basis, gamma, center):
         self.n_joints = n_joints
@@ -186,6 +192,13 @@ class _DynamicsStructure(_Structure):
     def split(self, X):
         """``q, qd, qdd`` of a validated ``X``."""
         return split_joint_columns(X, self.n_joints)
+
+    def excitation_inputs(self, X):
+        """``X``, and with a transmission the motor velocities ``R qd``."""
+        if self.transmission is None:
+            return X
+        n = self.n_joints
+        return np.hstack([X, X[:, n : 2 * n] @ self.transmission.T])
 
     def evaluate(self, evaluator, X):
         """Torques ``(m, n_joints)`` of a few samples by a torque evaluator."""
@@ -218,16 +231,18 @@ class _DynamicsStructure(_Structure):
                     f"{names} always 0, so the {'/'.join(terms)} terms "
                     f"that multiply {'them' if len(dead) > 1 else 'it'} are unseen"
                 )
-        if "coulomb" in self.terms and self.transmission is None:
-            # (with a transmission the levels are the motors': their
-            # velocities' ranges are not the columns')
+        if "coulomb" in self.terms:
+            # the levels are the joints', or with a transmission the motors'
+            # (whose velocities follow X's columns)
+            what, at = ("qd", n) if self.transmission is None else ("qdm", 3 * n)
+            kind = "joint" if self.transmission is None else "motor"
             for j in range(n):
-                a, b = lo[n + j], hi[n + j]
+                a, b = lo[at + j], hi[at + j]
                 if not (a == b == 0) and (a >= 0 or b <= 0):
                     side = "negative" if a >= 0 else "positive"
                     out.append(
-                        f"qd{j} is never {side}, so the Coulomb friction level "
-                        f"of joint {j} for {side} velocities is unseen"
+                        f"{what}{j} is never {side}, so the Coulomb friction level "
+                        f"of {kind} {j} for {side} velocities is unseen"
                     )
         return out
 

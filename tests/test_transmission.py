@@ -9,6 +9,7 @@ are exact to rounding; joint-side friction cannot represent it.
 """
 
 import pickle
+import warnings
 
 import numpy as np
 import pytest
@@ -140,3 +141,22 @@ def test_saved_and_loaded_with_the_transmission(data, lagrangian, tmp_path):
     back = load(tmp_path / "m.skops")
     np.testing.assert_array_equal(back.transmission_, R)
     np.testing.assert_array_equal(back.predict(Xt), lagrangian.predict(Xt))
+
+
+def test_a_motor_that_never_turns_back_is_named(data):
+    """With a transmission the Coulomb levels are the motors': motor 2 turns
+    with ``qd1 + qd2`` (times 53.7). With ``qd2 = |w| - qd1`` every joint
+    turns both ways but motor 2 only forwards: its level for negative
+    velocities is unseen, and the warning names the motor; joint-side
+    friction on the same rows has nothing to warn about."""
+    X, y, _, _ = data
+    X = X.copy()
+    X[:, 5] = np.abs(X[:, 5]) - X[:, 4]
+    assert ((X[:, 3:6] > 0).any(0) & (X[:, 3:6] < 0).any(0)).all()
+    kw = dict(structure="lagrangian", friction=True)
+    with pytest.warns(UserWarning, match="qdm2 is never negative.*of motor 2"):
+        KBMInverseDynamics(transmission=R, **kw).fit(X, y)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        KBMInverseDynamics(**kw).fit(X, y)
+    assert not [w for w in seen if "is never" in str(w.message)]
