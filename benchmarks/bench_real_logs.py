@@ -146,7 +146,18 @@ def _physics(arm, urdf):
     return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
 
 
-def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None):
+def run(
+    arm,
+    data,
+    methods,
+    n,
+    gpr_cap,
+    test_every,
+    seed=0,
+    urdf=None,
+    save=None,
+    coulomb_velocity=0.0,
+):
     """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
     runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
     set's scores at the top level of the row."""
@@ -164,6 +175,7 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
             arm=arm,
             # the KBM models' friction: at the motors on the Stäubli
             kbm_friction="motors" if arm == "staubli" else "joints",
+            coulomb_velocity=coulomb_velocity,
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
@@ -171,13 +183,18 @@ def run(arm, data, methods, n, gpr_cap, test_every, seed=0, urdf=None, save=None
             save(row)
 
     needs_urdf = arm in ("panda", "baxter") or urdf is not None
+    kbm_params = {}
+    if arm == "staubli":  # the KBM models' friction at the motors
+        kbm_params["transmission"] = _tx40_transmission()
+    if coulomb_velocity:
+        kbm_params["coulomb_velocity"] = coulomb_velocity
     return run_log(
         data,
         methods,
         sizes=(n,),
         caps={"gpr": gpr_cap},
         physics=_physics(arm, urdf) if needs_urdf else None,
-        transmission=_tx40_transmission() if arm == "staubli" else None,
+        kbm_params=kbm_params,
         seed=seed,
         save=flat,
         log=lambda line: print(
@@ -196,6 +213,12 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--gpr-cap", type=int, default=2000)
     ap.add_argument("--window", type=int, default=21)
+    ap.add_argument(
+        "--coulomb-velocity",
+        type=float,
+        default=0.0,
+        help="KBM's smooth Coulomb switches (rad/s); 0: the sign",
+    )
     ap.add_argument("--test-every", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/real_logs.json")
     args = ap.parse_args(argv)
@@ -226,6 +249,7 @@ def main(argv=None):
             args.test_every,
             urdf=urdf,
             save=save,
+            coulomb_velocity=args.coulomb_velocity,
         )
 
 

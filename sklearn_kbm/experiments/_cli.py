@@ -229,6 +229,13 @@ def _parser():
         "reduction ratios, or a .npy or text file of the n x n matrix R",
     )
     logs.add_argument(
+        "--coulomb-velocity",
+        type=float,
+        default=0.0,
+        help="velocity scale (rad/s) of KBM's smooth Coulomb switches (default 0: "
+        "the sign of the velocity); about twice the velocity noise of the log",
+    )
+    logs.add_argument(
         "--window",
         type=int,
         default=None,
@@ -405,6 +412,11 @@ def _main_log(args, parser) -> int:
     )
     physics = None
     R = _transmission(args.transmission, y.shape[1], parser)
+    kbm_params = {}
+    if R is not None:
+        kbm_params["transmission"] = R
+    if args.coulomb_velocity:
+        kbm_params["coulomb_velocity"] = args.coulomb_velocity
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 
@@ -446,7 +458,7 @@ def _main_log(args, parser) -> int:
         sizes=sizes,
         caps=caps,
         physics=physics,
-        transmission=R,
+        kbm_params=kbm_params,
         seed=args.seed,
         save=save,
         log=(lambda line: None) if args.quiet else print,

@@ -60,7 +60,7 @@ def log_method(
     n_joints: int,
     *,
     physics=None,
-    transmission=None,
+    kbm_params=None,
     random_state: int = 0,
 ):
     """An unfitted estimator for ``name`` on a log of ``n_joints`` joints.
@@ -74,10 +74,10 @@ def log_method(
     physics : estimator or None, default=None
         The rigid-body identification (e.g. ``RigidBodyRegressor(robot=robot,
         friction=True)``); needed by the methods of ``NEEDS_KINEMATICS``.
-    transmission : array-like or None, default=None
-        The motors' transmission ``R`` (``q_motor = R q``) where friction acts
-        at the motors: KBM's friction terms (also the semi-parametric
-        residual's) are then the motors' (``KBMInverseDynamics(transmission=R)``).
+    kbm_params : dict or None, default=None
+        More parameters of every KBM model, the semi-parametric residual
+        included: e.g. ``transmission=R`` (friction at the motors) or
+        ``coulomb_velocity=0.03`` (smooth Coulomb switches).
     random_state : int, default=0
         Seed of GPR's optimiser restart and LWPR's shuffling.
 
@@ -101,9 +101,8 @@ def log_method(
             estimation="bayesian",
             basis="fourier",
             friction=True,
-            transmission=transmission,
             output_weights="noise" if name == "kbm-noise" else "auto",
-        )
+        ).set_params(**(kbm_params or {}))
     if name == "gpr":
         return make_gpr(
             3 * n_joints,
@@ -116,11 +115,11 @@ def log_method(
     if name == "rigid-body":
         return clone(physics)
     residual = None  # the semi-parametric model's default residual model
-    if name == "semi-noise" or transmission is not None:
+    if name == "semi-noise" or kbm_params:
         residual = log_method(
             "kbm-noise" if name == "semi-noise" else "kbm",
             n_joints,
-            transmission=transmission,
+            kbm_params=kbm_params,
         ).set_params(positive_inertia="off")
     return SemiParametricRegressor(
         clone(physics),
@@ -200,7 +199,7 @@ def run_log(
     sizes=(2000,),
     caps=None,
     physics=None,
-    transmission=None,
+    kbm_params=None,
     seed: int = 0,
     save=None,
     log=print,
@@ -220,8 +219,8 @@ def run_log(
         Method -> largest training set (the row says ``capped``).
     physics : estimator or None, default=None
         The rigid-body identification (see :func:`log_method`).
-    transmission : array-like or None, default=None
-        Friction at the motors for the KBM methods (see :func:`log_method`).
+    kbm_params : dict or None, default=None
+        More parameters of the KBM models (see :func:`log_method`).
     seed : int, default=0
         Seed of the draw and of the methods.
     save : callable or None, default=None
@@ -260,7 +259,7 @@ def run_log(
                 name,
                 ytr.shape[1],
                 physics=physics,
-                transmission=transmission,
+                kbm_params=kbm_params,
                 random_state=seed,
             )
             kw = {}
