@@ -205,10 +205,10 @@ def lagrangian_regressor(
         span = getattr(layout, name)
         if span is None or name not in terms:
             continue
-        cols = (U,) if name == "viscous" else coulomb_columns(U, coulomb_velocity)
+        parts = (U,) if name == "viscous" else coulomb_columns(U, coulomb_velocity)
         full = np.zeros((m, n, width))
         idx = np.arange(n)
-        for c, u in enumerate(cols):
+        for c, u in enumerate(parts):
             if R is None:
                 full[:, idx, c * n + idx] = u
             else:  # motor k's column acts on torque i with R[k, i]

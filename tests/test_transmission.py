@@ -160,3 +160,39 @@ def test_a_motor_that_never_turns_back_is_named(data):
         warnings.simplefilter("always")
         KBMInverseDynamics(**kw).fit(X, y)
     assert not [w for w in seen if "is never" in str(w.message)]
+
+
+def test_design_columns_alone_are_the_full_designs(data, lagrangian):
+    """Columns computed alone (the sparse design, ``predict``'s standard
+    deviation) equal those of the full design, friction columns included."""
+    X = data[0][:30]
+    structure = lagrangian._structure
+    full = structure.design(X, basis="fourier")
+    p = full.shape[1]
+    cols = np.sort(
+        np.r_[
+            np.random.default_rng(0).choice(p - 9, 40, replace=False),
+            [p - 9, p - 5, p - 1],
+        ]
+    )
+    np.testing.assert_allclose(
+        structure.design_columns(X, cols, basis="fourier"),
+        full[:, cols],
+        rtol=1e-13,
+        atol=1e-13,
+    )
+
+
+def test_intervals_with_the_motor_friction(data):
+    """5 % noise: the Bayesian model's 95 % intervals cover 0.90-0.99 of the
+    noisy test torques on every joint."""
+    X, y, Xt, yt = data
+    rng = np.random.default_rng(5)
+    sigma = 0.05 * y.std(0)
+    model = KBMInverseDynamics(
+        structure="lagrangian", estimation="bayesian", friction=True, transmission=R
+    ).fit(X, y + sigma * rng.normal(size=y.shape))
+    noisy = yt + sigma * rng.normal(size=yt.shape)
+    p, s = model.predict(Xt, return_std=True)
+    cover = np.mean(np.abs(noisy - p) <= 1.96 * s, axis=0)
+    assert ((cover > 0.9) & (cover < 0.99)).all(), cover
