@@ -81,7 +81,8 @@ class KBMInverseDynamics(
         friction then brakes both joints with the sign of its own velocity,
         which joint-side friction cannot represent. Needs ``friction``. The
         rotors' inertia ``R^T J R`` is a constant part of ``M``, which the
-        model learns anyway. Diagonal, it spans the same model as None. or array-like of shape (n_joints,), default=0.5
+        model learns anyway. Diagonal, it spans the same model as None.
+    gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
         within ``center +- a`` the best-conditioned part of the basis, which
         helps noise-free least squares on a restricted range. On noisy data it
