@@ -157,6 +157,7 @@ def run(
     urdf=None,
     save=None,
     coulomb_velocity=0.0,
+    stribeck_velocity=None,
 ):
     """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
     runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
@@ -176,6 +177,7 @@ def run(
             # the KBM models' friction: at the motors on the Stäubli
             kbm_friction="motors" if arm == "staubli" else "joints",
             coulomb_velocity=coulomb_velocity,
+            stribeck_velocity=stribeck_velocity,
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
@@ -188,6 +190,8 @@ def run(
         kbm_params["transmission"] = _tx40_transmission()
     if coulomb_velocity:
         kbm_params["coulomb_velocity"] = coulomb_velocity
+    if stribeck_velocity:
+        kbm_params["stribeck_velocity"] = stribeck_velocity
     return run_log(
         data,
         methods,
@@ -218,6 +222,12 @@ def main(argv=None):
         type=float,
         default=0.0,
         help="KBM's smooth Coulomb switches (rad/s); 0: the sign",
+    )
+    ap.add_argument(
+        "--stribeck-velocity",
+        type=float,
+        default=None,
+        help="a Stribeck term in KBM's friction (rad/s); default none",
     )
     ap.add_argument("--test-every", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/real_logs.json")
@@ -250,6 +260,7 @@ def main(argv=None):
             urdf=urdf,
             save=save,
             coulomb_velocity=args.coulomb_velocity,
+            stribeck_velocity=args.stribeck_velocity,
         )
 
 

@@ -127,7 +127,7 @@ class DynamicsComponentsMixin:
             Their standard deviations; only if ``return_std``.
         """
         qd = self._check_q(qd, "qd")
-        terms = tuple(t for t in ("viscous", "coulomb") if t in self.terms_)
+        terms = tuple(t for t in ("viscous", "coulomb", "stribeck") if t in self.terms_)
         if not terms:
             raise ValueError("the model was fitted with friction=False.")
         return self._component(np.zeros_like(qd), qd, terms, return_std)

@@ -71,6 +71,13 @@ class KBMInverseDynamics(
         ``qd_i`` (measured velocities are noisy and their sign flips near
         zero); their mean is then a constant torque offset per joint. 0: the
         sign. Used where ``friction`` includes Coulomb friction.
+    stribeck_velocity : float or None, default=None
+        Velocity scale ``v_s`` (rad/s) of a Stribeck term: with Coulomb
+        friction, two more levels per joint (per motor with a
+        ``transmission``), ``d+- s+-(qd_i) exp(-(qd_i / v_s)^2)``: the excess
+        of the friction near standstill over its Coulomb level (break-away
+        friction), fading with speed. Linear in ``d+-``, so every mode fits
+        it. None: no Stribeck term.
     transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
         The motors' transmission ``R`` (``q_motor = R q``; reduction ratios
         alone for a diagonal one), for friction that acts at the motors: the
@@ -225,6 +232,8 @@ class KBMInverseDynamics(
     output_weights_ : ndarray of shape (n_joints,)
     transmission_ : ndarray of shape (n_joints, n_joints) or None
         ``R`` as a matrix (friction at the motors), or None.
+    stribeck_velocity_ : float or None
+        The Stribeck velocity scale used (None: no Stribeck term).
     noise_std_ : ndarray of shape (n_joints,)
         Bayesian mode: the learned noise standard deviation of each torque,
         in its units (the noise part of ``predict(X, return_std=True)``).
@@ -283,6 +292,7 @@ class KBMInverseDynamics(
         "terms": [tuple, list, str],
         "friction": ["boolean", StrOptions({"viscous", "coulomb"})],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "transmission": ["array-like", None],
         "gamma": _GAMMA,
         "center": _CENTER,
@@ -299,6 +309,7 @@ class KBMInverseDynamics(
         terms=_RIGID,
         friction=False,
         coulomb_velocity=0.0,
+        stribeck_velocity=None,
         transmission=None,
         gamma=0.5,
         center=0.0,
@@ -324,6 +335,7 @@ class KBMInverseDynamics(
         self.terms = terms
         self.friction = friction
         self.coulomb_velocity = coulomb_velocity
+        self.stribeck_velocity = stribeck_velocity
         self.transmission = transmission
         self.gamma = gamma
         self.center = center
@@ -349,9 +361,11 @@ class KBMInverseDynamics(
         state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
         state.setdefault("positive_inertia", "off")
         state.setdefault("transmission", None)
+        state.setdefault("stribeck_velocity", None)
         if "coef_" in state:
             state.setdefault("coulomb_velocity_", 0.0)
             state.setdefault("transmission_", None)
+            state.setdefault("stribeck_velocity_", None)
             state.setdefault("inertia_certificate_", None)
         super().__setstate__(state)
 
@@ -384,6 +398,16 @@ class KBMInverseDynamics(
         n = X.shape[1] // 3
         rigid = check_terms(self.terms, _RIGID)
         self.terms_ = rigid + _FRICTION[self.friction]
+        self.stribeck_velocity_ = self.stribeck_velocity
+        if self.stribeck_velocity is not None:
+            if "coulomb" not in self.terms_:
+                raise ValueError(
+                    "stribeck_velocity adds Stribeck levels to the Coulomb friction "
+                    "and needs friction=True or 'coulomb'; got "
+                    f"friction={self.friction!r}."
+                )
+            self.terms_ += ("stribeck",)
+            self.stribeck_velocity_ = float(self.stribeck_velocity)
         self._y_1d = Y.ndim == 1
         if Y.ndim == 1 and n != 1:
             raise ValueError(
@@ -420,6 +444,7 @@ class KBMInverseDynamics(
             y_range=y_range,
             coulomb_velocity=self.coulomb_velocity_,
             transmission=self.transmission_,
+            stribeck_velocity=self.stribeck_velocity_,
         )
         for key, value in fitted.items():
             setattr(self, key, value)

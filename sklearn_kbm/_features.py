@@ -22,7 +22,12 @@ from ._basis import (
     tensor_basis,
 )
 from ._columns import ColumnLayout, Segment
-from ._friction import check_transmission, coulomb_columns, motor_velocities
+from ._friction import (
+    check_transmission,
+    coulomb_columns,
+    motor_velocities,
+    stribeck_factor,
+)
 
 __all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
@@ -204,7 +209,7 @@ def _check_degree(degree):
         raise ValueError(f"degree must be 2 or 4; got {degree}.")
 
 
-_ID_TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+_ID_TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb", "stribeck")
 
 
 def split_joint_columns(X, n_joints=None, *, what="X"):
@@ -246,8 +251,8 @@ def _paper_segments(terms, n):
             segments.append(Segment("h", tuple(range(n)), 2))
         elif t == "viscous":
             segments.append(Segment("viscous", (), n_mult=n))
-        else:
-            segments.append(Segment("coulomb", (), n_mult=2 * n))
+        else:  # "coulomb", "stribeck"
+            segments.append(Segment(t, (), n_mult=2 * n))
     return segments
 
 
@@ -267,7 +272,9 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     * optionally ``"viscous"`` (``qd_j``, ``n`` columns) and ``"coulomb"``
       (``[qd_j > 0]`` and ``[qd_j < 0]``, or their smooth versions
       ``(1 +- tanh(qd_j / v)) / 2``; ``2 n`` columns: a Coulomb level for
-      each direction): friction, which the paper leaves out.
+      each direction) and ``"stribeck"`` (the Coulomb columns times
+      ``exp(-(qd_j / v_s)^2)``, ``2 n`` columns): friction, which the paper
+      leaves out.
 
     All three rigid-body terms: ``p = n(n+3)/2 * 5**(n-1) + 3**n`` columns
     (1831 for 4 joints). The torques are ``Q = G B`` with ``G`` of shape
@@ -277,7 +284,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     ----------
     terms : tuple of str, default=("inertia", "coriolis", "gravity")
         Any non-empty subset of ``"inertia"``, ``"coriolis"``, ``"gravity"``,
-        ``"viscous"``, ``"coulomb"``.
+        ``"viscous"``, ``"coulomb"``, ``"stribeck"`` (with
+        ``stribeck_velocity``).
     gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1`` of each joint's basis (see
         :class:`BezierFeatures`); no effect with ``basis="fourier"``.
@@ -294,6 +302,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
     coulomb_velocity : float, default=0.0
         Velocity scale ``v`` (rad/s) of smooth Coulomb columns; 0: the sign
         of the velocity.
+    stribeck_velocity : float or None, default=None
+        Velocity scale ``v_s`` (rad/s) of the ``"stribeck"`` columns.
     transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
         The motors' transmission ``R`` (``q_motor = R q``; reduction ratios
         alone for a diagonal one). Given, the friction columns are those of
@@ -332,6 +342,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         "basis": [StrOptions({"bezier", "fourier"})],
         "n_joints": [Interval(Integral, 1, None, closed="left"), None],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "transmission": ["array-like", None],
     }
 
@@ -344,6 +355,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         basis="bezier",
         n_joints=None,
         coulomb_velocity=0.0,
+        stribeck_velocity=None,
         transmission=None,
     ):
         self.terms = terms
@@ -352,11 +364,13 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         self.basis = basis
         self.n_joints = n_joints
         self.coulomb_velocity = coulomb_velocity
+        self.stribeck_velocity = stribeck_velocity
         self.transmission = transmission
 
     def __setstate__(self, state):
         state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
         state.setdefault("transmission", None)
+        state.setdefault("stribeck_velocity", None)
         if "n_joints_" in state:
             state.setdefault("transmission_", None)
         super().__setstate__(state)
@@ -382,6 +396,11 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
         n = q.shape[1]
         self.n_joints_ = n
         self.terms_ = check_terms(self.terms)
+        if "stribeck" in self.terms_ and self.stribeck_velocity is None:
+            raise ValueError(
+                "the 'stribeck' columns need stribeck_velocity, their velocity "
+                "scale v_s (rad/s)."
+            )
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
         self.transmission_ = check_transmission(self.transmission, n)
@@ -392,6 +411,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             "gravity": n_basis_functions(2, n),
             "viscous": n,
             "coulomb": 2 * n,
+            "stribeck": 2 * n,
         }
         self.term_slices_ = {}
         col = 0
@@ -455,6 +475,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             else:
                 u = motor_velocities(qd, self.transmission_)
                 out[:, s] = np.hstack(coulomb_columns(u, self.coulomb_velocity))
+                if t == "stribeck":
+                    out[:, s] *= np.tile(stribeck_factor(u, self.stribeck_velocity), 2)
         return out
 
     def _n_joints_of_layout(self):
@@ -500,7 +522,8 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             elif t == "viscous":
                 names += list(u)
             else:
-                names += [f"[{v}>0]" for v in u] + [f"[{v}<0]" for v in u]
+                g = "*g" if t == "stribeck" else ""  # g = exp(-(u / v_s)^2)
+                names += [f"[{v}>0]{g}" for v in u] + [f"[{v}<0]{g}" for v in u]
         return np.asarray(names, dtype=object)
 
     def __sklearn_tags__(self):

@@ -15,6 +15,11 @@ the columns are functions of the motor velocities ``u = R qd``, and motor
 ``k``'s friction torque ``f_k(u_k)`` reaches joint ``i`` as ``R[k, i]
 f_k(u_k)`` (the torque ``R^T f``). A motor that turns with two joints (a
 coupled wrist) then brakes both with the sign of its own velocity.
+
+A Stribeck term (``stribeck_velocity = v_s``) adds two more levels per joint
+or motor, ``d+ s+(u) g(u) + d- s-(u) g(u)`` with ``g(u) = exp(-(u / v_s)^2)``:
+the friction's excess near standstill over its Coulomb level (break-away
+friction), which fades with speed.
 """
 
 from __future__ import annotations
@@ -26,7 +31,13 @@ __all__ = [
     "coulomb_columns",
     "coulomb_odd_even",
     "motor_velocities",
+    "stribeck_factor",
 ]
+
+
+def stribeck_factor(u: np.ndarray, velocity: float) -> np.ndarray:
+    """``g(u) = exp(-(u / v_s)^2)``: the Stribeck columns are ``s+- g``."""
+    return np.exp(-np.square(np.asarray(u, dtype=float) / velocity))
 
 
 def check_transmission(transmission, n: int, *, what: str = "the model"):

@@ -19,11 +19,11 @@ import numpy as np
 
 from ._basis import joint_factors, n_basis_functions, tensor_from_factors
 from ._columns import ColumnLayout, Segment
-from ._friction import coulomb_columns, motor_velocities
+from ._friction import coulomb_columns, motor_velocities, stribeck_factor
 
 __all__ = ["LagrangianLayout", "lagrangian_regressor"]
 
-TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
+TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb", "stribeck")
 
 
 class LagrangianLayout:
@@ -43,6 +43,11 @@ class LagrangianLayout:
     coulomb : (start, stop) or None
         ``2 n`` columns ``[qd_i > 0]`` then ``[qd_i < 0]``: Coulomb friction
         with a different level for each direction (as in the toolbox's PUMA).
+    stribeck : (start, stop) or None
+        ``2 n`` columns ``[qd_i > 0] g(qd_i)`` then ``[qd_i < 0] g(qd_i)``,
+        ``g = exp(-(qd / v_s)^2)``: the Stribeck levels.
+    stribeck_velocity : float or None
+        Their ``v_s``.
     transmission : ndarray of shape (n, n) or None
         With ``R``, friction column ``k`` is motor ``k``'s: a function of
         ``u_k = (R qd)_k`` acting on torque ``i`` with ``R[k, i]``.
@@ -52,11 +57,19 @@ class LagrangianLayout:
         ``"coulomb"``; joints; orders) and the change of basis.
     """
 
-    transmission = None  # layouts of files before the transmission
+    transmission = stribeck = stribeck_velocity = None  # files before them
 
-    def __init__(self, n_joints: int, *, friction=(), transmission=None):
+    def __init__(
+        self,
+        n_joints: int,
+        *,
+        friction=(),
+        transmission=None,
+        stribeck_velocity=None,
+    ):
         n = n_joints
         self.transmission = transmission
+        self.stribeck_velocity = stribeck_velocity
         self.n_joints = n
         self.pairs = []
         col = 0
@@ -76,6 +89,10 @@ class LagrangianLayout:
         if "coulomb" in friction:
             self.coulomb = (col, col + 2 * n)
             col += 2 * n
+        self.stribeck = None
+        if "stribeck" in friction:
+            self.stribeck = (col, col + 2 * n)
+            col += 2 * n
         self.n_params = col
         segments = [
             Segment(f"M_{a}{b}", tuple(range(a + 1, n)), 4) for a, b, _, _ in self.pairs
@@ -85,6 +102,8 @@ class LagrangianLayout:
             segments.append(Segment("viscous", (), n_mult=n))
         if self.coulomb is not None:
             segments.append(Segment("coulomb", (), n_mult=2 * n))
+        if self.stribeck is not None:
+            segments.append(Segment("stribeck", (), n_mult=2 * n))
         self.columns = ColumnLayout(segments, n)
 
 
@@ -129,7 +148,10 @@ def lagrangian_regressor(
     (``Mdot qd - 1/2 d(qd^T M qd)/dq``), ``"gravity"`` (``dV/dq``),
     ``"viscous"`` and ``"coulomb"`` (if the layout has them; the Coulomb
     columns of :func:`~._friction.coulomb_columns` with ``coulomb_velocity``;
-    of the motor velocities with the layout's transmission). ``columns``
+    of the motor velocities with the layout's transmission) and
+    ``"stribeck"`` (those columns times ``exp(-(u / v_s)^2)``, the layout's
+    ``stribeck_velocity``).
+    ``columns``
     (sorted indices) computes only those columns: ``Y`` is then
     ``(m, n, columns.size)``, at a cost proportional to their number (the
     design of a sparse model).
@@ -201,11 +223,17 @@ def lagrangian_regressor(
             Y[:, :, blk] = np.transpose(dPhi, (0, 2, 1))
     R = layout.transmission
     U = motor_velocities(Qd, R)
-    for name, width in (("viscous", n), ("coulomb", 2 * n)):
+    for name, width in (("viscous", n), ("coulomb", 2 * n), ("stribeck", 2 * n)):
         span = getattr(layout, name)
         if span is None or name not in terms:
             continue
-        parts = (U,) if name == "viscous" else coulomb_columns(U, coulomb_velocity)
+        if name == "viscous":
+            parts = (U,)
+        else:
+            parts = coulomb_columns(U, coulomb_velocity)
+            if name == "stribeck":
+                g = stribeck_factor(U, layout.stribeck_velocity)
+                parts = tuple(p * g for p in parts)
         full = np.zeros((m, n, width))
         idx = np.arange(n)
         for c, u in enumerate(parts):

@@ -100,13 +100,14 @@ def lagrangian_to_paper(theta, layout, terms) -> np.ndarray:
     if "viscous" in terms:
         v0, v1 = layout.viscous
         blocks.append(eye * T[v0:v1][None])
-    if "coulomb" in terms:
-        c0, _ = layout.coulomb
-        blocks.append(
-            np.concatenate(
-                [eye * T[c0 : c0 + n][None], eye * T[c0 + n : c0 + 2 * n][None]],
-                axis=1,
+    for name in ("coulomb", "stribeck"):
+        if name in terms:
+            c0, _ = getattr(layout, name)
+            blocks.append(
+                np.concatenate(
+                    [eye * T[c0 : c0 + n][None], eye * T[c0 + n : c0 + 2 * n][None]],
+                    axis=1,
+                )
             )
-        )
     W = np.concatenate(blocks, axis=1)
     return W[:, :, 0] if squeeze else W

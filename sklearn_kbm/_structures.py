@@ -181,6 +181,8 @@ class _DynamicsStructure(_Structure):
     wide_bayesian = True
     #: ``R`` of friction at the motors (None: at the joints)
     transmission = None
+    #: ``v_s`` of the Stribeck columns (None: none)
+    stribeck_velocity = None
 
     def __init__(self, *, n_joints, terms, basis, gamma, center):
         self.n_joints = n_joints
@@ -220,7 +222,13 @@ class _DynamicsStructure(_Structure):
         out = [
             f"joint {j} never moves (q{j} is constant)" for j in range(n) if still[j]
         ]
-        needs = {"coriolis": "qd", "viscous": "qd", "coulomb": "qd", "inertia": "qdd"}
+        needs = {
+            "coriolis": "qd",
+            "viscous": "qd",
+            "coulomb": "qd",
+            "stribeck": "qd",
+            "inertia": "qdd",
+        }
         offset = {"qd": n, "qdd": 2 * n}
         for what in ("qd", "qdd"):
             terms = [t for t in self.terms if needs.get(t) == what]
@@ -287,6 +295,7 @@ class PaperStructure(_DynamicsStructure):
         self.features = features
         self.coulomb_velocity = features.coulomb_velocity
         self.transmission = getattr(features, "transmission_", None)
+        self.stribeck_velocity = getattr(features, "stribeck_velocity", None)
         self.n_params = features.n_output_features_
         self.n_columns = n_joints
 
@@ -305,6 +314,7 @@ class PaperStructure(_DynamicsStructure):
         y_range,
         coulomb_velocity=0.0,
         transmission=None,
+        stribeck_velocity=None,
     ):
         """The fitted attributes of this structure, from the first samples
         (each torque has its own parameters: row weights change nothing)."""
@@ -315,6 +325,7 @@ class PaperStructure(_DynamicsStructure):
             basis=basis,
             coulomb_velocity=coulomb_velocity,
             transmission=transmission,
+            stribeck_velocity=stribeck_velocity,
         ).fit(X)
         return {"features_": features, "output_weights_": np.ones(n_joints)}
 
@@ -427,6 +438,7 @@ class LagrangianStructure(_DynamicsStructure):
     ):
         self.coulomb_velocity = float(coulomb_velocity)
         self.transmission = layout.transmission
+        self.stribeck_velocity = layout.stribeck_velocity
         super().__init__(
             n_joints=layout.n_joints,
             terms=terms,
@@ -459,12 +471,16 @@ class LagrangianStructure(_DynamicsStructure):
         y_range,
         coulomb_velocity=0.0,
         transmission=None,
+        stribeck_velocity=None,
     ):
         """The fitted attributes of this structure, from the first samples
         and the range ``y_range`` (minimum, maximum) of the training torques."""
-        friction = tuple(t for t in terms if t in ("viscous", "coulomb"))
+        friction = tuple(t for t in terms if t in ("viscous", "coulomb", "stribeck"))
         layout = LagrangianLayout(
-            n_joints, friction=friction, transmission=transmission if friction else None
+            n_joints,
+            friction=friction,
+            transmission=transmission if friction else None,
+            stribeck_velocity=stribeck_velocity,
         )
         check_n_columns(layout.n_params, 0, f"Lagrangian model of {n_joints} joints")
         weights = cls.row_weights(output_weights, *y_range, n_joints)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._friction import coulomb_odd_even, motor_velocities
+from .._friction import coulomb_odd_even, motor_velocities, stribeck_factor
 from .._paper_map import lagrangian_to_paper
 from ._snapshot import Snapshot, fitted_structure
 from ._sparse import (
@@ -291,24 +291,29 @@ class LagrangianTorqueEvaluator(Snapshot):
         self._wv = np.zeros(n_funcs)
 
     def _setup_friction(self, n):
-        fr = tuple(t for t in ("viscous", "coulomb") if t in self.terms)
+        fr = tuple(t for t in ("viscous", "coulomb", "stribeck") if t in self.terms)
         self._fric = None
         if not fr:
             return
-        # (n, n or 2n or 3n): torque i on [u, [u > 0], [u < 0]] of the motor
+        # torque i on [u, [u > 0], [u < 0] (, both times g)] of the motor
         # velocities u (u = qd without a transmission)
         F = lagrangian_to_paper(self.theta, self.layout, fr)
-        self._fric = np.zeros((n, 3, n))  # on [u, sign u, sign^2 u]
+        # on [u, sign u, sign^2 u (, sign u g, sign^2 u g)]
+        self._fric = np.zeros((n, 5 if "stribeck" in fr else 3, n))
         col = 0
         if "viscous" in fr:
             self._fric[:, 0], col = F[:, :n], n
-        if "coulomb" in fr:
-            pos, neg = F[:, col : col + n], F[:, col + n : col + 2 * n]
-            self._fric[:, 1], self._fric[:, 2] = (pos - neg) / 2.0, (pos + neg) / 2.0
-        # as one (n, 3 n) product with [u, sign u, sign^2 u]
-        self._fric = self._fric.reshape(n, 3 * n)
+        for at, name in ((1, "coulomb"), (3, "stribeck")):
+            if name in fr:
+                pos, neg = F[:, col : col + n], F[:, col + n : col + 2 * n]
+                self._fric[:, at] = (pos - neg) / 2.0
+                self._fric[:, at + 1] = (pos + neg) / 2.0
+                col += 2 * n
+        # as one (n, k n) product with those features
+        self._uf = np.empty((self._fric.shape[1], n))
+        self._fric = self._fric.reshape(n, -1)
         self._motors = getattr(self.layout, "transmission", None)
-        self._uf = np.empty((3, n))
+        self._stribeck = getattr(self.layout, "stribeck_velocity", None)
 
     # ----------------------------------------------------------- evaluation
     def __call__(self, q, qd, qdd):
@@ -358,7 +363,9 @@ class LagrangianTorqueEvaluator(Snapshot):
                 uf[0] = qd
             else:
                 np.dot(self._motors, qd, out=uf[0])  # the motors' velocities
-            coulomb_odd_even(uf[0], self.coulomb_velocity, out=uf[1:])
+            coulomb_odd_even(uf[0], self.coulomb_velocity, out=uf[1:3])
+            if uf.shape[0] == 5:  # the Stribeck features: times g(u)
+                np.multiply(uf[1:3], stribeck_factor(uf[0], self._stribeck), out=uf[3:])
             tau += self._fric @ uf.reshape(-1)
         return tau
 
@@ -442,6 +449,10 @@ class LagrangianTorqueEvaluator(Snapshot):
         if self._fric is not None:
             u = motor_velocities(qd, self._motors)
             odd, even = coulomb_odd_even(u, self.coulomb_velocity)
-            uf = np.concatenate([u, odd, even], axis=1)  # (m, 3 n)
+            parts = [u, odd, even]
+            if self._uf.shape[0] == 5:
+                g = stribeck_factor(u, self._stribeck)
+                parts += [odd * g, even * g]
+            uf = np.concatenate(parts, axis=1)  # (m, 3 n or 5 n)
             tau += uf @ self._fric.T
         return tau

@@ -151,6 +151,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             center=structure.center,
             coulomb_velocity=structure.coulomb_velocity,
             transmission=structure.transmission,
+            stribeck_velocity=structure.stribeck_velocity,
             forgetting_factor=forgetting_factor,
             rls_init=rls_init,
             drift=drift,
@@ -171,6 +172,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         drift=0.0,
         coulomb_velocity=0.0,
         transmission=None,
+        stribeck_velocity=None,
     ):
         super()._build(
             coef,
@@ -179,6 +181,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             center=center,
             coulomb_velocity=coulomb_velocity,
             transmission=transmission,
+            stribeck_velocity=stribeck_velocity,
         )
         self._S = S.tocsr()  # (n * k * K4, p)
         kK = self._k * self._nb
@@ -208,6 +211,7 @@ class RLSTorqueEvaluator(TorqueEvaluator):
             center=self.center,
             coulomb_velocity=self.coulomb_velocity,
             transmission=self.transmission,
+            stribeck_velocity=self.stribeck_velocity,
             forgetting_factor=self.forgetting_factor,
             rls_init=P0,
             drift=self.drift,

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import blas
 
-from .._friction import coulomb_odd_even, motor_velocities
+from .._friction import coulomb_odd_even, motor_velocities, stribeck_factor
 from ._frequency import FrequencyBasis
 from ._snapshot import Snapshot, fitted_structure
 
@@ -96,6 +96,7 @@ class TorqueEvaluator(Snapshot):
             center=structure.center,
             coulomb_velocity=structure.coulomb_velocity,
             transmission=structure.transmission,
+            stribeck_velocity=structure.stribeck_velocity,
         )
 
     def _build(
@@ -107,8 +108,10 @@ class TorqueEvaluator(Snapshot):
         center,
         coulomb_velocity=0.0,
         transmission=None,
+        stribeck_velocity=None,
     ):
         n = int(n_joints)
+        self.stribeck_velocity = stribeck_velocity
         self.n_joints = n
         self.coulomb_velocity = float(coulomb_velocity)
         # friction of the motors' velocities R qd (None: the joints')
@@ -123,6 +126,7 @@ class TorqueEvaluator(Snapshot):
             "gravity": 3**n,
             "viscous": n,
             "coulomb": 2 * n,
+            "stribeck": 2 * n,
         }
         self._sizes = sizes
         col = sum(sizes[t] for t in self.terms)
@@ -132,7 +136,8 @@ class TorqueEvaluator(Snapshot):
                 f"{n} joints need {col}."
             )
         # slots of u: qdd (n), qd qd^T (n^2), joint 1's factors (3), qd (n),
-        # sign(qd) (n), sign(qd)^2 (n): the span of [qd > 0], [qd < 0]
+        # sign(qd) (n), sign(qd)^2 (n): the span of [qd > 0], [qd < 0]; both
+        # times g(qd) for the Stribeck levels
         sl = {}
         k = 0
         for name, size in (
@@ -141,6 +146,7 @@ class TorqueEvaluator(Snapshot):
             ("gravity", 3),
             ("viscous", n),
             ("coulomb", 2 * n),
+            ("stribeck", 2 * n),
         ):
             if name in self.terms:
                 sl[name] = slice(k, k + size)
@@ -163,6 +169,7 @@ class TorqueEvaluator(Snapshot):
             self._u_grav = u[sl["gravity"].start + 1 : sl["gravity"].stop]
         self._u_qd = u[sl["viscous"]] if "viscous" in sl else None
         self._u_sign = u[sl["coulomb"]].reshape(2, n) if "coulomb" in sl else None
+        self._u_strib = u[sl["stribeck"]].reshape(2, n) if "stribeck" in sl else None
 
     def _init_args(self):
         return dict(
@@ -172,6 +179,7 @@ class TorqueEvaluator(Snapshot):
             center=self.center,
             coulomb_velocity=self.coulomb_velocity,
             transmission=self.transmission,
+            stribeck_velocity=self.stribeck_velocity,
         )
 
     def _state(self):  # the coefficients, which nlms_step adapts
@@ -196,7 +204,7 @@ class TorqueEvaluator(Snapshot):
             mask[sl["coriolis"].start + j * n + i2] = every
         if "gravity" in sl:
             mask[sl["gravity"], basis.grid(1)] = 1.0
-        for name in ("viscous", "coulomb"):
+        for name in ("viscous", "coulomb", "stribeck"):
             if name in sl:
                 mask[sl[name], 0] = 1.0
         return mask
@@ -226,10 +234,11 @@ class TorqueEvaluator(Snapshot):
             G[:, sl["gravity"]] = Gg.reshape(n_out, 3, K4)
         if "viscous" in blocks:
             G[:, sl["viscous"], 0] = blocks["viscous"]  # times the constant b4[0]
-        if "coulomb" in blocks:
-            # c+ [qd > 0] + c- [qd < 0] = (c+ - c-)/2 sign + (c+ + c-)/2 sign^2
-            pos, neg = blocks["coulomb"][:, :n], blocks["coulomb"][:, n:]
-            G[:, sl["coulomb"], 0] = np.hstack([pos - neg, pos + neg]) / 2.0
+        for name in ("coulomb", "stribeck"):  # the Stribeck slots: times g
+            if name in blocks:
+                # c+ [qd > 0] + c- [qd < 0] = (c+ - c-)/2 sign + (c+ + c-)/2 sign^2
+                pos, neg = blocks[name][:, :n], blocks[name][:, n:]
+                G[:, sl[name], 0] = np.hstack([pos - neg, pos + neg]) / 2.0
         # then in the frequency basis, exactly
         H = self._basis.from_product(G.reshape(n_out * k, K4))
         H = H.reshape(n_out, k, -1) * self._mask  # exact zeros off the span
@@ -320,6 +329,9 @@ class TorqueEvaluator(Snapshot):
             self._u_qd[...] = qd
         if self._u_sign is not None:
             coulomb_odd_even(qd, self.coulomb_velocity, out=self._u_sign)
+        if self._u_strib is not None:
+            g = stribeck_factor(qd, self.stribeck_velocity)
+            np.multiply(self._u_sign, g, out=self._u_strib)
         return b, u
 
     def predict_rows(self, X):
@@ -357,6 +369,9 @@ class TorqueEvaluator(Snapshot):
             c = sl["coulomb"].start
             odd, even = coulomb_odd_even(u, self.coulomb_velocity)
             U[:, c : c + n], U[:, c + n : c + 2 * n] = odd, even
+            if "stribeck" in sl:
+                c, g = sl["stribeck"].start, stribeck_factor(u, self.stribeck_velocity)
+                U[:, c : c + n], U[:, c + n : c + 2 * n] = odd * g, even * g
         Z = (b @ self._H.T).reshape(m, n, self._k)
         return np.einsum("mik,mk->mi", Z, U)
 

@@ -236,6 +236,13 @@ def _parser():
         "the sign of the velocity); about twice the velocity noise of the log",
     )
     logs.add_argument(
+        "--stribeck-velocity",
+        type=float,
+        default=None,
+        help="velocity scale (rad/s) of a Stribeck term in KBM's friction "
+        "(default: none)",
+    )
+    logs.add_argument(
         "--window",
         type=int,
         default=None,
@@ -417,6 +424,8 @@ def _main_log(args, parser) -> int:
         kbm_params["transmission"] = R
     if args.coulomb_velocity:
         kbm_params["coulomb_velocity"] = args.coulomb_velocity
+    if args.stribeck_velocity:
+        kbm_params["stribeck_velocity"] = args.stribeck_velocity
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 
