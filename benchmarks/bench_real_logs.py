@@ -130,20 +130,22 @@ def _robot(arm, urdf):
     return load_robot({"staubli": urdf, "baxter": "baxter_left_arm"}.get(arm, arm))
 
 
-def _physics(arm, urdf):
-    """The rigid-body identification of each arm, with friction."""
+def _physics(arm, urdf, stribeck_velocity=None):
+    """The rigid-body identification of each arm, with friction (and the
+    Stribeck levels where the KBM models have them)."""
     from sklearn_kbm.baselines import RigidBodyRegressor
 
+    kw = dict(friction=True, stribeck_velocity=stribeck_velocity)
     if arm == "staubli":
         # motor-side torques: the rotors' inertia and the motors' friction
         # through the transmission (its coupled wrist)
         return RigidBodyRegressor(
             robot=_robot(arm, urdf),
-            friction=True,
             armature=True,
             transmission=_tx40_transmission(),
+            **kw,
         )
-    return RigidBodyRegressor(robot=_robot(arm, urdf), friction=True)
+    return RigidBodyRegressor(robot=_robot(arm, urdf), **kw)
 
 
 def run(
@@ -197,7 +199,7 @@ def run(
         methods,
         sizes=(n,),
         caps={"gpr": gpr_cap},
-        physics=_physics(arm, urdf) if needs_urdf else None,
+        physics=_physics(arm, urdf, stribeck_velocity) if needs_urdf else None,
         kbm_params=kbm_params,
         seed=seed,
         save=flat,

@@ -119,3 +119,22 @@ def test_stribeck_errors(data):
         KBMInverseDynamics(friction="viscous", stribeck_velocity=VS).fit(X, y)
     with pytest.raises(ValueError, match="need stribeck_velocity"):
         InverseDynamicsFeatures(terms=("coulomb", "stribeck")).fit(X)
+
+
+@pytest.mark.parametrize("transmission", [None, R], ids=["joints", "motors"])
+def test_identification_with_stribeck_friction_is_exact(data, transmission):
+    """``RigidBodyRegressor(stribeck_velocity=v_s)``: the identification of
+    the same torques, exact with the term and not without it."""
+    from sklearn_kbm.baselines import RigidBodyRegressor
+
+    X, _, Xt, _, robot = data
+    y = robot.inverse_dynamics(X) + friction(X[:, 3:6], transmission)
+    yt = robot.inverse_dynamics(Xt) + friction(Xt[:, 3:6], transmission)
+    scale = np.abs(yt).max()
+    kw = dict(robot=robot, friction=True, transmission=transmission)
+    exact = RigidBodyRegressor(stribeck_velocity=VS, **kw).fit(X, y)
+    assert np.abs(exact.predict(Xt) - yt).max() < 1e-9 * scale
+    coulomb = RigidBodyRegressor(**kw).fit(X, y)
+    assert np.abs(coulomb.predict(Xt) - yt).max() > 1e-3 * scale
+    with pytest.raises(ValueError, match="needs friction=True"):
+        RigidBodyRegressor(robot=robot, stribeck_velocity=VS).fit(X, y)

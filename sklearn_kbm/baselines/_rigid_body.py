@@ -10,7 +10,7 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._friction import check_transmission
+from .._friction import check_transmission, stribeck_factor
 
 __all__ = ["RigidBodyRegressor"]
 
@@ -46,6 +46,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         two joints) makes its motor's friction act on both joints, with the
         sign of the motor's velocity, which joint-side friction cannot
         represent. Diagonal, it spans the same model as None.
+    stribeck_velocity : float or None, default=None
+        With ``friction``, two more levels per joint (per motor with a
+        ``transmission``), ``d+- [u > 0 / u < 0] exp(-(u / v_s)^2)``: the
+        break-away excess of the friction near standstill, as
+        :class:`~sklearn_kbm.KBMInverseDynamics` has it.
     rcond : float, default=1e-10
         Relative singular-value threshold of the identifiable subspace.
     output_weights : "auto" or None, default="auto"
@@ -79,6 +84,7 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         "friction": ["boolean"],
         "armature": ["boolean"],
         "transmission": ["array-like", None],
+        "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "rcond": [Interval(Real, 0, 1, closed="neither")],
         "output_weights": [StrOptions({"auto"}), None],
     }
@@ -90,6 +96,7 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         friction=False,
         armature=False,
         transmission=None,
+        stribeck_velocity=None,
         rcond=1e-10,
         output_weights="auto",
     ):
@@ -97,6 +104,7 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         self.friction = friction
         self.armature = armature
         self.transmission = transmission
+        self.stribeck_velocity = stribeck_velocity
         self.rcond = rcond
         self.output_weights = output_weights
 
@@ -124,7 +132,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
             blocks.append(R.T[None] * (qdd @ R.T)[:, None, :])
         if self.friction:
             qdm = qd @ R.T
-            for u in (qdm, qdm > 0, qdm < 0):
+            cols = [qdm, qdm > 0, qdm < 0]
+            if self.stribeck_velocity is not None:
+                g = stribeck_factor(qdm, self.stribeck_velocity)
+                cols += [(qdm > 0) * g, (qdm < 0) * g]
+            for u in cols:
                 blocks.append(R.T[None] * u[:, None, :])
         return np.concatenate(blocks, axis=2)
 
@@ -153,6 +165,11 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
         """
         if self.robot is None:
             raise ValueError("RigidBodyRegressor needs robot=load_robot(...).")
+        if self.stribeck_velocity is not None and not self.friction:
+            raise ValueError(
+                "stribeck_velocity adds Stribeck levels to the friction and needs "
+                "friction=True."
+            )
         X, y = validate_data(
             self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
         )

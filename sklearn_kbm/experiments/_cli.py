@@ -239,8 +239,8 @@ def _parser():
         "--stribeck-velocity",
         type=float,
         default=None,
-        help="velocity scale (rad/s) of a Stribeck term in KBM's friction "
-        "(default: none)",
+        help="velocity scale (rad/s) of a Stribeck term in the friction of KBM "
+        "and of the identification (default: none)",
     )
     logs.add_argument(
         "--window",
@@ -435,9 +435,14 @@ def _main_log(args, parser) -> int:
                 f"the log has {y.shape[1]} joints and --urdf {args.urdf} has "
                 f"{robot.n_joints}; give NAME:K or a URDF of the logged joints"
             )
-        # with a transmission, the motors' friction and rotor inertia
+        # with a transmission, the motors' friction and rotor inertia; the
+        # Stribeck levels where KBM has them
         physics = RigidBodyRegressor(
-            robot=robot, friction=True, armature=R is not None, transmission=R
+            robot=robot,
+            friction=True,
+            armature=R is not None,
+            transmission=R,
+            stribeck_velocity=args.stribeck_velocity,
         )
     elif args.methods is None:
         methods = [m for m in methods if m not in NEEDS_KINEMATICS]
