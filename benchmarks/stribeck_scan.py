@@ -1,13 +1,15 @@
 """Choose a Stribeck velocity on the training part of a measured log.
 
 The rigid-body identification with friction (and the Stribeck levels of each
-candidate ``v_s``) is fitted on the first 80 % (in time) of the same 2000
-training rows ``bench_real_logs.py`` draws, and scored on the last 20 %: the
-candidate with the smallest validation nMSE is the one to pass as
+candidate ``v_s``) is fitted on the same 2000 training rows
+``bench_real_logs.py`` draws, less a validation part: the last 20 % in time
+(one trajectory) or the last training trajectories that hold 20 % of them;
+the candidate with the smallest validation nMSE is the one to pass as
 ``--stribeck-velocity``. The test part is not read for the choice; its
 scores are printed after it, for the record.
 
     python benchmarks/stribeck_scan.py --staubli ../shared/data/real/staubli_tx40
+    python benchmarks/stribeck_scan.py --baxter ../shared/data/real/baxter_left_arm.npz
 """
 
 from __future__ import annotations
@@ -17,9 +19,11 @@ import json
 from pathlib import Path
 
 import numpy as np
-from bench_real_logs import _physics, _split_staubli
+from bench_real_logs import _physics, _split_baxter, _split_staubli
 
-CANDIDATES = (None, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
+from sklearn_kbm._semiparametric import last_groups
+
+CANDIDATES = (None, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
 
 
 def _nmse(model, X, y):
@@ -29,22 +33,34 @@ def _nmse(model, X, y):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--staubli", required=True, help="the folder of the TX40 data")
+    arm = ap.add_mutually_exclusive_group(required=True)
+    arm.add_argument("--staubli", help="the folder of the TX40 data")
+    arm.add_argument("--baxter", help="the Baxter log (.npz)")
     ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--out", default="benchmarks/results/stribeck_scan.json")
+    ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    data, _ = _split_staubli(args.staubli, 201)
+    name = "staubli" if args.staubli else "baxter"
+    if args.staubli:
+        data, _ = _split_staubli(args.staubli, 201)
+        urdf = str(Path(args.staubli) / "tx40_mdh_modified.urdf")
+    else:
+        data, _ = _split_baxter(args.baxter, 21)
+        urdf = None
     Xtr, ytr = data["train"]
-    ((Xt, yt),) = data["tests"].values()
+    Xt, yt = next(iter(data["tests"].values()))  # all test rows
     pick = np.sort(np.random.default_rng(0).choice(len(Xtr), args.n, replace=False))
     X, y = Xtr[pick], ytr[pick]
-    cut = int(0.8 * len(X))
-    urdf = str(Path(args.staubli) / "tx40_mdh_modified.urdf")
+    val_rows = np.zeros(len(X), dtype=bool)
+    if data.get("train_groups") is None:
+        val_rows[int(0.8 * len(X)) :] = True
+    else:
+        groups = data["train_groups"][pick]
+        val_rows = np.isin(groups, last_groups(groups, 0.2)[0])
     rows = []
     for vs in CANDIDATES:
-        model = _physics("staubli", urdf, vs).fit(X[:cut], y[:cut])
-        val, val_per = _nmse(model, X[cut:], y[cut:])
-        test, test_per = _nmse(_physics("staubli", urdf, vs).fit(X, y), Xt, yt)
+        model = _physics(name, urdf, vs).fit(X[~val_rows], y[~val_rows])
+        val, val_per = _nmse(model, X[val_rows], y[val_rows])
+        test, test_per = _nmse(_physics(name, urdf, vs).fit(X, y), Xt, yt)
         rows.append(
             dict(
                 stribeck_velocity=vs,
@@ -57,7 +73,8 @@ def main(argv=None):
         print(f"v_s {vs!s:>5}: validation {val:.4f}   (test {test:.4f})", flush=True)
     best = min(rows, key=lambda r: r["validation_nmse"])
     print(f"chosen by validation: v_s = {best['stribeck_velocity']}")
-    Path(args.out).write_text(json.dumps({"rows": rows, "chosen": best}, indent=1))
+    out = Path(args.out or f"benchmarks/results/stribeck_scan_{name}.json")
+    out.write_text(json.dumps({"rows": rows, "chosen": best}, indent=1))
 
 
 if __name__ == "__main__":
