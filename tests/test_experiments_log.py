@@ -130,3 +130,26 @@ def test_kbm_bench_log_with_friction_at_coupled_motors(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(argv[:-2] + ["--transmission", "1,2", "--methods", "kbm"])
     assert "3 finite reduction ratios" in capsys.readouterr().err
+
+
+def test_kbm_bench_log_with_stribeck_friction(tmp_path):
+    """RNEA plus break-away friction ``(c + d exp(-(qd / 0.4)^2)) sign(qd)``:
+    with ``--stribeck-velocity 0.4`` the identification and KBM are exact on
+    the held-out trajectories."""
+    robot = load_robot("puma560", n_joints=3)
+    c, d = np.array([0.9, 1.4, 0.6]), np.array([1.2, 0.8, 0.5])
+
+    def torques(X):
+        qd = X[:, 3:6]
+        return robot.inverse_dynamics(X) + (
+            c + d * np.exp(-((qd / 0.4) ** 2))
+        ) * np.sign(qd)
+
+    log = _write_log(tmp_path / "stribeck.npz", torques)
+    argv = ["--log", str(log), "--urdf", "puma560:3", "--sizes", "300", "--quiet"]
+    argv += ["--out", str(tmp_path), "--methods", "rigid-body,kbm"]
+    assert main(argv + ["--stribeck-velocity", "0.4"]) == 0
+    res = json.loads((tmp_path / "log_results.json").read_text())
+    for row in res["rows"]:
+        per = row["tests"]["all test trajectories"]["nmse_per_joint"]
+        assert max(per) < 1e-12, (row["method"], per)
