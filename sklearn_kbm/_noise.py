@@ -156,7 +156,8 @@ def fit_joint_noise(estimator, X, Y, plan, warm):
             break
         estimator.output_weights_ = w
         if plan.solver == "dual" and warm:  # the screening is not run again
-            stats = FitStatistics(plan, X.shape[0], X.min(axis=0), X.max(axis=0))
+            Z = estimator._structure.excitation_inputs(X)
+            stats = FitStatistics(plan, X.shape[0], Z.min(axis=0), Z.max(axis=0))
         else:
             stats = sample_statistics(estimator, plan, X, Y, validate=False)
         fit_from_statistics(estimator, stats, data=(X, Y), warm=warm, final=False)

@@ -196,3 +196,28 @@ def test_intervals_with_the_motor_friction(data):
     p, s = model.predict(Xt, return_std=True)
     cover = np.mean(np.abs(noisy - p) <= 1.96 * s, axis=0)
     assert ((cover > 0.9) & (cover < 0.99)).all(), cover
+
+
+def test_noise_weights_on_the_wide_path_with_a_transmission(monkeypatch):
+    """The two-stage fit of wide designs (lowered to 3 joints) with a noise
+    level per joint refits from its candidates and tracks the motors'
+    velocity ranges there too; it finds the noise put in (to 15 %)."""
+    import sklearn_kbm._fit as fit_module
+    import sklearn_kbm._wide as wide_module
+
+    monkeypatch.setattr(fit_module, "wide_params", lambda: 50)
+    monkeypatch.setattr(wide_module, "SCREEN_ROWS", 300)
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 600, random_state=3)
+    y = motor_side(X, y)
+    sigma = 0.05 * y.std(0)
+    y = y + sigma * np.random.default_rng(4).normal(size=y.shape)
+    model = KBMInverseDynamics(
+        structure="lagrangian",
+        estimation="bayesian",
+        output_weights="noise",
+        friction=True,
+        transmission=R,
+    ).fit(X, y)
+    assert model.n_noise_rounds_ >= 1
+    np.testing.assert_allclose(model.noise_std_, sigma, rtol=0.15)
