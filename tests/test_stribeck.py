@@ -12,6 +12,7 @@ import pickle
 
 import numpy as np
 import pytest
+from _evaluator_checks import assert_evaluator_equals
 
 from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
@@ -74,7 +75,7 @@ def test_stribeck_friction_is_learned_exactly(data, structure, transmission):
 @pytest.mark.parametrize("form", ["paper", "lagrangian"])
 def test_evaluators_have_the_stribeck_term(data, form):
     """The control-rate evaluators (one sample, a batch, after pickling) and
-    the adaptive one agree with ``predict`` to rounding, with smooth Coulomb
+    the adaptive one agree with ``predict`` to 1e-12, with smooth Coulomb
     switches and friction at the motors too."""
     X, _, Xt, _, robot = data
     y = robot.inverse_dynamics(X) + friction(X[:, 3:6], R)
@@ -87,17 +88,12 @@ def test_evaluators_have_the_stribeck_term(data, form):
         models.append(KBMInverseDynamics(friction=True, stribeck_velocity=VS).fit(X, y))
     for model in models:
         ref = model.predict(Xt[:20])
-        scale = np.abs(ref).max()
         evaluators = [model.fast_predictor(form=form)]
         if form == "paper" and model.structure == "lagrangian":
             evaluators.append(model.adaptive_predictor())
         for ev in evaluators:
             ev = pickle.loads(pickle.dumps(ev))
-            one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt[:20]])
-            np.testing.assert_allclose(one, ref, rtol=0, atol=1e-10 * scale)
-            np.testing.assert_allclose(
-                ev.predict_rows(Xt[:20]), ref, rtol=0, atol=1e-10 * scale
-            )
+            assert_evaluator_equals(ev, Xt[:20], ref, 3)
 
 
 def test_stribeck_columns_and_names():

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _evaluator_checks import assert_evaluator_equals
 
 from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
@@ -83,7 +84,7 @@ def test_diagonal_transmission_spans_the_joint_side_model(data):
 @pytest.mark.parametrize("form", ["paper", "lagrangian"])
 def test_evaluators_have_the_motor_friction(data, lagrangian, form):
     """The control-rate evaluators (one sample, a batch, after pickling) and
-    the adaptive one agree with ``predict`` to rounding, with smooth Coulomb
+    the adaptive one agree with ``predict`` to 1e-12, with smooth Coulomb
     switches too."""
     X, y, Xt, _ = data
     models = [
@@ -96,17 +97,12 @@ def test_evaluators_have_the_motor_friction(data, lagrangian, form):
         models.append(KBMInverseDynamics(friction=True, transmission=R).fit(X, y))
     for model in models:
         ref = model.predict(Xt[:20])
-        scale = np.abs(ref).max()
         evaluators = [model.fast_predictor(form=form)]
         if form == "paper" and model.structure == "lagrangian":
             evaluators.append(model.adaptive_predictor())  # of the paper's form
         for ev in evaluators:
             ev = pickle.loads(pickle.dumps(ev))
-            one = np.array([ev(x[:3], x[3:6], x[6:]) for x in Xt[:20]])
-            np.testing.assert_allclose(one, ref, rtol=0, atol=1e-10 * scale)
-            np.testing.assert_allclose(
-                ev.predict_rows(Xt[:20]), ref, rtol=0, atol=1e-10 * scale
-            )
+            assert_evaluator_equals(ev, Xt[:20], ref, 3)
 
 
 def test_features_of_the_motor_velocities():
