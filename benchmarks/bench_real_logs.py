@@ -164,7 +164,7 @@ def run(
     """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
     runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
     set's scores at the top level of the row."""
-    from sklearn_kbm.experiments import run_log
+    from sklearn_kbm.experiments import friction_params, run_log
 
     data = dict(data)
     data["tests"] = {
@@ -187,13 +187,12 @@ def run(
             save(row)
 
     needs_urdf = arm in ("panda", "baxter") or urdf is not None
-    kbm_params = {}
-    if arm == "staubli":  # the KBM models' friction at the motors
-        kbm_params["transmission"] = _tx40_transmission()
-    if coulomb_velocity:
-        kbm_params["coulomb_velocity"] = coulomb_velocity
-    if stribeck_velocity:
-        kbm_params["stribeck_velocity"] = stribeck_velocity
+    kbm_params = friction_params(
+        # the KBM models' friction at the motors on the Stäubli
+        transmission=_tx40_transmission() if arm == "staubli" else None,
+        coulomb_velocity=coulomb_velocity,
+        stribeck_velocity=stribeck_velocity,
+    )
     return run_log(
         data,
         methods,

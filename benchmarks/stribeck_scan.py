@@ -31,6 +31,17 @@ def _nmse(model, X, y):
     return float(per.mean()), per.round(4).tolist()
 
 
+def _validation_rows(n, groups=None):
+    """The validation part of ``n`` training rows: the last training
+    trajectories holding 20 % of them, or the last 20 % in time."""
+    val_rows = np.zeros(n, dtype=bool)
+    if groups is None:
+        val_rows[int(0.8 * n) :] = True
+    else:
+        val_rows = np.isin(groups, last_groups(groups, 0.2)[0])
+    return val_rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     arm = ap.add_mutually_exclusive_group(required=True)
@@ -50,12 +61,8 @@ def main(argv=None):
     Xt, yt = next(iter(data["tests"].values()))  # all test rows
     pick = np.sort(np.random.default_rng(0).choice(len(Xtr), args.n, replace=False))
     X, y = Xtr[pick], ytr[pick]
-    val_rows = np.zeros(len(X), dtype=bool)
-    if data.get("train_groups") is None:
-        val_rows[int(0.8 * len(X)) :] = True
-    else:
-        groups = data["train_groups"][pick]
-        val_rows = np.isin(groups, last_groups(groups, 0.2)[0])
+    groups = data.get("train_groups")
+    val_rows = _validation_rows(len(X), None if groups is None else groups[pick])
     rows = []
     for vs in CANDIDATES:
         model = _physics(name, urdf, vs).fit(X[~val_rows], y[~val_rows])

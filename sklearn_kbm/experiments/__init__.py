@@ -2,7 +2,14 @@
 
 from ._cli import main, summary_table
 from ._control import closed_loop
-from ._logs import LOG_METHODS, log_method, log_table, run_log, split_log
+from ._logs import (
+    LOG_METHODS,
+    friction_params,
+    log_method,
+    log_table,
+    run_log,
+    split_log,
+)
 from ._methods import DEFAULT_METHODS, METHODS, make_method
 from ._suite import Config, run_suite
 
@@ -12,6 +19,7 @@ __all__ = [
     "METHODS",
     "Config",
     "closed_loop",
+    "friction_params",
     "log_method",
     "log_table",
     "main",

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS
+from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS, friction_params
 from ._methods import DEFAULT_METHODS, METHODS
 from ._seven import SEVEN_METHODS, run_seven, seven_table
 from ._suite import Config, run_suite
@@ -419,13 +419,11 @@ def _main_log(args, parser) -> int:
     )
     physics = None
     R = _transmission(args.transmission, y.shape[1], parser)
-    kbm_params = {}
-    if R is not None:
-        kbm_params["transmission"] = R
-    if args.coulomb_velocity:
-        kbm_params["coulomb_velocity"] = args.coulomb_velocity
-    if args.stribeck_velocity:
-        kbm_params["stribeck_velocity"] = args.stribeck_velocity
+    kbm_params = friction_params(
+        transmission=R,
+        coulomb_velocity=args.coulomb_velocity,
+        stribeck_velocity=args.stribeck_velocity,
+    )
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 

@@ -55,6 +55,45 @@ NEEDS_KINEMATICS = ("rigid-body", "semi", "semi-noise", "semi-gate")
 DEFAULT_LOG_METHODS = ("rigid-body", "kbm-noise", "semi-gate", "gpr", "lwpr")
 
 
+def friction_params(
+    *,
+    transmission=None,
+    coulomb_velocity: float = 0.0,
+    stribeck_velocity: float | None = None,
+) -> dict:
+    """The friction parameters of a log's KBM models, as ``kbm_params``.
+
+    Parameters
+    ----------
+    transmission : array-like of shape (n_joints, n_joints) or None, default=None
+        ``R`` with ``q_motor = R q``: the friction at the motors.
+    coulomb_velocity : float, default=0.0
+        Smooth Coulomb switches ``tanh(qd / v_c)``; 0 keeps the sign.
+    stribeck_velocity : float or None, default=None
+        The Stribeck levels' velocity scale; None: no Stribeck term.
+
+    Returns
+    -------
+    kbm_params : dict
+        Only the parameters that differ from ``KBMInverseDynamics``'s
+        defaults, for ``log_method`` and ``run_log``.
+
+    Examples
+    --------
+    >>> from sklearn_kbm.experiments import friction_params
+    >>> friction_params(coulomb_velocity=0.03)
+    {'coulomb_velocity': 0.03}
+    """
+    params = {}
+    if transmission is not None:
+        params["transmission"] = transmission
+    if coulomb_velocity:
+        params["coulomb_velocity"] = coulomb_velocity
+    if stribeck_velocity:
+        params["stribeck_velocity"] = stribeck_velocity
+    return params
+
+
 def log_method(
     name: str,
     n_joints: int,
