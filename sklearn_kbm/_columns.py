@@ -106,45 +106,11 @@ class ColumnLayout:
         ``"block+joints"``, ``"block"``, ``"joints"``, ``"single"``, or an
         array of ``n_params`` non-negative integers.
         """
-        if isinstance(grouping, str):
-            if grouping == "single":
-                keys = np.zeros(self.n_params, dtype=int)
-            elif grouping == "block":
-                keys = self.block
-            elif grouping == "joints":
-                keys = self.joints
-            elif grouping == "block+joints":
-                keys = np.array(
-                    [f"{b}|{j}" for b, j in zip(self.block, self.joints)], dtype=object
-                )
-            elif grouping == "block+joints+order":
-                keys = np.array(
-                    [
-                        f"{b}|{j}|{o}"
-                        for b, j, o in zip(self.block, self.joints, self.order)
-                    ],
-                    dtype=object,
-                )
-            else:
-                raise ValueError(
-                    f"groups must be one of {GROUPINGS} or an array of "
-                    f"{self.n_params} integer labels; got {grouping!r}."
-                )
-            _, labels = np.unique(keys, return_inverse=True)
-            return labels.astype(int)
-        g = np.asarray(grouping)
-        if (
-            g.shape != (self.n_params,)
-            or g.dtype.kind not in "iu"
-            or (g.size and g.min() < 0)
-        ):
-            raise ValueError(
-                f"groups as an array must hold one non-negative integer label per "
-                f"parameter: shape ({self.n_params},); got shape {g.shape} and "
-                f"dtype {g.dtype}."
-            )
-        _, labels = np.unique(g, return_inverse=True)  # dense 0..G-1
-        return labels.astype(int)
+        return group_labels(self, grouping)
+
+    def subset(self, columns) -> ColumnSubset:
+        """The layout of the model that keeps only ``columns`` (sorted)."""
+        return ColumnSubset(self, columns)
 
     # ------------------------------------------------------------ names
     def term(self, column: int) -> str:
@@ -286,6 +252,118 @@ class ColumnLayout:
             out[col : col + seg.n_columns] = w
             col += seg.n_columns
         return out[:, 0] if squeeze else out
+
+
+def group_labels(layout, grouping="block+joints+order") -> np.ndarray:
+    """The groups of :meth:`ColumnLayout.groups` for any layout with
+    ``block``, ``joints``, ``order`` and ``n_params``."""
+    if isinstance(grouping, str):
+        if grouping == "single":
+            keys = np.zeros(layout.n_params, dtype=int)
+        elif grouping == "block":
+            keys = layout.block
+        elif grouping == "joints":
+            keys = layout.joints
+        elif grouping == "block+joints":
+            keys = np.array(
+                [f"{b}|{j}" for b, j in zip(layout.block, layout.joints)], dtype=object
+            )
+        elif grouping == "block+joints+order":
+            keys = np.array(
+                [
+                    f"{b}|{j}|{o}"
+                    for b, j, o in zip(layout.block, layout.joints, layout.order)
+                ],
+                dtype=object,
+            )
+        else:
+            raise ValueError(
+                f"groups must be one of {GROUPINGS} or an array of "
+                f"{layout.n_params} integer labels; got {grouping!r}."
+            )
+        _, labels = np.unique(keys, return_inverse=True)
+        return labels.astype(int)
+    g = np.asarray(grouping)
+    if (
+        g.shape != (layout.n_params,)
+        or g.dtype.kind not in "iu"
+        or (g.size and g.min() < 0)
+    ):
+        raise ValueError(
+            f"groups as an array must hold one non-negative integer label per "
+            f"parameter: shape ({layout.n_params},); got shape {g.shape} and "
+            f"dtype {g.dtype}."
+        )
+    _, labels = np.unique(g, return_inverse=True)  # dense 0..G-1
+    return labels.astype(int)
+
+
+class ColumnSubset:
+    """The layout of a model that keeps only some columns of a
+    :class:`ColumnLayout` (a serial chain's inertia): the per-column arrays,
+    groups, names and the maps of the solve, in the kept columns' order.
+
+    The Fourier coefficients of the kept columns are the model's; the
+    change to the Bézier basis mixes every column of a joint and has no
+    subset (a model on a subset is solved and stored in Fourier
+    coordinates). The per-joint maps of :meth:`map_design` are upper
+    triangular, and a subset closed under lowering a joint's digit (as the
+    serial chain's) is mapped onto itself: scattering, mapping and
+    gathering is exact.
+    """
+
+    def __init__(self, parent: ColumnLayout, columns):
+        self.parent = parent
+        self.columns = np.asarray(columns, dtype=int)
+        self.n_joints = parent.n_joints
+        self.segments = parent.segments
+        self.block = parent.block[self.columns]
+        self.joints = parent.joints[self.columns]
+        self.order = parent.order[self.columns]
+        self.n_params = self.columns.size
+
+    def groups(self, grouping="block+joints+order") -> np.ndarray:
+        """As :meth:`ColumnLayout.groups`, over the kept columns."""
+        return group_labels(self, grouping)
+
+    def term(self, column: int) -> str:
+        """The name of kept column ``column`` (:meth:`ColumnLayout.term`)."""
+        return self.parent.term(int(self.columns[int(column)]))
+
+    describe = ColumnLayout.describe
+
+    def to_fourier(self, W, *, basis, gamma) -> np.ndarray:
+        """The identity: a subset's model is in Fourier coordinates."""
+        return self._fourier_only(W, basis)
+
+    def from_fourier(self, W, *, basis, gamma) -> np.ndarray:
+        """The identity: a subset's model is in Fourier coordinates."""
+        return self._fourier_only(W, basis)
+
+    @staticmethod
+    def _fourier_only(W, basis):
+        if basis != "fourier":
+            raise ValueError(
+                "a model on a subset of the columns (serial_chain=True) is "
+                f"solved in the Fourier basis; got basis={basis!r}."
+            )
+        return W
+
+    def _scatter(self, W):
+        W = np.asarray(W, dtype=float)
+        full = np.zeros((self.parent.n_params,) + W.shape[1:])
+        full[self.columns] = W
+        return full
+
+    def map_coefficients(self, W, maps) -> np.ndarray:
+        """:meth:`ColumnLayout.map_coefficients` of the kept columns."""
+        return self.parent.map_coefficients(self._scatter(W), maps)[self.columns]
+
+    def map_design(self, Phi, maps) -> np.ndarray:
+        """:meth:`ColumnLayout.map_design` of the kept columns."""
+        full = np.zeros((Phi.shape[0], self.parent.n_params))
+        full[:, self.columns] = Phi
+        return np.ascontiguousarray(self.parent.map_design(full, maps)[:, self.columns])
 
 
 @functools.lru_cache(maxsize=256)

@@ -89,6 +89,16 @@ class KBMInverseDynamics(
         which joint-side friction cannot represent. Needs ``friction``. The
         rotors' inertia ``R^T J R`` is a constant part of ``M``, which the
         model learns anyway. Diagonal, it spans the same model as None.
+    serial_chain : bool, default=False
+        With ``structure="lagrangian"``: use what every serial chain of
+        revolute joints has, that ``M_ab`` (``a <= b``) holds at most the
+        first harmonic of each joint ``a+1 .. b`` (the second only of the
+        joints beyond ``b``). The model keeps those columns alone: 410 of
+        666 parameters at 4 joints, 9,947 of 23,189 at 6, 49,374 of 134,022
+        at 7; the others are zero in ``coef_``. Exact for every serial arm
+        (user guide, "The serial chain"), with fewer samples to fit and less
+        variance under noise; not for closed chains. Needs
+        ``basis="fourier"``.
     gamma : float or array-like of shape (n_joints,), default=0.5
         KBM weight ``0 < |gamma| < 1``. ``gamma = cos(a)`` makes joint angles
         within ``center +- a`` the best-conditioned part of the basis, which
@@ -294,6 +304,7 @@ class KBMInverseDynamics(
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
         "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "transmission": ["array-like", None],
+        "serial_chain": ["boolean"],
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
@@ -311,6 +322,7 @@ class KBMInverseDynamics(
         coulomb_velocity=0.0,
         stribeck_velocity=None,
         transmission=None,
+        serial_chain=False,
         gamma=0.5,
         center=0.0,
         basis="bezier",
@@ -337,6 +349,7 @@ class KBMInverseDynamics(
         self.coulomb_velocity = coulomb_velocity
         self.stribeck_velocity = stribeck_velocity
         self.transmission = transmission
+        self.serial_chain = serial_chain
         self.gamma = gamma
         self.center = center
         self.basis = basis
@@ -362,6 +375,7 @@ class KBMInverseDynamics(
         state.setdefault("positive_inertia", "off")
         state.setdefault("transmission", None)
         state.setdefault("stribeck_velocity", None)
+        state.setdefault("serial_chain", False)
         if "coef_" in state:
             state.setdefault("coulomb_velocity_", 0.0)
             state.setdefault("transmission_", None)
@@ -427,6 +441,15 @@ class KBMInverseDynamics(
                 "transmission moves the friction terms to the motors and needs "
                 "friction=True, 'viscous' or 'coulomb'; got friction=False."
             )
+        if self.serial_chain and (
+            self.structure != "lagrangian" or self.basis != "fourier"
+        ):
+            raise ValueError(
+                "serial_chain keeps the Fourier columns of a serial chain's "
+                "inertia matrix and needs structure='lagrangian' and "
+                f"basis='fourier'; got structure={self.structure!r}, "
+                f"basis={self.basis!r}."
+            )
         self.gamma_ = check_gamma(self.gamma, n)
         self.center_ = check_center(self.center, n)
         for key in ("features_", "layout_"):  # left from a fit in another structure
@@ -445,6 +468,7 @@ class KBMInverseDynamics(
             coulomb_velocity=self.coulomb_velocity_,
             transmission=self.transmission_,
             stribeck_velocity=self.stribeck_velocity_,
+            serial_chain=self.serial_chain,
         )
         for key, value in fitted.items():
             setattr(self, key, value)

@@ -91,9 +91,13 @@ class InertiaParameters:
         entries = []
         if hasattr(structure, "layout"):  # Lagrangian: M_ab over joints a+1..
             # (one output column: the flat index is the column)
+            support = getattr(structure, "support", None)
             for a, b, start, stop in structure.layout.pairs:
                 local = np.arange(stop - start)  # = the index over joints 1..n-1
                 cols = start + local
+                if support is not None:  # a serial chain's: the solve's columns
+                    kept = np.isin(cols, support)
+                    local, cols = local[kept], np.searchsorted(support, cols[kept])
                 for i, j in {(a, b), (b, a)}:
                     entries.append(
                         (cols, np.full_like(cols, i), np.full_like(cols, j), local)

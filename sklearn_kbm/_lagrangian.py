@@ -21,7 +21,7 @@ from ._basis import joint_factors, n_basis_functions, tensor_from_factors
 from ._columns import ColumnLayout, Segment
 from ._friction import coulomb_columns, motor_velocities, stribeck_factor
 
-__all__ = ["LagrangianLayout", "lagrangian_regressor"]
+__all__ = ["LagrangianLayout", "lagrangian_regressor", "serial_chain_support"]
 
 TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb", "stribeck")
 
@@ -52,12 +52,19 @@ class LagrangianLayout:
         With ``R``, friction column ``k`` is motor ``k``'s: a function of
         ``u_k = (R qd)_k`` acting on torque ``i`` with ``R[k, i]``.
     n_params : int
+        Columns of the full layout (``support`` included or not).
+    serial_chain : bool
+        Whether the model keeps only the columns of ``support``.
+    support : ndarray of int or None
+        With ``serial_chain``, the columns a serial chain of revolute joints
+        can have (:func:`serial_chain_support`); the others are zero.
     columns : ColumnLayout
         Per-column description (blocks ``"M_ab"``, ``"V"``, ``"viscous"``,
         ``"coulomb"``; joints; orders) and the change of basis.
     """
 
-    transmission = stribeck = stribeck_velocity = None  # files before them
+    transmission = stribeck = stribeck_velocity = support = None  # older files
+    serial_chain = False
 
     def __init__(
         self,
@@ -66,8 +73,10 @@ class LagrangianLayout:
         friction=(),
         transmission=None,
         stribeck_velocity=None,
+        serial_chain=False,
     ):
         n = n_joints
+        self.serial_chain = bool(serial_chain)
         self.transmission = transmission
         self.stribeck_velocity = stribeck_velocity
         self.n_joints = n
@@ -105,6 +114,29 @@ class LagrangianLayout:
         if self.stribeck is not None:
             segments.append(Segment("stribeck", (), n_mult=2 * n))
         self.columns = ColumnLayout(segments, n)
+        self.support = serial_chain_support(self) if serial_chain else None
+
+
+def serial_chain_support(layout) -> np.ndarray:
+    """The columns a serial chain of revolute joints can use (sorted indices).
+
+    ``M_ab`` (``a <= b``) of a serial chain has at most the first harmonic of
+    each joint ``a+1 .. b`` (it enters through one rotation between the axes
+    of joints ``a`` and ``b``) and the second of each joint ``b+1 .. n-1``
+    (twice, through the inertia of the links beyond ``b``): of its degree-4
+    Fourier columns, those whose digit of a joint ``a+1 .. b`` is a
+    frequency above 1 are zero for every such arm. The potential and the
+    friction keep every column.
+    """
+    keep = np.ones(layout.n_params, dtype=bool)
+    n = layout.n_joints
+    for a, b, start, stop in layout.pairs:
+        k = n - 1 - a  # joints a+1 .. n-1, joint a+1 the most significant
+        idx = np.arange(stop - start)[:, None]
+        digits = (idx // 5 ** np.arange(k - 1, -1, -1)) % 5
+        # Fourier digits: 0 -> 1, 1 -> cos, 2 -> sin, 3 -> cos 2q, 4 -> sin 2q
+        keep[start:stop] = np.all(digits[:, : b - a] <= 2, axis=1)
+    return np.flatnonzero(keep)
 
 
 def _tensor_columns(V, dV, local):

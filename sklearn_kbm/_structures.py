@@ -315,6 +315,7 @@ class PaperStructure(_DynamicsStructure):
         coulomb_velocity=0.0,
         transmission=None,
         stribeck_velocity=None,
+        serial_chain=False,
     ):
         """The fitted attributes of this structure, from the first samples
         (each torque has its own parameters: row weights change nothing)."""
@@ -448,7 +449,10 @@ class LagrangianStructure(_DynamicsStructure):
         )
         self.layout = layout
         self.output_weights = output_weights
-        self.n_params = layout.n_params
+        # a serial chain's model keeps the columns of its support: the
+        # solve sees those alone, coef_ holds every column (zero off it)
+        self.support = layout.support
+        self.n_params = layout.n_params if self.support is None else self.support.size
         self.n_columns = 1
         self.rows_per_sample = layout.n_joints
         if layout.n_joints >= EVALUATOR_PREDICT_MIN_JOINTS:
@@ -472,6 +476,7 @@ class LagrangianStructure(_DynamicsStructure):
         coulomb_velocity=0.0,
         transmission=None,
         stribeck_velocity=None,
+        serial_chain=False,
     ):
         """The fitted attributes of this structure, from the first samples
         and the range ``y_range`` (minimum, maximum) of the training torques."""
@@ -481,6 +486,7 @@ class LagrangianStructure(_DynamicsStructure):
             friction=friction,
             transmission=transmission if friction else None,
             stribeck_velocity=stribeck_velocity,
+            serial_chain=serial_chain,
         )
         check_n_columns(layout.n_params, 0, f"Lagrangian model of {n_joints} joints")
         weights = cls.row_weights(output_weights, *y_range, n_joints)
@@ -522,23 +528,42 @@ class LagrangianStructure(_DynamicsStructure):
 
     @property
     def column_layout(self) -> ColumnLayout:
-        return self.layout.columns
+        if self.support is None:
+            return self.layout.columns
+        return self.layout.columns.subset(self.support)
 
     def row_scale(self, n_rows):
         """Each joint's rows weighted by ``output_weights``."""
         return np.tile(self.output_weights, n_rows // self.n_joints)
 
     def solution(self, coef):
-        """``coef_`` (``(p,)``) as the one-column solution."""
+        """``coef_`` (``(p,)``) as the one-column solution (of the support's
+        columns, for a serial chain)."""
+        if self.support is not None:
+            coef = coef[self.support]
         return coef[:, None]
 
     def coefficients(self, W):
-        """The one-column solution stored as the vector ``coef_``."""
-        return W[:, 0].copy()
+        """The one-column solution stored as the vector ``coef_`` (every
+        column of the layout: zero off a serial chain's support)."""
+        if self.support is None:
+            return W[:, 0].copy()
+        coef = np.zeros(self.layout.n_params)
+        coef[self.support] = W[:, 0]
+        return coef
+
+    def _layout_columns(self, columns):
+        """Layout columns of the solve's ``columns`` (None: all of them)."""
+        if self.support is None:
+            return columns
+        if columns is None:
+            return self.support
+        return self.support[np.asarray(columns, dtype=int)]
 
     def regressor(self, q, qd, qdd, terms, basis=None, columns=None):
         """``(m, n, p)`` Lagrangian regressor of the parts ``terms`` (of the
-        sorted ``columns`` only, where given)."""
+        sorted ``columns`` of the solve only, where given; a serial chain's
+        solve has the columns of its support)."""
         return lagrangian_regressor(
             q,
             qd,
@@ -548,7 +573,7 @@ class LagrangianStructure(_DynamicsStructure):
             gamma=self.gamma,
             center=self.center,
             terms=terms,
-            columns=columns,
+            columns=self._layout_columns(columns),
             coulomb_velocity=self.coulomb_velocity,
         )
 
@@ -575,6 +600,9 @@ class LagrangianStructure(_DynamicsStructure):
         """Torques ``(m, n_joints)`` of validated ``X``, in bounded memory."""
         n, p = self.n_joints, self.n_params
 
+        if self.support is not None:
+            coef = coef[self.support]
+
         def block(x):
             return self.regressor(*self.split(x), self.terms) @ coef
 
@@ -585,7 +613,9 @@ class LagrangianStructure(_DynamicsStructure):
         """Design rows of the part ``terms`` at ``(q, qd, 0)`` (``coef=None``),
         or its torques."""
         Y = self.regressor(q, qd, np.zeros_like(q), terms, basis=basis)
-        return Y.reshape(-1, self.n_params) if coef is None else Y @ coef
+        if coef is None:
+            return Y.reshape(-1, self.n_params)
+        return Y @ (coef if self.support is None else coef[self.support])
 
     def component_variance(self, posterior, rows):
         """``(m, n_joints)`` parameter variance of component rows."""

@@ -27,6 +27,12 @@ ESTIMATORS = [
     KBMForwardKinematics(estimation="bayesian"),
     KBMForwardKinematics(estimation="sparse", basis="fourier"),
     KBMInverseDynamics(structure="lagrangian", estimation="bayesian"),
+    KBMInverseDynamics(
+        structure="lagrangian",
+        basis="fourier",
+        estimation="bayesian",
+        serial_chain=True,
+    ),
     KBMInverseDynamics(estimation="sparse"),
     LWPRRegressor(n_epochs=1),
     ARDGaussianProcessRegressor(),

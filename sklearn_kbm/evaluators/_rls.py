@@ -110,6 +110,12 @@ class RLSTorqueEvaluator(TorqueEvaluator):
                 f"its {structure.n_params} shared parameters); the paper structure's "
                 "evaluator adapts by fast_predictor().nlms_step."
             )
+        if structure.support is not None:
+            raise ValueError(
+                "adaptive_predictor runs RLS on every column of the Lagrangian "
+                "layout; a serial_chain model keeps a subset of them. Adapt it by "
+                "partial_fit, or fit it with serial_chain=False."
+            )
         p = structure.n_params
         if p > incremental.RLS_MAX_PARAMS:
             raise ValueError(
