@@ -7,6 +7,8 @@ the paper (sigma = 5 % of each joint's torque range). Methods:
 
 - ``kbm``: ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
   basis="fourier")``, the two-stage sample-space fit of 134,022 parameters;
+- ``kbm-chain``: the same with ``serial_chain=True``, 49,374 parameters (the
+  columns a serial chain's inertia matrix can have);
 - ``gpr``: one ARD GPR per joint (the project's ``make_gpr``, one optimiser
   restart), at the same samples, up to ``--gpr-cap`` samples (its fit time
   grows as n^3; the cap is marked in the table);
@@ -79,9 +81,12 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
     sigma = noise * (y0.max(0) - y0.min(0))
     rng = np.random.default_rng(seed + n + 1)
     y = add_paper_noise(y0, noise, rng) if noise else y0
-    if method == "kbm":
+    if method in ("kbm", "kbm-chain"):
         model = KBMInverseDynamics(
-            structure="lagrangian", estimation="bayesian", basis="fourier"
+            structure="lagrangian",
+            estimation="bayesian",
+            basis="fourier",
+            serial_chain=method == "kbm-chain",
         )
     else:
         model = make_method(method, robot, noise=noise)
@@ -104,7 +109,8 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
         peak_gib=round(peak, 2),
         uptime=os.popen("uptime").read().strip(),
     )
-    if method == "kbm":
+    if method in ("kbm", "kbm-chain"):
+        row["n_params"] = int(model.n_params_)
         row["candidates"] = int(model._posterior[0].active.size)
         row["n_iter"] = int(model.n_iter_)
         row["rounds"] = wide.WIDE_ROUNDS
@@ -119,7 +125,7 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
         )
         t0 = time.perf_counter()
         std = None
-        if method in ("kbm", "gpr"):
+        if method in ("kbm", "kbm-chain", "gpr"):
             p, std = model.predict(Xt, return_std=True)
         else:
             p = model.predict(Xt)
