@@ -160,6 +160,7 @@ def run(
     save=None,
     coulomb_velocity=0.0,
     stribeck_velocity=None,
+    serial_chain=False,
 ):
     """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
     runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
@@ -180,6 +181,7 @@ def run(
             kbm_friction="motors" if arm == "staubli" else "joints",
             coulomb_velocity=coulomb_velocity,
             stribeck_velocity=stribeck_velocity,
+            serial_chain=serial_chain,
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
@@ -193,6 +195,8 @@ def run(
         coulomb_velocity=coulomb_velocity,
         stribeck_velocity=stribeck_velocity,
     )
+    if serial_chain:  # the KBM models keep a serial chain's columns
+        kbm_params["serial_chain"] = True
     return run_log(
         data,
         methods,
@@ -230,6 +234,11 @@ def main(argv=None):
         default=None,
         help="a Stribeck term in KBM's friction (rad/s); default none",
     )
+    ap.add_argument(
+        "--serial-chain",
+        action="store_true",
+        help="KBM models with serial_chain=True (a serial chain's columns)",
+    )
     ap.add_argument("--test-every", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/real_logs.json")
     args = ap.parse_args(argv)
@@ -262,6 +271,7 @@ def main(argv=None):
             save=save,
             coulomb_velocity=args.coulomb_velocity,
             stribeck_velocity=args.stribeck_velocity,
+            serial_chain=args.serial_chain,
         )
 
 

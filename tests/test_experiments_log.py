@@ -172,3 +172,17 @@ def test_friction_params_reach_every_kbm_model():
         assert model.coulomb_velocity == 0.03
         np.testing.assert_array_equal(model.transmission, R)
         assert model.output_weights == "noise"
+
+
+def test_kbm_bench_log_with_serial_chain(log_file, tmp_path):
+    """``--serial-chain``: KBM and the semi-parametric residual keep the
+    serial chain's columns and stay exact on the held-out trajectories."""
+    argv = ["--log", str(log_file), "--urdf", "puma560:3", "--sizes", "300"]
+    argv += ["--quiet", "--out", str(tmp_path), "--methods", "kbm,semi"]
+    assert main(argv + ["--serial-chain"]) == 0
+    res = json.loads((tmp_path / "log_results.json").read_text())
+    for row in res["rows"]:
+        # 84 of the 112 inertia and potential columns, 9 of friction
+        assert row["n_params"] == 84 + 9
+        per = row["tests"]["all test trajectories"]["nmse_per_joint"]
+        assert max(per) < 1e-12, (row["method"], per)

@@ -243,6 +243,12 @@ def _parser():
         "and of the identification (default: none)",
     )
     logs.add_argument(
+        "--serial-chain",
+        action="store_true",
+        help="KBM models keep only the columns a serial chain's inertia matrix "
+        "can have (serial_chain=True; 49,374 of 134,022 parameters at 7 joints)",
+    )
+    logs.add_argument(
         "--window",
         type=int,
         default=None,
@@ -424,6 +430,8 @@ def _main_log(args, parser) -> int:
         coulomb_velocity=args.coulomb_velocity,
         stribeck_velocity=args.stribeck_velocity,
     )
+    if args.serial_chain:
+        kbm_params["serial_chain"] = True
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 

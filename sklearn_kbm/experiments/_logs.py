@@ -316,6 +316,8 @@ def run_log(
                 fit_s=round(time.perf_counter() - t0, 2),
             )
             kbm = getattr(model, "residual_", model)
+            if hasattr(kbm, "n_params_"):
+                row["n_params"] = int(kbm.n_params_)
             if hasattr(kbm, "noise_std_"):
                 row["noise_std"] = np.asarray(kbm.noise_std_).round(5).tolist()
             if getattr(model, "validation_mse_", None) is not None:
