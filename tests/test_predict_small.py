@@ -59,8 +59,10 @@ def test_small_batches_equal_the_design(n, structure, estimation):
     one = np.array([model.predict(x[None])[0] for x in Xt])
     np.testing.assert_allclose(one, ref, rtol=0, atol=1e-11 * scale)
     if estimation == "bayesian":  # the std of a small batch: the design's
+        # (to rounding: BLAS blocks a 3-row and a 40-row product differently)
         std = model.predict(Xt[:3], return_std=True)[1]
-        np.testing.assert_array_equal(std, model.predict(Xt, return_std=True)[1][:3])
+        full = model.predict(Xt, return_std=True)[1][:3]
+        np.testing.assert_allclose(std, full, rtol=1e-13, atol=0)
 
 
 @pytest.mark.parametrize("degree", [2, 4])
