@@ -152,7 +152,7 @@ def test_kbm_bench_seven_joint_table(tmp_path, monkeypatch, capsys):
     out = tmp_path / "seven"
     assert main(["--tiny", "--quiet", "--robot", "puma560:3", "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["seven"]
-    assert [r["method"] for r in rows] == list(_cli.SEVEN_METHODS)
+    assert [r["method"] for r in rows] == list(_cli.SEVEN_DEFAULT)
     by = {r["method"]: r for r in rows}
     assert by["gpr"]["capped"] and by["gpr"]["n_train"] == 30
     assert not by["kbm-lagrangian-bayesian"]["capped"]
@@ -177,3 +177,27 @@ def test_kbm_bench_seven_joint_table(tmp_path, monkeypatch, capsys):
         log=lambda line: None,
     )
     assert max(exact[r]["nmse"] for r in ("interpolation", "extrapolation")) < 1e-18
+
+
+def test_seven_joint_table_of_the_serial_chain():
+    """``kbm-chain-bayesian`` (asked for by name) is the Lagrangian model with
+    ``serial_chain=True``: noise-free on 3 joints from 60 samples (180
+    torques for 84 of its parameters) it is exact in both regions."""
+    from sklearn_kbm.datasets import load_robot
+    from sklearn_kbm.experiments import make_method
+    from sklearn_kbm.experiments._seven import run_seven
+
+    robot = load_robot("puma560", n_joints=3)
+    model = make_method("kbm-chain-bayesian", robot, noise=0.0)
+    assert model.serial_chain and model.structure == "lagrangian"
+    assert "kbm-chain-bayesian" not in DEFAULT_METHODS
+    (row,) = run_seven(
+        robot,
+        sizes=(60,),
+        methods=("kbm-chain-bayesian",),
+        noise=0.0,
+        n_test=100,
+        log=lambda line: None,
+    )
+    for region in ("interpolation", "extrapolation"):
+        assert row[region]["nmse"] < 1e-12, (region, row[region]["nmse"])

@@ -12,7 +12,7 @@ import numpy as np
 
 from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS, friction_params
 from ._methods import DEFAULT_METHODS, METHODS
-from ._seven import SEVEN_METHODS, run_seven, seven_table
+from ._seven import SEVEN_DEFAULT, SEVEN_METHODS, run_seven, seven_table
 from ._suite import Config, run_suite
 
 #: Robots of this many joints or more get the 7-joint table.
@@ -332,7 +332,7 @@ def main(argv=None) -> int:
         caps = dict(caps)
         if args.gpr_max is not None:
             caps["gpr"] = args.gpr_max
-        methods = [m for m in cfg.methods if m in SEVEN_METHODS] or list(SEVEN_METHODS)
+        methods = [m for m in cfg.methods if m in SEVEN_METHODS] or list(SEVEN_DEFAULT)
         for robot in seven:
             results["seven"] += run_seven(
                 robot,

@@ -18,7 +18,8 @@ __all__ = [
 ]
 
 #: Every method ``kbm-bench`` knows. ``kbm-<structure>-<estimation>`` are the
-#: KBM models (Fourier basis); ``gpr`` is one ARD GPR per joint (the
+#: KBM models (Fourier basis; ``chain``: the Lagrangian structure with
+#: ``serial_chain=True``); ``gpr`` is one ARD GPR per joint (the
 #: inverse-dynamics literature's set-up), ``gpr-shared`` scikit-learn's
 #: multi-output GPR whose joints share one kernel and noise level.
 METHODS = (
@@ -28,6 +29,9 @@ METHODS = (
     "kbm-lagrangian-ridge",
     "kbm-lagrangian-bayesian",
     "kbm-lagrangian-sparse",
+    "kbm-chain-ridge",
+    "kbm-chain-bayesian",
+    "kbm-chain-sparse",
     "gpr",
     "gpr-shared",
     "lwpr",
@@ -35,8 +39,11 @@ METHODS = (
 )
 
 #: What runs unless ``--methods`` says otherwise (the shared GPR is the
-#: handicapped variant: available, not run by default).
-DEFAULT_METHODS = tuple(m for m in METHODS if m != "gpr-shared")
+#: handicapped variant: available, not run by default; the serial chain's
+#: models, ``kbm-chain-*``, are asked for by name).
+DEFAULT_METHODS = tuple(
+    m for m in METHODS if m != "gpr-shared" and not m.startswith("kbm-chain")
+)
 
 
 def has_std(name: str) -> bool:
@@ -101,6 +108,8 @@ def make_method(
     if name.startswith("kbm-"):
         _, structure, estimation = name.split("-")
         kw = {"alpha": "auto" if noise > 0 else 0.0} if estimation == "ridge" else {}
+        if structure == "chain":  # the Lagrangian model of a serial chain
+            structure, kw["serial_chain"] = "lagrangian", True
         return KBMInverseDynamics(
             structure=structure,
             basis="fourier",

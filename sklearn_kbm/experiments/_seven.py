@@ -22,10 +22,19 @@ import numpy as np
 
 from ._methods import evaluate, make_method
 
-__all__ = ["SEVEN_METHODS", "seven_regions", "run_seven", "seven_table"]
+__all__ = [
+    "SEVEN_DEFAULT",
+    "SEVEN_METHODS",
+    "seven_regions",
+    "run_seven",
+    "seven_table",
+]
 
 #: The methods of the 7-joint table.
-SEVEN_METHODS = ("kbm-lagrangian-bayesian", "gpr", "rigid-body")
+SEVEN_METHODS = ("kbm-lagrangian-bayesian", "kbm-chain-bayesian", "gpr", "rigid-body")
+
+#: What the 7-joint table runs unless ``--methods`` names others.
+SEVEN_DEFAULT = ("kbm-lagrangian-bayesian", "gpr", "rigid-body")
 
 
 def seven_regions(robot):
