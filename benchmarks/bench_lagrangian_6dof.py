@@ -6,7 +6,9 @@ machine, in the package's default configuration (Bezier basis, gamma 0.5) as
 well as in the Fourier basis. Prints samples, parameters, test error, fit
 seconds and peak resident memory.
 
-Run: ``python benchmarks/bench_lagrangian_6dof.py [n_samples] [--basis default|fourier]``.
+Run: ``python benchmarks/bench_lagrangian_6dof.py [n_samples] [--basis default|fourier]
+[--serial-chain]`` (``--serial-chain``: the Fourier basis with the 9,947
+columns of a serial chain, ``serial_chain=True``).
 """
 
 import argparse
@@ -23,12 +25,16 @@ def peak_rss_gib():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def main(n_samples=5000, basis="default"):
+def main(n_samples=5000, basis="default", serial_chain=False):
     robot = load_robot("puma560")
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
     Xt, yt = make_inverse_dynamics(robot, 1000, random_state=1)
     rss0 = peak_rss_gib()
-    if basis == "default":
+    if serial_chain:
+        model = KBMInverseDynamics(
+            structure="lagrangian", basis="fourier", serial_chain=True
+        )
+    elif basis == "default":
         model = KBMInverseDynamics(structure="lagrangian")
     else:
         model = KBMInverseDynamics(structure="lagrangian", basis=basis, solver="normal")
@@ -71,5 +77,6 @@ if __name__ == "__main__":
     ap.add_argument(
         "--basis", default="default", choices=["default", "fourier", "bezier"]
     )
+    ap.add_argument("--serial-chain", action="store_true")
     args = ap.parse_args()
-    main(args.n_samples, args.basis)
+    main(args.n_samples, args.basis, args.serial_chain)
