@@ -165,7 +165,7 @@ def run(
     """Fit and score every method (``sklearn_kbm.experiments.run_log``, the
     runner of ``kbm-bench --log``); ``save(row)`` after each, with each test
     set's scores at the top level of the row."""
-    from sklearn_kbm.experiments import friction_params, run_log
+    from sklearn_kbm.experiments import log_kbm_params, run_log
 
     data = dict(data)
     data["tests"] = {
@@ -189,14 +189,13 @@ def run(
             save(row)
 
     needs_urdf = arm in ("panda", "baxter") or urdf is not None
-    kbm_params = friction_params(
+    kbm_params = log_kbm_params(
         # the KBM models' friction at the motors on the Stäubli
         transmission=_tx40_transmission() if arm == "staubli" else None,
         coulomb_velocity=coulomb_velocity,
         stribeck_velocity=stribeck_velocity,
+        serial_chain=serial_chain,
     )
-    if serial_chain:  # the KBM models keep a serial chain's columns
-        kbm_params["serial_chain"] = True
     return run_log(
         data,
         methods,

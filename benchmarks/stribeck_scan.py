@@ -42,6 +42,21 @@ def _validation_rows(n, groups=None):
     return val_rows
 
 
+def score_candidate(make_model, X, y, val_rows, Xt, yt) -> dict:
+    """Validation scores of ``make_model()`` fitted without ``val_rows``,
+    and, for the record, test scores of one fitted on every row."""
+    val, val_per = _nmse(
+        make_model().fit(X[~val_rows], y[~val_rows]), X[val_rows], y[val_rows]
+    )
+    test, test_per = _nmse(make_model().fit(X, y), Xt, yt)
+    return dict(
+        validation_nmse=val,
+        validation_per_joint=val_per,
+        test_nmse=test,
+        test_per_joint=test_per,
+    )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     arm = ap.add_mutually_exclusive_group(required=True)
@@ -65,19 +80,15 @@ def main(argv=None):
     val_rows = _validation_rows(len(X), None if groups is None else groups[pick])
     rows = []
     for vs in CANDIDATES:
-        model = _physics(name, urdf, vs).fit(X[~val_rows], y[~val_rows])
-        val, val_per = _nmse(model, X[val_rows], y[val_rows])
-        test, test_per = _nmse(_physics(name, urdf, vs).fit(X, y), Xt, yt)
-        rows.append(
-            dict(
-                stribeck_velocity=vs,
-                validation_nmse=val,
-                validation_per_joint=val_per,
-                test_nmse=test,
-                test_per_joint=test_per,
-            )
+        row = score_candidate(
+            lambda vs=vs: _physics(name, urdf, vs), X, y, val_rows, Xt, yt
         )
-        print(f"v_s {vs!s:>5}: validation {val:.4f}   (test {test:.4f})", flush=True)
+        rows.append(dict(stribeck_velocity=vs, **row))
+        print(
+            f"v_s {vs!s:>5}: validation {row['validation_nmse']:.4f}   "
+            f"(test {row['test_nmse']:.4f})",
+            flush=True,
+        )
     best = min(rows, key=lambda r: r["validation_nmse"])
     print(f"chosen by validation: v_s = {best['stribeck_velocity']}")
     out = Path(args.out or f"benchmarks/results/stribeck_scan_{name}.json")

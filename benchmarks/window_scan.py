@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_real_logs import _physics, _split_baxter, _split_panda, _split_staubli
-from stribeck_scan import _nmse, _validation_rows
+from stribeck_scan import _validation_rows, score_candidate
 
 CANDIDATES = {
     "baxter": (7, 11, 15, 21, 31, 41),
@@ -54,19 +54,15 @@ def main(argv=None):
         X, y = Xtr[pick], ytr[pick]
         groups = data.get("train_groups")
         val = _validation_rows(len(X), None if groups is None else groups[pick])
-        physics = _physics(name, urdf, args.stribeck_velocity)
-        v, v_per = _nmse(physics.fit(X[~val], y[~val]), X[val], y[val])
-        t, t_per = _nmse(_physics(name, urdf, args.stribeck_velocity).fit(X, y), Xt, yt)
-        rows.append(
-            dict(
-                window=window,
-                validation_nmse=v,
-                validation_per_joint=v_per,
-                test_nmse=t,
-                test_per_joint=t_per,
-            )
+        row = score_candidate(
+            lambda: _physics(name, urdf, args.stribeck_velocity), X, y, val, Xt, yt
         )
-        print(f"window {window:>4}: validation {v:.4f}   (test {t:.4f})", flush=True)
+        rows.append(dict(window=window, **row))
+        print(
+            f"window {window:>4}: validation {row['validation_nmse']:.4f}   "
+            f"(test {row['test_nmse']:.4f})",
+            flush=True,
+        )
     best = min(rows, key=lambda r: r["validation_nmse"])
     print(f"chosen by validation: window = {best['window']}")
     out = Path(args.out or f"benchmarks/results/window_scan_{name}.json")

@@ -600,8 +600,7 @@ class LagrangianStructure(_DynamicsStructure):
         """Torques ``(m, n_joints)`` of validated ``X``, in bounded memory."""
         n, p = self.n_joints, self.n_params
 
-        if self.support is not None:
-            coef = coef[self.support]
+        coef = self.solution(coef)[:, 0]  # the solve's columns
 
         def block(x):
             return self.regressor(*self.split(x), self.terms) @ coef
@@ -615,7 +614,7 @@ class LagrangianStructure(_DynamicsStructure):
         Y = self.regressor(q, qd, np.zeros_like(q), terms, basis=basis)
         if coef is None:
             return Y.reshape(-1, self.n_params)
-        return Y @ (coef if self.support is None else coef[self.support])
+        return Y @ self.solution(coef)[:, 0]
 
     def component_variance(self, posterior, rows):
         """``(m, n_joints)`` parameter variance of component rows."""

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sklearn_kbm.datasets import load_robot
-from sklearn_kbm.experiments import friction_params, log_method, main, split_log
+from sklearn_kbm.experiments import log_kbm_params, log_method, main, split_log
 
 
 def _write_log(path, torques):
@@ -155,16 +155,17 @@ def test_kbm_bench_log_with_stribeck_friction(tmp_path):
         assert max(per) < 1e-12, (row["method"], per)
 
 
-def test_friction_params_reach_every_kbm_model():
-    """``friction_params`` gives only what differs from the defaults, and
+def test_log_kbm_params_reach_every_kbm_model():
+    """``log_kbm_params`` gives only what differs from the defaults, and
     ``log_method`` passes it to the KBM models and the semi-parametric
     residual alike."""
     from sklearn_kbm.baselines import RigidBodyRegressor
 
-    assert friction_params() == {}
+    assert log_kbm_params() == {}
     R = np.diag([2.0, 3.0, 4.0])
-    params = friction_params(transmission=R, coulomb_velocity=0.03)
+    params = log_kbm_params(transmission=R, coulomb_velocity=0.03)
     assert set(params) == {"transmission", "coulomb_velocity"}
+    assert log_kbm_params(serial_chain=True) == {"serial_chain": True}
     physics = RigidBodyRegressor(robot=load_robot("puma560", n_joints=3))
     kbm = log_method("kbm-noise", 3, kbm_params=params)
     semi = log_method("semi-noise", 3, physics=physics, kbm_params=params)

@@ -2,9 +2,9 @@
 joints has at most the first harmonic of the joints between the two it
 couples. The support against the exact parameters of Pinocchio arms (real
 and with random axes), the fits against Pinocchio with fewer samples than the
-full model needs, the two-stage fit against the dense one, and the parts of
+full model needs, and the parts of
 the estimator (evaluators, pickles, projection, errors) on the smaller
-solve."""
+solve. The two-stage fit against the dense one is in ``test_wide.py``."""
 
 import pickle
 
@@ -13,8 +13,6 @@ import pytest
 from _evaluator_checks import assert_evaluator_equals
 from numpy.testing import assert_allclose
 
-import sklearn_kbm._fit as fit_module
-import sklearn_kbm._wide as wide_module
 from sklearn_kbm import KBMInverseDynamics
 from sklearn_kbm._lagrangian import LagrangianLayout
 from sklearn_kbm.datasets import (
@@ -142,28 +140,6 @@ def test_least_squares_on_a_narrow_range_in_the_orthonormal_basis():
     Xt, yt = _data(robot, 300, 3, q_range=test)
     model = KBMInverseDynamics(**KW, solver="normal", serial_chain=True).fit(X, y)
     assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
-
-
-def test_two_stage_fit_matches_the_dense_fit(monkeypatch):
-    """The sample-space path (lowered to 50 parameters) on the serial chain's
-    columns equals its dense fit: 3 joints, 5 % noise."""
-    robot = load_robot("puma560", n_joints=3)
-    train, test = paper_regions(3)
-    X, y0 = _data(robot, 300, 3, q_range=train)
-    y = add_paper_noise(y0, 0.05, np.random.default_rng(4))
-    Xt, _ = _data(robot, 300, 5, q_range=test)
-    kw = dict(KW, estimation="bayesian", serial_chain=True, tol=1e-9, max_iter=1000)
-    kw["positive_inertia"] = "off"
-    monkeypatch.setattr(fit_module, "wide_params", lambda: 50)
-    monkeypatch.setattr(wide_module, "SCREEN_ROWS", 10**6)
-    two = KBMInverseDynamics(**kw).fit(X, y)
-    assert two.n_params_ == 84
-    monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
-    dense = KBMInverseDynamics(**kw).fit(X, y)
-    p2, s2 = two.predict(Xt, return_std=True)
-    pd, sd = dense.predict(Xt, return_std=True)
-    assert_allclose(p2, pd, atol=1e-3 * np.abs(pd).max())
-    assert_allclose(s2, sd, rtol=2e-2)
 
 
 def test_evaluators_pickles_and_partial_fit():

@@ -177,13 +177,21 @@ def _robot_data(n_joints, m, noise, seed):
     return robot, X, y, Xt, yt
 
 
-def test_two_stage_fit_matches_the_dense_fit(wide, monkeypatch):
+@pytest.mark.parametrize(
+    "chain",
+    [{}, dict(basis="fourier", serial_chain=True, positive_inertia="off")],
+    ids=["full", "serial_chain"],
+)
+def test_two_stage_fit_matches_the_dense_fit(wide, monkeypatch, chain):
     """Screening on all the samples, then the posterior: the dense fit's
-    predictions and standard deviations, 3 joints, 5 % noise."""
+    predictions and standard deviations, 3 joints, 5 % noise; also on the
+    84 columns of a serial chain (``serial_chain=True``)."""
     _, X, y, Xt, _ = _robot_data(3, 300, 0.05, 3)
     kw = dict(structure="lagrangian", estimation="bayesian", tol=1e-9, max_iter=1000)
+    kw.update(chain)
     wide(10**6)
     two = KBMInverseDynamics(**kw).fit(X, y)
+    assert two.n_params_ == (84 if chain else 112)
     assert two._posterior[0].active.size <= two.n_params_
     monkeypatch.setattr(fit_module, "wide_params", lambda: 10**9)
     dense = KBMInverseDynamics(**kw).fit(X, y)

@@ -4,7 +4,7 @@ from ._cli import main, summary_table
 from ._control import closed_loop
 from ._logs import (
     LOG_METHODS,
-    friction_params,
+    log_kbm_params,
     log_method,
     log_table,
     run_log,
@@ -19,7 +19,7 @@ __all__ = [
     "METHODS",
     "Config",
     "closed_loop",
-    "friction_params",
+    "log_kbm_params",
     "log_method",
     "log_table",
     "main",

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS, friction_params
+from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS, log_kbm_params
 from ._methods import DEFAULT_METHODS, METHODS
 from ._seven import SEVEN_DEFAULT, SEVEN_METHODS, run_seven, seven_table
 from ._suite import Config, run_suite
@@ -425,13 +425,12 @@ def _main_log(args, parser) -> int:
     )
     physics = None
     R = _transmission(args.transmission, y.shape[1], parser)
-    kbm_params = friction_params(
+    kbm_params = log_kbm_params(
         transmission=R,
         coulomb_velocity=args.coulomb_velocity,
         stribeck_velocity=args.stribeck_velocity,
+        serial_chain=args.serial_chain,
     )
-    if args.serial_chain:
-        kbm_params["serial_chain"] = True
     if args.urdf:
         from sklearn_kbm.baselines import RigidBodyRegressor
 

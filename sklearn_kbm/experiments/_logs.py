@@ -55,13 +55,15 @@ NEEDS_KINEMATICS = ("rigid-body", "semi", "semi-noise", "semi-gate")
 DEFAULT_LOG_METHODS = ("rigid-body", "kbm-noise", "semi-gate", "gpr", "lwpr")
 
 
-def friction_params(
+def log_kbm_params(
     *,
     transmission=None,
     coulomb_velocity: float = 0.0,
     stribeck_velocity: float | None = None,
+    serial_chain: bool = False,
 ) -> dict:
-    """The friction parameters of a log's KBM models, as ``kbm_params``.
+    """The friction (and layout) parameters of a log's KBM models, as
+    ``kbm_params``.
 
     Parameters
     ----------
@@ -71,6 +73,8 @@ def friction_params(
         Smooth Coulomb switches ``tanh(qd / v_c)``; 0 keeps the sign.
     stribeck_velocity : float or None, default=None
         The Stribeck levels' velocity scale; None: no Stribeck term.
+    serial_chain : bool, default=False
+        Keep only the columns of a serial chain's inertia matrix.
 
     Returns
     -------
@@ -80,8 +84,8 @@ def friction_params(
 
     Examples
     --------
-    >>> from sklearn_kbm.experiments import friction_params
-    >>> friction_params(coulomb_velocity=0.03)
+    >>> from sklearn_kbm.experiments import log_kbm_params
+    >>> log_kbm_params(coulomb_velocity=0.03)
     {'coulomb_velocity': 0.03}
     """
     params = {}
@@ -91,6 +95,8 @@ def friction_params(
         params["coulomb_velocity"] = coulomb_velocity
     if stribeck_velocity:
         params["stribeck_velocity"] = stribeck_velocity
+    if serial_chain:
+        params["serial_chain"] = True
     return params
 
 
