@@ -12,6 +12,9 @@ the paper (sigma = 5 % of each joint's torque range). Methods:
 - ``gpr``: one ARD GPR per joint (the project's ``make_gpr``, one optimiser
   restart), at the same samples, up to ``--gpr-cap`` samples (its fit time
   grows as n^3; the cap is marked in the table);
+- ``kbm-factored``: :class:`~sklearn_kbm.KBMChainDynamics`, the chain kept as
+  a product of joint factors (26 geometric and 70 inertial parameters at 7
+  joints, plus armature), fitted by variable projection from random starts;
 - ``rigid-body``: identification with the robot's kinematics (the oracle).
 
 Every fit runs in its own process, so that its peak memory is its own. Each
@@ -117,6 +120,12 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
         row["group_share"] = wide.WIDE_GROUP_SHARE
         row["screening_s"] = round(spent.get("_screen", 0.0), 1)
         row["posterior_s"] = round(spent.get("_posterior", 0.0), 1)
+    if method == "kbm-factored":
+        costs = model.start_costs_
+        row["starts_run"] = int(costs.size)
+        row["starts_within_1pct_of_best"] = int((costs <= 1.01 * costs.min()).sum())
+        row["best_start_cost"] = float(costs.min())
+        row["cost"] = float(model.cost_)
     for k, (region, r) in enumerate(
         (("interpolation", train), ("extrapolation", test))
     ):
@@ -125,7 +134,7 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
         )
         t0 = time.perf_counter()
         std = None
-        if method in ("kbm", "kbm-chain", "gpr"):
+        if method in ("kbm", "kbm-chain", "gpr", "kbm-factored"):
             p, std = model.predict(Xt, return_std=True)
         else:
             p = model.predict(Xt)

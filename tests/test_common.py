@@ -5,6 +5,7 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from sklearn_kbm import (
     BezierFeatures,
     InverseDynamicsFeatures,
+    KBMChainDynamics,
     KBMForwardKinematics,
     KBMInverseDynamics,
     SemiParametricRegressor,
@@ -34,6 +35,7 @@ ESTIMATORS = [
         serial_chain=True,
     ),
     KBMInverseDynamics(estimation="sparse"),
+    KBMChainDynamics(n_starts=2, random_state=0),
     LWPRRegressor(n_epochs=1),
     ARDGaussianProcessRegressor(),
     RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
@@ -82,6 +84,10 @@ EXPECTED_FAILED = {
             for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS
             if "partial_fit" not in c and "n_iter" not in c
         ],
+        _CONTRACT,  # it has no partial_fit
+    ),
+    "KBMChainDynamics": dict.fromkeys(
+        [c for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS if "partial_fit" not in c],
         _CONTRACT,  # it has no partial_fit
     ),
     # its parts are the inverse-dynamics estimators above

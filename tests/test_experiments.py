@@ -201,3 +201,28 @@ def test_seven_joint_table_of_the_serial_chain():
     )
     for region in ("interpolation", "extrapolation"):
         assert row[region]["nmse"] < 1e-12, (region, row[region]["nmse"])
+
+
+def test_seven_joint_table_of_the_factored_chain():
+    """``kbm-factored`` (in the 7-joint table by default) is
+    :class:`KBMChainDynamics`: noise-free on 3 joints from 60 samples it is
+    exact in both regions, and it reports interval coverage."""
+    from sklearn_kbm import KBMChainDynamics
+    from sklearn_kbm.datasets import load_robot
+    from sklearn_kbm.experiments import make_method
+    from sklearn_kbm.experiments._seven import SEVEN_DEFAULT, run_seven
+
+    robot = load_robot("puma560", n_joints=3)
+    assert isinstance(make_method("kbm-factored", robot, noise=0.0), KBMChainDynamics)
+    assert "kbm-factored" in SEVEN_DEFAULT and "kbm-factored" not in DEFAULT_METHODS
+    (row,) = run_seven(
+        robot,
+        sizes=(60,),
+        methods=("kbm-factored",),
+        noise=0.0,
+        n_test=100,
+        log=lambda line: None,
+    )
+    for region in ("interpolation", "extrapolation"):
+        assert row[region]["nmse"] < 1e-18
+        assert len(row[region]["mean_std_per_joint"]) == 3

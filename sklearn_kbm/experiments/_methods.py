@@ -21,7 +21,9 @@ __all__ = [
 #: KBM models (Fourier basis; ``chain``: the Lagrangian structure with
 #: ``serial_chain=True``); ``gpr`` is one ARD GPR per joint (the
 #: inverse-dynamics literature's set-up), ``gpr-shared`` scikit-learn's
-#: multi-output GPR whose joints share one kernel and noise level.
+#: multi-output GPR whose joints share one kernel and noise level;
+#: ``kbm-factored`` the chain kept as a product of joint factors
+#: (:class:`~sklearn_kbm.KBMChainDynamics`).
 METHODS = (
     "kbm-paper-ridge",
     "kbm-paper-bayesian",
@@ -32,6 +34,7 @@ METHODS = (
     "kbm-chain-ridge",
     "kbm-chain-bayesian",
     "kbm-chain-sparse",
+    "kbm-factored",
     "gpr",
     "gpr-shared",
     "lwpr",
@@ -40,15 +43,17 @@ METHODS = (
 
 #: What runs unless ``--methods`` says otherwise (the shared GPR is the
 #: handicapped variant: available, not run by default; the serial chain's
-#: models, ``kbm-chain-*``, are asked for by name).
+#: models, ``kbm-chain-*``, and the factored chain are asked for by name).
 DEFAULT_METHODS = tuple(
-    m for m in METHODS if m != "gpr-shared" and not m.startswith("kbm-chain")
+    m
+    for m in METHODS
+    if m not in ("gpr-shared", "kbm-factored") and not m.startswith("kbm-chain")
 )
 
 
 def has_std(name: str) -> bool:
     """Whether ``name`` predicts a standard deviation (``return_std=True``)."""
-    return name.startswith("gpr") or name.endswith("-bayesian")
+    return name.startswith("gpr") or name.endswith(("-bayesian", "-factored"))
 
 
 def make_method(
@@ -102,9 +107,11 @@ def make_method(
     ValueError
         If ``name`` is not a known method.
     """
-    from sklearn_kbm import KBMInverseDynamics
+    from sklearn_kbm import KBMChainDynamics, KBMInverseDynamics
     from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor, make_gpr
 
+    if name == "kbm-factored":
+        return KBMChainDynamics(random_state=random_state)
     if name.startswith("kbm-"):
         _, structure, estimation = name.split("-")
         kw = {"alpha": "auto" if noise > 0 else 0.0} if estimation == "ridge" else {}

@@ -31,10 +31,16 @@ __all__ = [
 ]
 
 #: The methods of the 7-joint table.
-SEVEN_METHODS = ("kbm-lagrangian-bayesian", "kbm-chain-bayesian", "gpr", "rigid-body")
+SEVEN_METHODS = (
+    "kbm-lagrangian-bayesian",
+    "kbm-chain-bayesian",
+    "kbm-factored",
+    "gpr",
+    "rigid-body",
+)
 
 #: What the 7-joint table runs unless ``--methods`` names others.
-SEVEN_DEFAULT = ("kbm-lagrangian-bayesian", "gpr", "rigid-body")
+SEVEN_DEFAULT = ("kbm-lagrangian-bayesian", "kbm-factored", "gpr", "rigid-body")
 
 
 def seven_regions(robot):

@@ -1,0 +1,411 @@
+"""KBMChainDynamics: the factored Kinematic Bézier Map of a serial arm."""
+
+from __future__ import annotations
+
+from numbers import Integral, Real
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Interval
+from sklearn.utils.validation import check_is_fitted, validate_data
+from threadpoolctl import threadpool_limits
+
+from ._chain import chain_torques, gravity_vector, split_geometry
+from ._chain_fit import ChainProblem, levenberg_marquardt, multistart
+from ._friction import coulomb_columns
+
+__all__ = ["KBMChainDynamics"]
+
+#: A start whose cost is below this share of the targets' energy is exact.
+EXACT_COST = 1e-20
+
+
+class KBMChainDynamics(RegressorMixin, BaseEstimator):
+    """Inverse dynamics of a serial revolute arm as a product of joint factors.
+
+    :class:`KBMInverseDynamics` with ``structure="lagrangian"`` multiplies the
+    chain's per-joint maps out into a tensor-product basis and learns its
+    coefficients linearly: ``3^(b-a) 5^(n-1-b)`` of them per inertia entry
+    ``M_ab``, 49,374 at seven joints. This estimator keeps the product: each
+    joint's factor is a rotation about its own axis, a map affine in
+    ``(cos q_k, sin q_k)`` (the degree-2 rational Bézier map of one joint),
+    placed by four numbers (modified Denavit-Hartenberg ``alpha, a, theta,
+    d``), and each link carries ten inertial parameters. Seven joints have
+    26 geometric and 70 inertial parameters instead of 49,374. The torques
+    are linear in the inertial parameters (and the joint terms: armature,
+    friction), so those come from a least-squares solve and only the
+    geometry is searched, by variable projection and Levenberg-Marquardt
+    with exact (complex-step) derivatives.
+
+    The geometry's search is not convex. Each start draws twists and angle
+    offsets at right angles, improves them joint by joint on that lattice,
+    then runs Levenberg-Marquardt on every parameter, on ``n_screen`` rows;
+    the lowest cost is refined on all rows. On noise-free data the search
+    stops at the first start that fits to rounding; on noisy data once
+    three starts agree. It is rigid-body identification without a robot
+    model (a URDF): exact to rounding on a serial revolute arm once a start
+    reaches the right basin (the user guide gives how often one does).
+
+    Parameters
+    ----------
+    n_starts : int, default=20
+        Most random geometries tried on the screening rows. The search ends
+        earlier once a start fits to rounding (noise-free data) or three
+        starts agree on the lowest cost.
+    n_screen : int, default=150
+        Rows (samples, drawn at random) the starts are run on; all rows when
+        there are fewer.
+    max_iter : int, default=100
+        Levenberg-Marquardt iterations per start and for the refinement.
+    armature : bool, default=True
+        A rotor inertia per joint (a term ``J_k qdd_k``).
+    friction : bool, default=False
+        Viscous friction and a Coulomb level per direction of motion per
+        joint.
+    coulomb_velocity : float, default=0.0
+        With ``friction``: 0 switches the Coulomb levels with ``sign(qd)``; a
+        positive value ``v`` blends them with ``tanh(qd / v)`` (rad/s).
+    gravity_magnitude : float, default=9.81
+        Gravity's magnitude (m/s^2); its direction is learned.
+    length_scale : float, default=0.05
+        Typical link length (m) of the random starts (short links start
+        near a chain whose axes meet, and reach the right basin more often
+        than long ones: 4 of 40 starts at 0.05 m against 1 of 40 at 0.5 m
+        on the 7-joint Panda).
+    rcond : float, default=1e-10
+        Relative singular-value cut of the inertial solve (a serial arm's
+        unidentifiable parameter combinations).
+    n_jobs : int or None, default=None
+        Starts run at once (joblib); None is one unless in a
+        ``joblib.parallel_backend`` context, -1 all processors.
+    random_state : int, RandomState instance or None, default=None
+        Seeds the screening rows and the starts.
+
+    Attributes
+    ----------
+    n_joints_ : int
+    geometry_ : ndarray of shape (4 * (n_joints - 1) + 2,)
+        Gravity's tilt and azimuth, then ``(alpha, a, theta, d)`` per joint
+        ``1 .. n-1``.
+    dh_ : ndarray of shape (n_joints - 1, 4)
+        The modified Denavit-Hartenberg table of joints ``1 .. n-1``.
+    gravity_vector_ : ndarray of shape (3,)
+        Gravity in the frame of joint 0 (whose axis is ``z``).
+    coef_ : ndarray of shape (10 * n_joints + n_extra,)
+        Minimum-norm linear parameters: the links' inertial parameters, then
+        armature, viscous and Coulomb (``+``, ``-``) per joint as configured.
+    rank_ : int
+        Identifiable linear parameter combinations at ``geometry_``.
+    output_weights_ : ndarray of shape (n_joints,)
+        Weight of each joint's torque rows: ``max span / span``.
+    noise_std_ : ndarray of shape (n_joints,)
+        Residual standard deviation of each joint's torque (N m), with the
+        fitted parameters' degrees of freedom removed.
+    start_costs_ : ndarray of shape (n_starts_run,)
+        Each start's cost on the screening rows, relative to the targets'
+        energy.
+    cost_ : float
+        The refined weighted cost on all rows, relative to the targets'
+        energy.
+    n_iter_ : int
+        Refinement iterations.
+
+    Examples
+    --------
+    >>> from sklearn_kbm import KBMChainDynamics
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> robot = load_robot("puma560", n_joints=3)
+    >>> X, y = make_inverse_dynamics(robot, 100, random_state=0)
+    >>> model = KBMChainDynamics(random_state=0).fit(X, y)
+    >>> Xt, yt = make_inverse_dynamics(robot, 200, random_state=1)
+    >>> bool(abs(model.predict(Xt) - yt).max() < 1e-8)
+    True
+    """
+
+    _parameter_constraints: dict = {
+        "n_starts": [Interval(Integral, 1, None, closed="left")],
+        "n_screen": [Interval(Integral, 1, None, closed="left")],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "armature": ["boolean"],
+        "friction": ["boolean"],
+        "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "gravity_magnitude": [Interval(Real, 0, None, closed="left")],
+        "length_scale": [Interval(Real, 0, None, closed="neither")],
+        "rcond": [Interval(Real, 0, 1, closed="neither")],
+        "n_jobs": [Integral, None],
+        "random_state": ["random_state"],
+    }
+
+    def __init__(
+        self,
+        *,
+        n_starts=20,
+        n_screen=150,
+        max_iter=100,
+        armature=True,
+        friction=False,
+        coulomb_velocity=0.0,
+        gravity_magnitude=9.81,
+        length_scale=0.05,
+        rcond=1e-10,
+        n_jobs=None,
+        random_state=None,
+    ):
+        self.n_starts = n_starts
+        self.n_screen = n_screen
+        self.max_iter = max_iter
+        self.armature = armature
+        self.friction = friction
+        self.coulomb_velocity = coulomb_velocity
+        self.gravity_magnitude = gravity_magnitude
+        self.length_scale = length_scale
+        self.rcond = rcond
+        self.n_jobs = n_jobs
+        self.random_state = random_state
+
+    # -- data -----------------------------------------------------------------
+    def _split(self, X):
+        n = self.n_joints_
+        return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+
+    def _extra(self, qd, qdd):
+        """The geometry-free columns ``(n_samples, n_joints, n_extra)``."""
+        cols = []
+        if self.armature:
+            cols.append(qdd)
+        if self.friction:
+            cols.append(qd)
+            cols.extend(coulomb_columns(qd, self.coulomb_velocity))
+        m, n = qd.shape
+        out = np.zeros((m, n, len(cols) * n))
+        j = np.arange(n)
+        for c, u in enumerate(cols):
+            out[:, j, c * n + j] = u
+        return out
+
+    def _problem(self, X, Y):
+        q, qd, qdd = self._split(X)
+        return ChainProblem(
+            q,
+            qd,
+            qdd,
+            Y,
+            self.output_weights_,
+            self._extra(qd, qdd),
+            g=self.gravity_magnitude,
+            rcond=self.rcond,
+        )
+
+    # -- fit ------------------------------------------------------------------
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y):
+        """Search the geometry and solve for the inertial parameters.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]``: joint angles (rad), velocities (rad/s) and
+            accelerations (rad/s^2).
+        y : array-like of shape (n_samples, n_joints) or (n_samples,)
+            Joint torques (N m).
+
+        Returns
+        -------
+        self : KBMChainDynamics
+            The fitted estimator.
+        """
+        X, y = validate_data(
+            self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
+        )
+        self._y_1d = y.ndim == 1
+        Y = y.reshape(len(y), -1)
+        n = Y.shape[1]
+        if X.shape[1] != 3 * n:
+            raise ValueError(
+                f"X has {X.shape[1]} columns and y {n}; inverse dynamics of "
+                f"{n} joints needs 3*n_joints = {3 * n} columns [q, qd, qdd]."
+            )
+        self.n_joints_ = n
+        span = Y.max(axis=0) - Y.min(axis=0)
+        self.output_weights_ = (
+            span.max() / span if np.all(span > 0) else np.ones(n, dtype=float)
+        )
+        rng = check_random_state(self.random_state)
+        gen = np.random.default_rng(rng.randint(2**31))
+        m = len(X)
+        if self.n_screen < m:
+            rows = np.sort(gen.choice(m, self.n_screen, replace=False))
+        else:
+            rows = np.arange(m)
+        # the solves are small (a few hundred rows by ~100 columns): BLAS
+        # threads cost more than they gain there (10x measured on 2 cores)
+        with threadpool_limits(limits=1, user_api="blas"):
+            self._search(X, Y, rows, gen)
+        return self
+
+    def _search(self, X, Y, rows, gen):
+        """The multistart on ``rows``, the refinement on all rows."""
+        n, m = self.n_joints_, len(X)
+        screen = self._problem(X[rows], Y[rows])
+        (theta, _, _, _), self.start_costs_ = multistart(
+            screen,
+            self.n_starts,
+            gen,
+            max_iter=self.max_iter,
+            length=self.length_scale,
+            exact=EXACT_COST,
+            n_jobs=self.n_jobs,
+        )
+        full = self._problem(X, Y) if len(rows) < m else screen
+        theta, coef, cost, self.n_iter_ = levenberg_marquardt(
+            full, theta, max_iter=self.max_iter
+        )
+        coef, r, _, self.rank_ = full.solve(theta)
+        self.geometry_, self.coef_ = theta, coef
+        beta, gamma, self.dh_ = split_geometry(theta, n)
+        self.gravity_vector_ = gravity_vector(beta, gamma, self.gravity_magnitude)
+        self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
+        self._set_uncertainty(full, r)
+
+    def _set_uncertainty(self, problem, r):
+        """The noise per joint and the Laplace covariance of all parameters."""
+        n, m = self.n_joints_, problem.n_samples
+        G = np.concatenate(
+            [
+                problem.torque_jacobian(self.geometry_, self.coef_[: 10 * n]),
+                problem.design(self.geometry_),
+            ],
+            axis=1,
+        )
+        # the identifiable directions of (geometry, linear) at the solution
+        U, s, Vt = np.linalg.svd(G, full_matrices=False)
+        keep = s > 1e-8 * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
+        dof = int(keep.sum())
+        R = r.reshape(m, n) / self.output_weights_
+        per_joint = max(m - dof / n, 1.0)
+        self.noise_std_ = np.sqrt((R**2).sum(axis=0) / per_joint)
+        # weighted residual variance: the common scale of the covariance
+        s2 = float(r @ r) / max(m * n - dof, 1)
+        self._cov_root = Vt[keep].T / s[keep] * np.sqrt(s2)
+
+    # -- predict --------------------------------------------------------------
+    def _torques(self, X):
+        q, qd, qdd = self._split(X)
+        n = self.n_joints_
+        tau = chain_torques(
+            self.geometry_,
+            q,
+            qd,
+            qdd,
+            inertial=self.coef_[: 10 * n],
+            g=self.gravity_magnitude,
+        )
+        extra = self._extra(qd, qdd)
+        if extra.shape[2]:
+            tau = tau + extra @ self.coef_[10 * n :]
+        return tau
+
+    def predict(self, X, return_std=False):
+        """Joint torques, and their predictive standard deviations if asked.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]``.
+        return_std : bool, default=False
+            Also return each torque's standard deviation: the joint's noise
+            (``noise_std_``) and the parameters' uncertainty, linearised at
+            the fit (Laplace).
+
+        Returns
+        -------
+        y : ndarray of shape (n_samples, n_joints) or (n_samples,)
+            Torques (N m).
+        y_std : ndarray of the same shape
+            Only if ``return_std``.
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        tau = self._torques(X)
+        if not return_std:
+            return tau[:, 0] if self._y_1d else tau
+        w = self.output_weights_
+        problem = ChainProblem(
+            *self._split(X),
+            np.zeros_like(tau),
+            w,
+            self._extra(*self._split(X)[1:]),
+            g=self.gravity_magnitude,
+            rcond=self.rcond,
+        )
+        G = np.concatenate(
+            [
+                problem.torque_jacobian(
+                    self.geometry_, self.coef_[: 10 * self.n_joints_]
+                ),
+                problem.design(self.geometry_),
+            ],
+            axis=1,
+        )
+        var = ((G @ self._cov_root) ** 2).sum(axis=1).reshape(tau.shape) / w**2
+        std = np.sqrt(var + self.noise_std_**2)
+        if self._y_1d:
+            return tau[:, 0], std[:, 0]
+        return tau, std
+
+    # -- the dynamics' parts --------------------------------------------------
+    def _rigid(self, q, qd, qdd, gravity=True):
+        n = self.n_joints_
+        return chain_torques(
+            self.geometry_,
+            q,
+            qd,
+            qdd,
+            inertial=self.coef_[: 10 * n],
+            g=self.gravity_magnitude if gravity else 0.0,
+        )
+
+    def _angles(self, Q):
+        check_is_fitted(self)
+        Q = np.asarray(Q, dtype=np.float64)
+        single = Q.ndim == 1
+        Q = np.atleast_2d(Q)
+        if Q.shape[1] != self.n_joints_:
+            raise ValueError(
+                f"q has {Q.shape[1]} columns; the model has {self.n_joints_} joints."
+            )
+        return Q, single
+
+    def inertia_matrix(self, Q) -> np.ndarray:
+        """``M(q)``, armature included: ``(n_joints, n_joints)`` per row of
+        ``Q`` (a 2-D result for one vector ``q``)."""
+        Q, single = self._angles(Q)
+        m, n = Q.shape
+        eye = np.eye(n)
+        Qr = np.repeat(Q, n, axis=0)
+        E = np.tile(eye, (m, 1))
+        cols = self._rigid(Qr, np.zeros_like(Qr), E, gravity=False).reshape(m, n, n)
+        M = np.swapaxes(cols, 1, 2)  # column j is the torque of qdd = e_j
+        if self.armature:
+            M = M + np.diag(self.coef_[10 * n : 11 * n])[None]
+        return M[0] if single else M
+
+    def gravity(self, Q) -> np.ndarray:
+        """``g(q)``: the torques that hold the arm still at ``Q``."""
+        Q, single = self._angles(Q)
+        z = np.zeros_like(Q)
+        tau = self._rigid(Q, z, z)
+        return tau[0] if single else tau
+
+    def coriolis(self, Q, Qd) -> np.ndarray:
+        """``C(q, qd) qd``: the velocity-product torques (no friction)."""
+        Q, single = self._angles(Q)
+        Qd = np.atleast_2d(np.asarray(Qd, dtype=np.float64))
+        tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)
+        return tau[0] if single else tau
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags

@@ -1,0 +1,195 @@
+"""KBMChainDynamics: the factored chain against Pinocchio and finite differences."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from sklearn_kbm import KBMChainDynamics
+from sklearn_kbm._chain import chain_torques, geometry_size
+from sklearn_kbm._chain_fit import ChainProblem
+from sklearn_kbm.baselines import RigidBodyRegressor
+from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+from sklearn_kbm.datasets._samplers import add_paper_noise
+from sklearn_kbm.metrics import normalized_mean_squared_error
+
+pin = pytest.importorskip("pinocchio")
+
+
+def _random_chain(n, rng):
+    """A Pinocchio chain of ``n`` z-joints placed by a random geometry."""
+    theta = np.concatenate([[0.3, 0.7], rng.normal(size=4 * (n - 1))])
+    model = pin.Model()
+    b, c = theta[0], theta[1]
+    g = 9.81 * np.array([np.sin(b) * np.cos(c), np.sin(b) * np.sin(c), -np.cos(b)])
+    model.gravity = pin.Motion(g, np.zeros(3))
+    dh = theta[2:].reshape(n - 1, 4)
+    parent, params = 0, []
+    for k in range(n):
+        place = pin.SE3.Identity()
+        if k:
+            alpha, a, th, d = dh[k - 1]
+            rot = pin.utils.rpyToMatrix(alpha, 0, 0) @ pin.utils.rpyToMatrix(0, 0, th)
+            place = pin.SE3(rot, np.array([a, -np.sin(alpha) * d, np.cos(alpha) * d]))
+        joint = model.addJoint(parent, pin.JointModelRZ(), place, f"j{k}")
+        inertia = pin.Inertia.Random()
+        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+        params.append(inertia.toDynamicParameters())
+        parent = joint
+    return theta, model, np.concatenate(params)
+
+
+@pytest.mark.parametrize("n", [1, 3, 7])
+def test_torques_and_regressor_match_pinocchio(n):
+    rng = np.random.default_rng(n)
+    theta, model, inertial = _random_chain(n, rng)
+    data = model.createData()
+    q, qd, qdd = rng.normal(size=(3, 40, n))
+    tau = np.array([pin.rnea(model, data, *x) for x in zip(q, qd, qdd)])
+    scale = np.abs(tau).max()
+    Y = chain_torques(theta, q, qd, qdd)
+    assert Y.shape == (40, n, 10 * n)
+    np.testing.assert_allclose(Y @ inertial, tau, rtol=0, atol=1e-13 * scale)
+    direct = chain_torques(theta, q, qd, qdd, inertial=inertial)
+    np.testing.assert_allclose(direct, tau, rtol=0, atol=1e-13 * scale)
+
+
+def test_complex_step_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    n = 4
+    theta, _, inertial = _random_chain(n, rng)
+    q, qd, qdd = rng.normal(size=(3, 30, n))
+    problem = ChainProblem(
+        q,
+        qd,
+        qdd,
+        np.zeros((30, n)),
+        np.ones(n),
+        np.zeros((30, n, 0)),
+        g=9.81,
+        rcond=1e-10,
+    )
+    J = problem.torque_jacobian(theta, inertial)
+    assert J.shape == (30 * n, geometry_size(n))
+    h = 1e-6
+    for i in range(len(theta)):
+        e = np.zeros_like(theta)
+        e[i] = h
+        fd = (
+            chain_torques(theta + e, q, qd, qdd, inertial=inertial)
+            - chain_torques(theta - e, q, qd, qdd, inertial=inertial)
+        ) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd.ravel(), rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "name, n_joints, n_train", [("puma560", 4, 120), ("ur5", 4, 120), ("z1", 5, 200)]
+)
+def test_noise_free_fit_is_exact(name, n_joints, n_train):
+    robot = load_robot(name, n_joints=n_joints)
+    X, y = make_inverse_dynamics(robot, n_train, random_state=0)
+    model = KBMChainDynamics(random_state=0).fit(X, y)
+    assert model.cost_ < 1e-20
+    Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
+    nmse = normalized_mean_squared_error(
+        yt, model.predict(Xt), multioutput="raw_values"
+    )
+    assert nmse.max() < 1e-16
+    n = robot.n_joints
+    Q, Qd = Xt[:20, :n], Xt[:20, n : 2 * n]
+    M = robot.inertia_matrix(Q)
+    np.testing.assert_allclose(model.inertia_matrix(Q), M, atol=1e-9 * np.abs(M).max())
+    g = robot.gravity(Q)
+    np.testing.assert_allclose(model.gravity(Q), g, atol=1e-9 * np.abs(g).max())
+    c = robot.coriolis(Q, Qd)
+    np.testing.assert_allclose(model.coriolis(Q, Qd), c, atol=1e-9 * np.abs(c).max())
+    np.testing.assert_allclose(
+        model.inertia_matrix(Q[0]), M[0], atol=1e-9 * np.abs(M).max()
+    )
+
+
+def test_armature_and_friction_are_learned():
+    robot = load_robot("puma560", n_joints=3, armature=True, friction=True)
+    X, y = make_inverse_dynamics(robot, 150, random_state=0)
+    model = KBMChainDynamics(friction=True, random_state=0).fit(X, y)
+    Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
+    nmse = normalized_mean_squared_error(
+        yt, model.predict(Xt), multioutput="raw_values"
+    )
+    assert nmse.max() < 1e-16
+    # without friction columns the same data cannot be fitted
+    plain = KBMChainDynamics(n_starts=4, random_state=0).fit(X, y)
+    assert plain.cost_ > 1e-6
+
+
+def test_noisy_fit_matches_the_oracle_and_its_intervals_cover():
+    robot = load_robot("puma560", n_joints=3)
+    X, y0 = make_inverse_dynamics(robot, 1000, random_state=0)
+    rng = np.random.default_rng(1)
+    y = add_paper_noise(y0, 0.05, rng)
+    Xt, yt0 = make_inverse_dynamics(robot, 2000, random_state=2)
+    yt = add_paper_noise(yt0, 0.05, np.random.default_rng(3))
+    model = KBMChainDynamics(n_starts=12, random_state=0).fit(X, y)
+    oracle = RigidBodyRegressor(robot=robot, armature=True).fit(X, y)
+    err = normalized_mean_squared_error(yt0, model.predict(Xt))
+    err_oracle = normalized_mean_squared_error(yt0, oracle.predict(Xt))
+    # the geometry costs degrees of freedom the oracle does not have: 2.05x here
+    assert err < 3 * err_oracle
+    mean, std = model.predict(Xt, return_std=True)
+    coverage = (np.abs(yt - mean) < 1.96 * std).mean(axis=0)
+    assert np.all((coverage > 0.93) & (coverage < 0.97)), coverage
+    sigma = 0.05 * (y0.max(0) - y0.min(0))
+    np.testing.assert_allclose(model.noise_std_, sigma, rtol=0.1)
+
+
+def test_pickle_and_one_dimensional_target():
+    robot = load_robot("ur5", n_joints=1)
+    X, y = make_inverse_dynamics(robot, 50, random_state=0)
+    model = KBMChainDynamics(random_state=0).fit(X, y[:, 0])
+    Xt, yt = make_inverse_dynamics(robot, 50, random_state=1)
+    pred = model.predict(Xt)
+    assert pred.shape == (50,)
+    np.testing.assert_allclose(pred, yt[:, 0], atol=1e-9 * np.abs(yt).max())
+    again = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(again.predict(Xt), pred)
+    mean, std = again.predict(Xt, return_std=True)
+    assert std.shape == (50,) and np.all(std > 0)
+
+
+def test_errors_say_what_is_expected():
+    X = np.zeros((10, 10))
+    with pytest.raises(ValueError, match="needs 3\\*n_joints = 9 columns"):
+        KBMChainDynamics().fit(X, np.ones((10, 3)))
+    model = KBMChainDynamics(n_starts=1).fit(
+        *make_inverse_dynamics(load_robot("ur5", n_joints=2), 30, random_state=0)
+    )
+    with pytest.raises(ValueError, match="the model has 2 joints"):
+        model.inertia_matrix(np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "puma560",
+        "xarm7",
+        pytest.param("panda", marks=pytest.mark.slow),  # 22 s here
+        pytest.param("kinova", marks=pytest.mark.slow),
+    ],
+)
+def test_six_and_seven_joints_exact_from_150_samples(name):
+    """The whole arm (PUMA 560 on the full circle, the 7-joint xArm7 and
+    Panda over their joint ranges) from 150 noise-free samples: the geometry search finds the
+    chain and the predictions on new samples are exact to rounding."""
+    robot = load_robot(name)
+    X, y = make_inverse_dynamics(robot, 150, random_state=0)
+    model = KBMChainDynamics(random_state=0).fit(X, y)
+    Xt, yt = make_inverse_dynamics(robot, 500, random_state=1)
+    nmse = normalized_mean_squared_error(
+        yt, model.predict(Xt), multioutput="raw_values"
+    )
+    assert nmse.max() < 1e-18, nmse
+    n = robot.n_joints
+    M = robot.inertia_matrix(Xt[:10, :n])
+    np.testing.assert_allclose(
+        model.inertia_matrix(Xt[:10, :n]), M, atol=1e-9 * np.abs(M).max()
+    )
