@@ -6,14 +6,16 @@ from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from ._chain import chain_torques, gravity_vector, split_geometry
+from ._chain import chain_torques, geometry_size, gravity_vector, split_geometry
 from ._chain_fit import ChainProblem, levenberg_marquardt, multistart
 from ._friction import coulomb_columns
+from ._warnings import warn_user
 
 __all__ = ["KBMChainDynamics"]
 
@@ -227,6 +229,17 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
                 f"{n} joints needs 3*n_joints = {3 * n} columns [q, qd, qdd]."
             )
         self.n_joints_ = n
+        n_params = (
+            geometry_size(n)
+            + 10 * n
+            + self._extra(X[:1, n : 2 * n], X[:1, 2 * n :]).shape[2]
+        )
+        if len(X) * n < n_params:
+            warn_user(
+                f"X has {len(X)} samples; the factored chain of {n} joints has "
+                f"{n_params} parameters and is determined from "
+                f"{-(-n_params // n)} samples ({n} torques each) on."
+            )
         span = Y.max(axis=0) - Y.min(axis=0)
         self.output_weights_ = (
             span.max() / span if np.all(span > 0) else np.ones(n, dtype=float)
@@ -257,6 +270,16 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
             exact=EXACT_COST,
             n_jobs=self.n_jobs,
         )
+        costs = self.start_costs_
+        best = costs.min()
+        if best >= EXACT_COST and (costs <= 1.001 * best).sum() < 2:
+            warn_user(
+                f"the geometry search's lowest cost ({best:.3g} of the targets' "
+                f"energy) was reached by one of {costs.size} starts only; the "
+                "global minimum may have been missed: raise n_starts (or read "
+                "start_costs_).",
+                ConvergenceWarning,
+            )
         full = self._problem(X, Y) if len(rows) < m else screen
         theta, coef, cost, self.n_iter_ = levenberg_marquardt(
             full, theta, max_iter=self.max_iter

@@ -193,3 +193,44 @@ def test_six_and_seven_joints_exact_from_150_samples(name):
     np.testing.assert_allclose(
         model.inertia_matrix(Xt[:10, :n]), M, atol=1e-9 * np.abs(M).max()
     )
+
+
+def test_in_a_grid_search_with_groups():
+    """A pipeline member like any regressor: GridSearchCV over n_screen with
+    GroupKFold, scored by R^2 on held-out samples (exact data: 1.0)."""
+    from sklearn.model_selection import GridSearchCV, GroupKFold
+
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 120, random_state=0)
+    groups = np.repeat(np.arange(4), 30)
+    search = GridSearchCV(
+        KBMChainDynamics(n_starts=6, random_state=0),
+        {"n_screen": [40, 80]},
+        cv=GroupKFold(n_splits=2),
+    ).fit(X, y, groups=groups)
+    assert search.best_score_ > 1 - 1e-12
+    Xt, yt = make_inverse_dynamics(robot, 100, random_state=1)
+    assert search.score(Xt, yt) > 1 - 1e-12
+
+
+def test_warnings_for_few_samples_and_a_lonely_minimum():
+    robot = load_robot("puma560", n_joints=3)
+    # 3 joints: 10 geometric + 30 inertial + 3 armature = 43 parameters
+    X, y = make_inverse_dynamics(robot, 10, random_state=0)
+    with pytest.warns(UserWarning, match="43 parameters and is determined from 15"):
+        KBMChainDynamics(n_starts=1, random_state=0).fit(X, y)
+    X, y0 = make_inverse_dynamics(robot, 200, random_state=0)
+    y = add_paper_noise(y0, 0.05, np.random.default_rng(0))
+    from sklearn.exceptions import ConvergenceWarning
+
+    with pytest.warns(ConvergenceWarning, match="one of 1 starts only"):
+        KBMChainDynamics(n_starts=1, random_state=0).fit(X, y)
+
+
+def test_parallel_starts_find_the_same_chain():
+    robot = load_robot("ur5", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 80, random_state=0)
+    Xt, yt = make_inverse_dynamics(robot, 100, random_state=1)
+    model = KBMChainDynamics(n_jobs=2, random_state=0).fit(X, y)
+    assert model.cost_ < 1e-20
+    np.testing.assert_allclose(model.predict(Xt), yt, atol=1e-9 * np.abs(yt).max())

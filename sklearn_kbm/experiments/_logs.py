@@ -35,11 +35,17 @@ __all__ = [
 #: friction, KBM's Lagrangian Bayesian model (``kbm``; ``kbm-noise`` with a
 #: noise level per joint), the semi-parametric model of the identification
 #: and KBM (``semi``; ``semi-noise``; ``semi-gate``, gated on held-out
-#: trajectories), GPR per joint and LWPR.
+#: trajectories), GPR per joint and LWPR; ``kbm-factored`` the chain kept
+#: as a product of joint factors (:class:`~sklearn_kbm.KBMChainDynamics`,
+#: with friction: rigid-body identification that learns the kinematics too)
+#: and ``factored-semi-gate`` that model plus a gated KBM model of its
+#: residual (no URDF needed).
 LOG_METHODS = (
     "rigid-body",
     "kbm",
     "kbm-noise",
+    "kbm-factored",
+    "factored-semi-gate",
     "semi",
     "semi-noise",
     "semi-gate",
@@ -131,7 +137,11 @@ def log_method(
     estimator : estimator
         The unfitted regressor.
     """
-    from sklearn_kbm import KBMInverseDynamics, SemiParametricRegressor
+    from sklearn_kbm import (
+        KBMChainDynamics,
+        KBMInverseDynamics,
+        SemiParametricRegressor,
+    )
     from sklearn_kbm.baselines import LWPRRegressor, make_gpr
 
     if name not in LOG_METHODS:
@@ -148,6 +158,23 @@ def log_method(
             friction=True,
             output_weights="noise" if name == "kbm-noise" else "auto",
         ).set_params(**(kbm_params or {}))
+    if name in ("kbm-factored", "factored-semi-gate"):
+        # joint-side friction; the factored chain has no transmission or
+        # Stribeck term
+        chain = KBMChainDynamics(
+            friction=True,
+            coulomb_velocity=(kbm_params or {}).get("coulomb_velocity", 0.0),
+            random_state=random_state,
+        )
+        if name == "kbm-factored":
+            return chain
+        return SemiParametricRegressor(
+            chain,
+            residual=log_method("kbm", n_joints, kbm_params=kbm_params).set_params(
+                positive_inertia="off"
+            ),
+            gate="validation",
+        )
     if name == "gpr":
         return make_gpr(
             3 * n_joints,
