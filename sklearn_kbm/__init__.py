@@ -13,6 +13,7 @@ from ._inertia import InertiaCertificate
 from ._kinematics import KBMForwardKinematics
 from ._semiparametric import SemiParametricRegressor
 from .evaluators import (
+    ChainTorqueEvaluator,
     LagrangianTorqueEvaluator,
     PositionEvaluator,
     RLSTorqueEvaluator,
@@ -23,6 +24,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BezierFeatures",
+    "ChainTorqueEvaluator",
     "InertiaCertificate",
     "InverseDynamicsFeatures",
     "KBMChainDynamics",

@@ -13,8 +13,8 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 from ._chain import chain_torques, geometry_size, gravity_vector, split_geometry
-from ._chain_fit import ChainProblem, levenberg_marquardt, multistart
-from ._friction import coulomb_columns
+from ._chain_fit import ChainProblem, levenberg_marquardt, multistart, wrap_angles
+from ._friction import check_transmission, coulomb_columns
 from ._warnings import warn_user
 
 __all__ = ["KBMChainDynamics"]
@@ -68,6 +68,11 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
     coulomb_velocity : float, default=0.0
         With ``friction``: 0 switches the Coulomb levels with ``sign(qd)``; a
         positive value ``v`` blends them with ``tanh(qd / v)`` (rad/s).
+    transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
+        The motors' transmission ``R`` (``q_motor = R q``). Given, armature
+        and friction act at the motors, on ``R qd`` and ``R qdd``, and reach
+        the joints through ``R^T`` (a coupled wrist's motor acts on both its
+        joints), as in :class:`~sklearn_kbm.KBMInverseDynamics`.
     gravity_magnitude : float, default=9.81
         Gravity's magnitude (m/s^2); its direction is learned.
     length_scale : float, default=0.05
@@ -101,6 +106,8 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         Identifiable linear parameter combinations at ``geometry_``.
     output_weights_ : ndarray of shape (n_joints,)
         Weight of each joint's torque rows: ``max span / span``.
+    transmission_ : ndarray of shape (n_joints, n_joints) or None
+        ``R`` as a matrix, or None.
     noise_std_ : ndarray of shape (n_joints,)
         Residual standard deviation of each joint's torque (N m), with the
         fitted parameters' degrees of freedom removed.
@@ -132,6 +139,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         "armature": ["boolean"],
         "friction": ["boolean"],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "transmission": ["array-like", None],
         "gravity_magnitude": [Interval(Real, 0, None, closed="left")],
         "length_scale": [Interval(Real, 0, None, closed="neither")],
         "rcond": [Interval(Real, 0, 1, closed="neither")],
@@ -148,6 +156,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         armature=True,
         friction=False,
         coulomb_velocity=0.0,
+        transmission=None,
         gravity_magnitude=9.81,
         length_scale=0.05,
         rcond=1e-10,
@@ -160,6 +169,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         self.armature = armature
         self.friction = friction
         self.coulomb_velocity = coulomb_velocity
+        self.transmission = transmission
         self.gravity_magnitude = gravity_magnitude
         self.length_scale = length_scale
         self.rcond = rcond
@@ -172,7 +182,11 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
 
     def _extra(self, qd, qdd):
-        """The geometry-free columns ``(n_samples, n_joints, n_extra)``."""
+        """The geometry-free columns ``(n_samples, n_joints, n_extra)``: per
+        motor ``k`` a term ``u_k`` acting on joint ``i`` with ``R[k, i]``."""
+        R = getattr(self, "transmission_", None)
+        if R is not None:
+            qd, qdd = qd @ R.T, qdd @ R.T
         cols = []
         if self.armature:
             cols.append(qdd)
@@ -183,7 +197,10 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         out = np.zeros((m, n, len(cols) * n))
         j = np.arange(n)
         for c, u in enumerate(cols):
-            out[:, j, c * n + j] = u
+            if R is None:
+                out[:, j, c * n + j] = u
+            else:
+                out[:, :, c * n : (c + 1) * n] = R.T[None] * u[:, None, :]
         return out
 
     def _problem(self, X, Y):
@@ -229,6 +246,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
                 f"{n} joints needs 3*n_joints = {3 * n} columns [q, qd, qdd]."
             )
         self.n_joints_ = n
+        self.transmission_ = check_transmission(self.transmission, n)
         n_params = (
             geometry_size(n)
             + 10 * n
@@ -284,6 +302,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         theta, coef, cost, self.n_iter_ = levenberg_marquardt(
             full, theta, max_iter=self.max_iter
         )
+        theta = wrap_angles(theta)
         coef, r, _, self.rank_ = full.solve(theta)
         self.geometry_, self.coef_ = theta, coef
         beta, gamma, self.dh_ = split_geometry(theta, n)
@@ -377,6 +396,13 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
             return tau[:, 0], std[:, 0]
         return tau, std
 
+    def fast_predictor(self):
+        """A :class:`~sklearn_kbm.evaluators.ChainTorqueEvaluator`: one sample
+        by Newton-Euler on floats, without validation (control rate)."""
+        from .evaluators import ChainTorqueEvaluator
+
+        return ChainTorqueEvaluator(self)
+
     # -- the dynamics' parts --------------------------------------------------
     def _rigid(self, q, qd, qdd, gravity=True):
         n = self.n_joints_
@@ -411,7 +437,9 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         cols = self._rigid(Qr, np.zeros_like(Qr), E, gravity=False).reshape(m, n, n)
         M = np.swapaxes(cols, 1, 2)  # column j is the torque of qdd = e_j
         if self.armature:
-            M = M + np.diag(self.coef_[10 * n : 11 * n])[None]
+            J = np.diag(self.coef_[10 * n : 11 * n])
+            R = self.transmission_
+            M = M + (J if R is None else R.T @ J @ R)[None]
         return M[0] if single else M
 
     def gravity(self, Q) -> np.ndarray:

@@ -17,10 +17,12 @@ from ._chain import chain_torques, geometry_size
 
 __all__ = [
     "ChainProblem",
+    "free_geometry",
     "levenberg_marquardt",
     "multistart",
     "random_geometry",
     "right_angle_descent",
+    "wrap_angles",
 ]
 
 #: Rows of the complex-step evaluation per chunk (samples x geometries).
@@ -56,6 +58,7 @@ class ChainProblem:
         self.g = g
         self.rcond = rcond
         self.norm2 = float(self.b @ self.b)
+        self.free = free_geometry(self.n_joints)
 
     def design(self, theta):
         """Weighted design ``(n_samples * n_joints, 10 n + n_extra)``."""
@@ -83,10 +86,11 @@ class ChainProblem:
         """``d tau / d theta`` (weighted) at fixed inertial parameters:
         ``(n_samples * n_joints, n_geometry)``, by the complex step."""
         T, N = len(theta), self.n_samples
-        cols = np.empty((N * self.n_joints, T))
+        cols = np.zeros((N * self.n_joints, T))
         per = max(1, _JACOBIAN_CHUNK // N)
-        for a in range(0, T, per):
-            idx = np.arange(a, min(T, a + per))
+        free = np.flatnonzero(self.free)
+        for a in range(0, free.size, per):
+            idx = free[a : a + per]
             t = np.repeat(theta.astype(complex)[None], len(idx), 0)
             t[np.arange(len(idx)), idx] += 1j * _H
             t = np.repeat(t, N, 0)
@@ -100,6 +104,30 @@ class ChainProblem:
         """Kaufman's Jacobian of the residual in ``theta``."""
         V = self.torque_jacobian(theta, coef[: 10 * self.n_joints])
         return -(V - U @ (U.T @ V))
+
+
+def free_geometry(n_joints):
+    """Which geometric parameters are searched: all but the last joint's
+    offset ``theta`` and ``d``. They turn and shift the last link's frame
+    about and along its own axis, which its ten inertial parameters absorb
+    exactly; left free they drift (to 1e6 rad and 600 m, measured), and the
+    inertial parameters with them."""
+    free = np.ones(geometry_size(n_joints), bool)
+    if n_joints > 1:
+        free[-2:] = False
+    return free
+
+
+def wrap_angles(theta):
+    """The geometry with its angles (gravity's two, each joint's twist and
+    offset) in ``(-pi, pi]``: the same chain."""
+    theta = np.array(theta, dtype=float)
+    angles = np.zeros(theta.size, bool)
+    angles[:2] = True
+    angles[2::4] = True
+    angles[4::4] = True
+    theta[angles] = np.pi - np.mod(np.pi - theta[angles], 2 * np.pi)
+    return theta
 
 
 #: The twist and offset angles the coordinate search tries.
@@ -118,7 +146,7 @@ def random_geometry(n_joints, rng, length=0.05):
     dh[:, 1] = length * rng.normal(size=n_joints - 1)
     dh[:, 2] = rng.choice(RIGHT_ANGLES, n_joints - 1)
     dh[:, 3] = length * rng.normal(size=n_joints - 1)
-    return theta
+    return np.where(free_geometry(n_joints), theta, 0.0)
 
 
 def right_angle_descent(problem, theta, rng, sweeps=2):
@@ -131,8 +159,9 @@ def right_angle_descent(problem, theta, rng, sweeps=2):
     for _ in range(sweeps):
         for k in rng.permutation(n - 1):
             i = 2 + 4 * k
+            offsets = RIGHT_ANGLES if problem.free[i + 2] else (theta[i + 2],)
             for alpha in RIGHT_ANGLES:
-                for offset in RIGHT_ANGLES:
+                for offset in offsets:
                     cand = theta.copy()
                     cand[i], cand[i + 2] = alpha, offset
                     c = problem.cost(cand)

@@ -72,7 +72,10 @@ def test_complex_step_jacobian_matches_finite_differences():
     J = problem.torque_jacobian(theta, inertial)
     assert J.shape == (30 * n, geometry_size(n))
     h = 1e-6
-    for i in range(len(theta)):
+    # the last joint's offset and shift are not searched (its inertia absorbs them)
+    assert not problem.free[-2:].any() and problem.free[:-2].all()
+    np.testing.assert_array_equal(J[:, -2:], 0.0)
+    for i in range(len(theta) - 2):
         e = np.zeros_like(theta)
         e[i] = h
         fd = (
@@ -234,3 +237,57 @@ def test_parallel_starts_find_the_same_chain():
     model = KBMChainDynamics(n_jobs=2, random_state=0).fit(X, y)
     assert model.cost_ < 1e-20
     np.testing.assert_allclose(model.predict(Xt), yt, atol=1e-9 * np.abs(yt).max())
+
+
+@pytest.mark.parametrize("transmission", [None, "coupled"])
+@pytest.mark.parametrize("coulomb_velocity", [0.0, 0.05])
+def test_fast_predictor_equals_predict(transmission, coulomb_velocity):
+    robot = load_robot("ur5", n_joints=4)
+    X, y = make_inverse_dynamics(robot, 60, random_state=0)
+    R = None
+    if transmission:
+        R = np.eye(4)
+        R[3, 2] = 1.0  # motor 3 turns with joints 2 and 3 (a coupled wrist)
+    model = KBMChainDynamics(
+        n_starts=2,
+        friction=True,
+        coulomb_velocity=coulomb_velocity,
+        transmission=R,
+        random_state=0,
+    ).fit(X, y)
+    tau = model.fast_predictor()
+    Xt, _ = make_inverse_dynamics(robot, 20, random_state=1)
+    ref = model.predict(Xt)
+    got = np.array([tau(x[:4], x[4:8], x[8:]) for x in Xt])
+    # the UR5's three parallel axes let the fitted lengths slide (to ~100 m)
+    # and the inertial parameters with them; the two evaluation orders then
+    # agree to 1e-10 of the torques, not 1e-15
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    again = pickle.loads(pickle.dumps(tau))
+    np.testing.assert_array_equal(again(Xt[0, :4], Xt[0, 4:8], Xt[0, 8:]), got[0])
+
+
+def test_coupled_wrist_friction_is_learned_at_the_motors():
+    """Friction at a motor that turns two joints (R[3, 2] = 1): the model with
+    the transmission fits it exactly, joint-side friction cannot."""
+    from sklearn_kbm.baselines import RigidBodyRegressor  # noqa: F401 (same model)
+
+    robot = load_robot("puma560", n_joints=4)
+    R = np.eye(4)
+    R[3, 2] = 1.0
+    X, y = make_inverse_dynamics(robot, 200, random_state=0)
+    n = 4
+    u = X[:, n : 2 * n] @ R.T
+    motor = 0.3 * u + 0.2 * np.sign(u)  # viscous and Coulomb at the motors
+    y = y + motor @ R
+    model = KBMChainDynamics(friction=True, transmission=R, random_state=0).fit(X, y)
+    assert model.cost_ < 1e-20
+    joint_side = KBMChainDynamics(friction=True, n_starts=4, random_state=0).fit(X, y)
+    assert joint_side.cost_ > 1e-8
+    Xt, yt = make_inverse_dynamics(robot, 100, random_state=1)
+    ut = Xt[:, n : 2 * n] @ R.T
+    yt = yt + (0.3 * ut + 0.2 * np.sign(ut)) @ R
+    nmse = normalized_mean_squared_error(
+        yt, model.predict(Xt), multioutput="raw_values"
+    )
+    assert nmse.max() < 1e-16

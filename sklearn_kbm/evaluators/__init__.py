@@ -15,15 +15,19 @@ thread-safe (one per thread); they pickle and deep-copy.
   parameters (``M``, its gradient and ``dV/dq``), cheaper from 5 joints;
 * :class:`RLSTorqueEvaluator` - a :class:`TorqueEvaluator` that adapts the
   Lagrangian parameters by recursive least squares;
-* :class:`PositionEvaluator` - forward kinematics and its Jacobian.
+* :class:`PositionEvaluator` - forward kinematics and its Jacobian;
+* :class:`ChainTorqueEvaluator` - the factored chain
+  (:class:`~sklearn_kbm.KBMChainDynamics`) by Newton-Euler on floats.
 """
 
+from ._chain import ChainTorqueEvaluator
 from ._lagrangian import LagrangianTorqueEvaluator
 from ._position import PositionEvaluator
 from ._rls import RLSTorqueEvaluator
 from ._torque import TorqueEvaluator
 
 __all__ = [
+    "ChainTorqueEvaluator",
     "LagrangianTorqueEvaluator",
     "PositionEvaluator",
     "RLSTorqueEvaluator",

@@ -159,11 +159,12 @@ def log_method(
             output_weights="noise" if name == "kbm-noise" else "auto",
         ).set_params(**(kbm_params or {}))
     if name in ("kbm-factored", "factored-semi-gate"):
-        # joint-side friction; the factored chain has no transmission or
-        # Stribeck term
+        # the KBM models' friction (no Stribeck term in the factored chain)
+        params = kbm_params or {}
         chain = KBMChainDynamics(
             friction=True,
-            coulomb_velocity=(kbm_params or {}).get("coulomb_velocity", 0.0),
+            coulomb_velocity=params.get("coulomb_velocity", 0.0),
+            transmission=params.get("transmission"),
             random_state=random_state,
         )
         if name == "kbm-factored":
