@@ -12,8 +12,14 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from ._chain import chain_torques, geometry_size, gravity_vector, split_geometry
-from ._chain_fit import ChainProblem, levenberg_marquardt, multistart, wrap_angles
+from ._chain import chain_torques, gravity_vector, split_geometry
+from ._chain_fit import (
+    ChainProblem,
+    free_geometry,
+    levenberg_marquardt,
+    multistart,
+    wrap_angles,
+)
 from ._friction import check_transmission, coulomb_columns
 from ._warnings import warn_user
 
@@ -34,7 +40,9 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
     ``(cos q_k, sin q_k)`` (the degree-2 rational Bézier map of one joint),
     placed by four numbers (modified Denavit-Hartenberg ``alpha, a, theta,
     d``), and each link carries ten inertial parameters. Seven joints have
-    26 geometric and 70 inertial parameters instead of 49,374. The torques
+    24 searched geometric parameters (the last joint's offset and shift are
+    its link's frame, which the inertial parameters absorb) and 70 inertial
+    ones instead of 49,374. The torques
     are linear in the inertial parameters (and the joint terms: armature,
     friction), so those come from a least-squares solve and only the
     geometry is searched, by variable projection and Levenberg-Marquardt
@@ -248,7 +256,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         self.n_joints_ = n
         self.transmission_ = check_transmission(self.transmission, n)
         n_params = (
-            geometry_size(n)
+            int(free_geometry(n).sum())
             + 10 * n
             + self._extra(X[:1, n : 2 * n], X[:1, 2 * n :]).shape[2]
         )
@@ -397,8 +405,14 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         return tau, std
 
     def fast_predictor(self):
-        """A :class:`~sklearn_kbm.evaluators.ChainTorqueEvaluator`: one sample
-        by Newton-Euler on floats, without validation (control rate)."""
+        """The control-rate evaluator of this model.
+
+        Returns
+        -------
+        evaluator : ChainTorqueEvaluator
+            ``evaluator(q, qd, qdd)``: one sample by Newton-Euler on floats,
+            without validation (a snapshot of the fitted model).
+        """
         from .evaluators import ChainTorqueEvaluator
 
         return ChainTorqueEvaluator(self)
@@ -427,8 +441,18 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         return Q, single
 
     def inertia_matrix(self, Q) -> np.ndarray:
-        """``M(q)``, armature included: ``(n_joints, n_joints)`` per row of
-        ``Q`` (a 2-D result for one vector ``q``)."""
+        """The learned inertia matrix ``M(q)``, armature included.
+
+        Parameters
+        ----------
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        M : ndarray of shape (n_samples, n_joints, n_joints) or (n_joints, n_joints)
+            Symmetric; ``M(q) qdd`` is the torque of the accelerations.
+        """
         Q, single = self._angles(Q)
         m, n = Q.shape
         eye = np.eye(n)
@@ -443,14 +467,36 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         return M[0] if single else M
 
     def gravity(self, Q) -> np.ndarray:
-        """``g(q)``: the torques that hold the arm still at ``Q``."""
+        """The learned gravity torques ``g(q)`` (no friction).
+
+        Parameters
+        ----------
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        g : ndarray of shape (n_samples, n_joints) or (n_joints,)
+            The torques that hold the arm still at ``Q`` (N m).
+        """
         Q, single = self._angles(Q)
         z = np.zeros_like(Q)
         tau = self._rigid(Q, z, z)
         return tau[0] if single else tau
 
     def coriolis(self, Q, Qd) -> np.ndarray:
-        """``C(q, qd) qd``: the velocity-product torques (no friction)."""
+        """The learned velocity-product torques ``C(q, qd) qd`` (no friction).
+
+        Parameters
+        ----------
+        Q, Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad) and velocities (rad/s).
+
+        Returns
+        -------
+        c : ndarray of shape (n_samples, n_joints) or (n_joints,)
+            Centripetal and Coriolis torques (N m).
+        """
         Q, single = self._angles(Q)
         Qd = np.atleast_2d(np.asarray(Qd, dtype=np.float64))
         tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)

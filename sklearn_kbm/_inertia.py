@@ -292,7 +292,7 @@ class InertiaMap:
         D, Cs = self._sparse  # (L, d) digits, (L, n n) coefficients
         n, d, m = self.n, self.d, theta.shape[0]
         L = D.shape[0]
-        step = max(1, EVAL_CHUNK // (L * (3 * d + 2)))
+        step = max(1, EVAL_CHUNK // max(1, L * (3 * d + 2)))  # L = 0: M = 0
         out = [np.empty((m, n, n))] + ([np.empty((m, d, n, n))] if order else [])
         joint = np.arange(d)[None, :]
         for a in range(0, m, step):

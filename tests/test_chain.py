@@ -218,9 +218,9 @@ def test_in_a_grid_search_with_groups():
 
 def test_warnings_for_few_samples_and_a_lonely_minimum():
     robot = load_robot("puma560", n_joints=3)
-    # 3 joints: 10 geometric + 30 inertial + 3 armature = 43 parameters
+    # 3 joints: 8 searched geometric + 30 inertial + 3 armature = 41 parameters
     X, y = make_inverse_dynamics(robot, 10, random_state=0)
-    with pytest.warns(UserWarning, match="43 parameters and is determined from 15"):
+    with pytest.warns(UserWarning, match="41 parameters and is determined from 14"):
         KBMChainDynamics(n_starts=1, random_state=0).fit(X, y)
     X, y0 = make_inverse_dynamics(robot, 200, random_state=0)
     y = add_paper_noise(y0, 0.05, np.random.default_rng(0))

@@ -22,7 +22,9 @@ def test_import_is_light():
 def test_public_names():
     assert set(sklearn_kbm.__all__) == {
         "BezierFeatures",
+        "ChainTorqueEvaluator",
         "InverseDynamicsFeatures",
+        "KBMChainDynamics",
         "KBMForwardKinematics",
         "KBMInverseDynamics",
         "LagrangianTorqueEvaluator",

@@ -332,7 +332,9 @@ def main(argv=None) -> int:
         caps = dict(caps)
         if args.gpr_max is not None:
             caps["gpr"] = args.gpr_max
-        methods = [m for m in cfg.methods if m in SEVEN_METHODS] or list(SEVEN_DEFAULT)
+        methods = list(SEVEN_DEFAULT)
+        if args.methods:  # those of the named methods that the table knows
+            methods = [m for m in cfg.methods if m in SEVEN_METHODS] or methods
         for robot in seven:
             results["seven"] += run_seven(
                 robot,

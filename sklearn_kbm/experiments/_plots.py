@@ -18,6 +18,7 @@ _STYLE = {
     "kbm-chain-ridge": dict(color="C4", marker="D", ls=":"),
     "kbm-chain-bayesian": dict(color="C4", marker="D", ls="-"),
     "kbm-chain-sparse": dict(color="C5", marker="D", ls="--"),
+    "kbm-factored": dict(color="C6", marker="*", ls="-"),
     "gpr": dict(color="C2", marker="^", ls="-"),
     "gpr-shared": dict(color="C8", marker="^", ls=":"),
     "lwpr": dict(color="C1", marker="v", ls="-"),
