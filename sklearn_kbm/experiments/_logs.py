@@ -336,7 +336,7 @@ def run_log(
                 random_state=seed,
             )
             kw = {}
-            if name == "semi-gate" and groups is not None:
+            if name in ("semi-gate", "factored-semi-gate") and groups is not None:
                 kw["groups"] = groups[pick]  # held out: whole trajectories
             t0 = time.perf_counter()
             with warnings.catch_warnings():
