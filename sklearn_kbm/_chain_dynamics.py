@@ -20,7 +20,7 @@ from ._chain_fit import (
     multistart,
     wrap_angles,
 )
-from ._friction import check_transmission, coulomb_columns
+from ._friction import check_transmission, coulomb_columns, stribeck_factor
 from ._warnings import warn_user
 
 __all__ = ["KBMChainDynamics"]
@@ -76,6 +76,10 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
     coulomb_velocity : float, default=0.0
         With ``friction``: 0 switches the Coulomb levels with ``sign(qd)``; a
         positive value ``v`` blends them with ``tanh(qd / v)`` (rad/s).
+    stribeck_velocity : float or None, default=None
+        With ``friction``: two more levels per joint (or motor), the Coulomb
+        switches times ``exp(-(qd / v_s)^2)``: break-away friction near
+        standstill that fades with speed (rad/s). None: no Stribeck term.
     transmission : array-like of shape (n_joints,) or (n_joints, n_joints), default=None
         The motors' transmission ``R`` (``q_motor = R q``). Given, armature
         and friction act at the motors, on ``R qd`` and ``R qdd``, and reach
@@ -109,7 +113,8 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         Gravity in the frame of joint 0 (whose axis is ``z``).
     coef_ : ndarray of shape (10 * n_joints + n_extra,)
         Minimum-norm linear parameters: the links' inertial parameters, then
-        armature, viscous and Coulomb (``+``, ``-``) per joint as configured.
+        armature, viscous, Coulomb (``+``, ``-``) and Stribeck (``+``, ``-``)
+        per joint as configured.
     rank_ : int
         Identifiable linear parameter combinations at ``geometry_``.
     output_weights_ : ndarray of shape (n_joints,)
@@ -147,6 +152,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         "armature": ["boolean"],
         "friction": ["boolean"],
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
+        "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "transmission": ["array-like", None],
         "gravity_magnitude": [Interval(Real, 0, None, closed="left")],
         "length_scale": [Interval(Real, 0, None, closed="neither")],
@@ -164,6 +170,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         armature=True,
         friction=False,
         coulomb_velocity=0.0,
+        stribeck_velocity=None,
         transmission=None,
         gravity_magnitude=9.81,
         length_scale=0.05,
@@ -177,6 +184,7 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         self.armature = armature
         self.friction = friction
         self.coulomb_velocity = coulomb_velocity
+        self.stribeck_velocity = stribeck_velocity
         self.transmission = transmission
         self.gravity_magnitude = gravity_magnitude
         self.length_scale = length_scale
@@ -200,7 +208,11 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
             cols.append(qdd)
         if self.friction:
             cols.append(qd)
-            cols.extend(coulomb_columns(qd, self.coulomb_velocity))
+            switches = coulomb_columns(qd, self.coulomb_velocity)
+            cols.extend(switches)
+            if self.stribeck_velocity is not None:
+                g = stribeck_factor(qd, self.stribeck_velocity)
+                cols.extend(s * g for s in switches)
         m, n = qd.shape
         out = np.zeros((m, n, len(cols) * n))
         j = np.arange(n)
@@ -252,6 +264,11 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
             raise ValueError(
                 f"X has {X.shape[1]} columns and y {n}; inverse dynamics of "
                 f"{n} joints needs 3*n_joints = {3 * n} columns [q, qd, qdd]."
+            )
+        if self.stribeck_velocity is not None and not self.friction:
+            raise ValueError(
+                "stribeck_velocity adds Stribeck levels to the Coulomb friction "
+                f"and needs friction=True; got friction={self.friction!r}."
             )
         self.n_joints_ = n
         self.transmission_ = check_transmission(self.transmission, n)

@@ -240,8 +240,12 @@ def test_parallel_starts_find_the_same_chain():
 
 
 @pytest.mark.parametrize("transmission", [None, "coupled"])
-@pytest.mark.parametrize("coulomb_velocity", [0.0, 0.05])
-def test_fast_predictor_equals_predict(transmission, coulomb_velocity):
+@pytest.mark.parametrize(
+    "coulomb_velocity, stribeck_velocity", [(0.0, None), (0.05, None), (0.05, 0.3)]
+)
+def test_fast_predictor_equals_predict(
+    transmission, coulomb_velocity, stribeck_velocity
+):
     robot = load_robot("ur5", n_joints=4)
     X, y = make_inverse_dynamics(robot, 60, random_state=0)
     R = None
@@ -252,9 +256,11 @@ def test_fast_predictor_equals_predict(transmission, coulomb_velocity):
         n_starts=2,
         friction=True,
         coulomb_velocity=coulomb_velocity,
+        stribeck_velocity=stribeck_velocity,
         transmission=R,
         random_state=0,
     ).fit(X, y)
+    assert model.coef_.size == 10 * 4 + 4 * (4 if stribeck_velocity is None else 6)
     tau = model.fast_predictor()
     Xt, _ = make_inverse_dynamics(robot, 20, random_state=1)
     ref = model.predict(Xt)
@@ -291,3 +297,44 @@ def test_coupled_wrist_friction_is_learned_at_the_motors():
         yt, model.predict(Xt), multioutput="raw_values"
     )
     assert nmse.max() < 1e-16
+
+
+def test_stribeck_friction_is_learned():
+    """Break-away friction ``(d+ s+ + d- s-) exp(-(qd / v_s)^2)`` on top of
+    viscous and smooth Coulomb friction, added to Pinocchio's torques: the
+    chain with the Stribeck levels fits it to rounding and recovers the
+    levels; without them it cannot."""
+    robot = load_robot("puma560", n_joints=3)
+    # slow rows (|qd| <= 0.5 rad/s), where the Stribeck term acts
+    X, y = make_inverse_dynamics(robot, 200, qd_range=0.5, random_state=0)
+    n, vc, vs = 3, 0.05, 0.4
+    visc, cp, cn = np.array([0.3, 0.2, 0.1]), np.array([0.5, 0.4, 0.3]), -0.6
+    dp, dn = np.array([0.8, 0.6, 0.4]), np.array([-0.7, -0.5, -0.2])
+
+    def friction(qd):
+        t = np.tanh(qd / vc)
+        sp, sn = (1 + t) / 2, (1 - t) / 2
+        g = np.exp(-((qd / vs) ** 2))
+        return visc * qd + cp * sp + cn * sn + (dp * sp + dn * sn) * g
+
+    y = y + friction(X[:, n : 2 * n])
+    model = KBMChainDynamics(
+        friction=True, coulomb_velocity=vc, stribeck_velocity=vs, random_state=0
+    ).fit(X, y)
+    assert model.cost_ < 1e-20
+    # coef_: inertial (10 n), armature, viscous, Coulomb +, -, Stribeck +, -
+    levels = model.coef_[10 * n :].reshape(6, n)
+    np.testing.assert_allclose(levels[4], dp, rtol=1e-8)
+    np.testing.assert_allclose(levels[5], dn, rtol=1e-8)
+    Xt, yt = make_inverse_dynamics(robot, 100, qd_range=0.5, random_state=1)
+    yt = yt + friction(Xt[:, n : 2 * n])
+    nmse = normalized_mean_squared_error(
+        yt, model.predict(Xt), multioutput="raw_values"
+    )
+    assert nmse.max() < 1e-16
+    without = KBMChainDynamics(
+        friction=True, coulomb_velocity=vc, n_starts=4, random_state=0
+    ).fit(X, y)
+    assert without.cost_ > 1e-8
+    with pytest.raises(ValueError, match="needs friction=True"):
+        KBMChainDynamics(stribeck_velocity=vs).fit(X, y)

@@ -74,10 +74,13 @@ class ChainTorqueEvaluator:
             tuple(float(v) for v in rest.pop(0)) if model.armature else None
         )
         if model.friction:
-            self._viscous, self._cpos, self._cneg = (
-                tuple(float(v) for v in r) for r in rest
-            )
+            rows = [tuple(float(v) for v in r) for r in rest]
+            self._viscous, self._cpos, self._cneg = rows[:3]
             self._vc = float(model.coulomb_velocity)
+            vs = getattr(model, "stribeck_velocity", None)
+            self._vs = None if vs is None else float(vs)
+            # the Stribeck levels, (+, -) per joint or motor, where configured
+            self._spos, self._sneg = rows[3:5] if self._vs is not None else (None, None)
         else:
             self._viscous = None
         R = getattr(model, "transmission_", None)
@@ -191,6 +194,9 @@ class ChainTorqueEvaluator:
                 else:
                     sp, sn = float(v > 0), float(v < 0)
                 motor[k] += visc[k] * v + cp[k] * sp + cn[k] * sn
+                if self._vs is not None:
+                    g = math.exp(-((v / self._vs) ** 2))
+                    motor[k] += (self._spos[k] * sp + self._sneg[k] * sn) * g
         if self._R is not None:
             tau += self._R.T @ motor
         return tau

@@ -159,11 +159,12 @@ def log_method(
             output_weights="noise" if name == "kbm-noise" else "auto",
         ).set_params(**(kbm_params or {}))
     if name in ("kbm-factored", "factored-semi-gate"):
-        # the KBM models' friction (no Stribeck term in the factored chain)
+        # the KBM models' friction
         params = kbm_params or {}
         chain = KBMChainDynamics(
             friction=True,
             coulomb_velocity=params.get("coulomb_velocity", 0.0),
+            stribeck_velocity=params.get("stribeck_velocity"),
             transmission=params.get("transmission"),
             random_state=random_state,
         )
