@@ -26,7 +26,23 @@ autosummary_generate = True
 # cite scikit-learn's own glossary, which this site does not have
 autodoc_default_options = {
     "members": True,
-    "inherited-members": False,
+    # the package's own mixins (components, forward dynamics, the shared
+    # fit and predict of the KBM regressors) are documented with each class;
+    # what comes from scikit-learn is not
+    "inherited-members": ",".join(
+        [
+            "BaseEstimator",
+            "RegressorMixin",
+            "TransformerMixin",
+            "MultiOutputMixin",
+            "GaussianProcessRegressor",
+            "_MetadataRequester",
+            "ReprHTMLMixin",
+            "_HTMLDocumentationLinkMixin",
+            "_SetOutputMixin",
+            "object",
+        ]
+    ),
     "exclude-members": ",".join(
         ["score", "set_output", "set_params", "get_params", "get_metadata_routing"]
         + [

@@ -13,6 +13,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 from ._chain import chain_torques, gravity_vector, split_geometry
+from ._chain_components import ChainComponentsMixin
 from ._chain_fit import (
     ChainProblem,
     free_geometry,
@@ -29,7 +30,7 @@ __all__ = ["KBMChainDynamics"]
 EXACT_COST = 1e-20
 
 
-class KBMChainDynamics(RegressorMixin, BaseEstimator):
+class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
     """Inverse dynamics of a serial revolute arm as a product of joint factors.
 
     :class:`KBMInverseDynamics` with ``structure="lagrangian"`` multiplies the
@@ -433,91 +434,6 @@ class KBMChainDynamics(RegressorMixin, BaseEstimator):
         from .evaluators import ChainTorqueEvaluator
 
         return ChainTorqueEvaluator(self)
-
-    # -- the dynamics' parts --------------------------------------------------
-    def _rigid(self, q, qd, qdd, gravity=True):
-        n = self.n_joints_
-        return chain_torques(
-            self.geometry_,
-            q,
-            qd,
-            qdd,
-            inertial=self.coef_[: 10 * n],
-            g=self.gravity_magnitude if gravity else 0.0,
-        )
-
-    def _angles(self, Q):
-        check_is_fitted(self)
-        Q = np.asarray(Q, dtype=np.float64)
-        single = Q.ndim == 1
-        Q = np.atleast_2d(Q)
-        if Q.shape[1] != self.n_joints_:
-            raise ValueError(
-                f"q has {Q.shape[1]} columns; the model has {self.n_joints_} joints."
-            )
-        return Q, single
-
-    def inertia_matrix(self, Q) -> np.ndarray:
-        """The learned inertia matrix ``M(q)``, armature included.
-
-        Parameters
-        ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
-            Joint angles (rad).
-
-        Returns
-        -------
-        M : ndarray of shape (n_samples, n_joints, n_joints) or (n_joints, n_joints)
-            Symmetric; ``M(q) qdd`` is the torque of the accelerations.
-        """
-        Q, single = self._angles(Q)
-        m, n = Q.shape
-        eye = np.eye(n)
-        Qr = np.repeat(Q, n, axis=0)
-        E = np.tile(eye, (m, 1))
-        cols = self._rigid(Qr, np.zeros_like(Qr), E, gravity=False).reshape(m, n, n)
-        M = np.swapaxes(cols, 1, 2)  # column j is the torque of qdd = e_j
-        if self.armature:
-            J = np.diag(self.coef_[10 * n : 11 * n])
-            R = self.transmission_
-            M = M + (J if R is None else R.T @ J @ R)[None]
-        return M[0] if single else M
-
-    def gravity(self, Q) -> np.ndarray:
-        """The learned gravity torques ``g(q)`` (no friction).
-
-        Parameters
-        ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
-            Joint angles (rad).
-
-        Returns
-        -------
-        g : ndarray of shape (n_samples, n_joints) or (n_joints,)
-            The torques that hold the arm still at ``Q`` (N m).
-        """
-        Q, single = self._angles(Q)
-        z = np.zeros_like(Q)
-        tau = self._rigid(Q, z, z)
-        return tau[0] if single else tau
-
-    def coriolis(self, Q, Qd) -> np.ndarray:
-        """The learned velocity-product torques ``C(q, qd) qd`` (no friction).
-
-        Parameters
-        ----------
-        Q, Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
-            Joint angles (rad) and velocities (rad/s).
-
-        Returns
-        -------
-        c : ndarray of shape (n_samples, n_joints) or (n_joints,)
-            Centripetal and Coriolis torques (N m).
-        """
-        Q, single = self._angles(Q)
-        Qd = np.atleast_2d(np.asarray(Qd, dtype=np.float64))
-        tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)
-        return tau[0] if single else tau
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

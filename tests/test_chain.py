@@ -332,9 +332,45 @@ def test_stribeck_friction_is_learned():
         yt, model.predict(Xt), multioutput="raw_values"
     )
     assert nmse.max() < 1e-16
+    # the learned friction alone, against the friction added
+    V = np.linspace(-0.5, 0.5, 41)[:, None] * np.ones(n)
+    np.testing.assert_allclose(model.friction_torque(V), friction(V), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(
+        model.friction_torque(V[3]), friction(V[3:4])[0], atol=1e-8
+    )
     without = KBMChainDynamics(
         friction=True, coulomb_velocity=vc, n_starts=4, random_state=0
     ).fit(X, y)
     assert without.cost_ > 1e-8
     with pytest.raises(ValueError, match="needs friction=True"):
         KBMChainDynamics(stribeck_velocity=vs).fit(X, y)
+
+
+def test_friction_torque_and_its_std_under_noise():
+    """The friction learned from noisy torques, against the robot's own
+    (Robotics Toolbox viscous and Coulomb values of the PUMA 560, armature
+    included): pooled over four noise draws, its errors in units of its
+    standard deviation have an RMS near 1 (1.02 over ten draws, coverage
+    0.949); a model without friction refuses."""
+    robot = load_robot("puma560", n_joints=3, armature=True, friction=True)
+    X, y0 = make_inverse_dynamics(robot, 1500, random_state=0)
+    V = np.random.default_rng(0).uniform(-1, 1, size=(400, 3))
+    ref = robot.friction_torque(V)
+    zs = []
+    for seed in range(1, 5):
+        y = add_paper_noise(y0, 0.05, np.random.default_rng(seed))
+        model = KBMChainDynamics(friction=True, n_starts=12, random_state=0).fit(X, y)
+        f, f_std = model.friction_torque(V, return_std=True)
+        assert f_std.shape == f.shape and np.all(f_std > 0)
+        assert np.abs(f - ref).max() < 0.05 * np.abs(ref).max()
+        zs.append((f - ref) / f_std)
+    z = np.concatenate(zs)
+    rms = np.sqrt(np.mean(z**2))
+    assert 0.7 < rms < 1.4, rms
+    assert 0.85 < np.mean(np.abs(z) < 1.96), np.mean(np.abs(z) < 1.96)
+    f1, s1 = model.friction_torque(V[0], return_std=True)
+    np.testing.assert_array_equal(f1, f[0])
+    np.testing.assert_array_equal(s1, f_std[0])
+    plain = KBMChainDynamics(n_starts=1).fit(X[:50], y0[:50])
+    with pytest.raises(ValueError, match="friction=False"):
+        plain.friction_torque(V)

@@ -1,0 +1,160 @@
+"""The learned physical parts of a fitted factored chain.
+
+``M(q)``, the gravity torques ``g(q)``, the velocity-product torques
+``C(q, qd) qd`` and the friction torques of a
+:class:`~sklearn_kbm.KBMChainDynamics`: its Newton-Euler recursion with the
+learned geometry and inertial parameters, run with the terms switched off
+that a part does not hold, and its geometry-free columns (armature,
+friction) times their coefficients.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.utils.validation import check_is_fitted
+
+from ._chain import chain_torques
+
+__all__ = ["ChainComponentsMixin"]
+
+
+class ChainComponentsMixin:
+    """``inertia_matrix``, ``gravity``, ``coriolis`` and ``friction_torque``
+    of a fitted :class:`~sklearn_kbm.KBMChainDynamics`."""
+
+    def _rigid(self, q, qd, qdd, gravity=True):
+        n = self.n_joints_
+        return chain_torques(
+            self.geometry_,
+            q,
+            qd,
+            qdd,
+            inertial=self.coef_[: 10 * n],
+            g=self.gravity_magnitude if gravity else 0.0,
+        )
+
+    def _angles(self, Q, what="q"):
+        check_is_fitted(self)
+        Q = np.asarray(Q, dtype=np.float64)
+        single = Q.ndim == 1
+        Q = np.atleast_2d(Q)
+        if Q.ndim != 2 or Q.shape[1] != self.n_joints_:
+            raise ValueError(
+                f"{what} has shape {np.shape(Q)}; the model has {self.n_joints_} "
+                f"joints: give ({self.n_joints_},) or (n_samples, {self.n_joints_})."
+            )
+        return Q, single
+
+    def inertia_matrix(self, Q) -> np.ndarray:
+        """The learned inertia matrix ``M(q)``, armature included.
+
+        Parameters
+        ----------
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        M : ndarray of shape (n_samples, n_joints, n_joints) or (n_joints, n_joints)
+            Symmetric; ``M(q) qdd`` is the torque of the accelerations.
+        """
+        Q, single = self._angles(Q)
+        m, n = Q.shape
+        eye = np.eye(n)
+        Qr = np.repeat(Q, n, axis=0)
+        E = np.tile(eye, (m, 1))
+        cols = self._rigid(Qr, np.zeros_like(Qr), E, gravity=False).reshape(m, n, n)
+        M = np.swapaxes(cols, 1, 2)  # column j is the torque of qdd = e_j
+        if self.armature:
+            J = np.diag(self.coef_[10 * n : 11 * n])
+            R = self.transmission_
+            M = M + (J if R is None else R.T @ J @ R)[None]
+        return M[0] if single else M
+
+    def gravity(self, Q) -> np.ndarray:
+        """The learned gravity torques ``g(q)`` (no friction).
+
+        Parameters
+        ----------
+        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        g : ndarray of shape (n_samples, n_joints) or (n_joints,)
+            The torques that hold the arm still at ``Q`` (N m).
+        """
+        Q, single = self._angles(Q)
+        z = np.zeros_like(Q)
+        tau = self._rigid(Q, z, z)
+        return tau[0] if single else tau
+
+    def coriolis(self, Q, Qd) -> np.ndarray:
+        """The learned velocity-product torques ``C(q, qd) qd`` (no friction).
+
+        Parameters
+        ----------
+        Q, Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (rad) and velocities (rad/s).
+
+        Returns
+        -------
+        c : ndarray of shape (n_samples, n_joints) or (n_joints,)
+            Centripetal and Coriolis torques (N m).
+        """
+        Q, single = self._angles(Q)
+        Qd = np.atleast_2d(np.asarray(Qd, dtype=np.float64))
+        tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)
+        return tau[0] if single else tau
+
+    def friction_torque(self, Qd, return_std=False):
+        """The learned friction torques at velocities ``Qd``.
+
+        The name matches :meth:`sklearn_kbm.KBMInverseDynamics.friction_torque`
+        and :meth:`sklearn_kbm.datasets.Robot.friction_torque`.
+
+        Parameters
+        ----------
+        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint velocities (rad/s).
+        return_std : bool, default=False
+            Also return their standard deviations from the parameters'
+            uncertainty (Laplace, as in :meth:`predict`, without the noise).
+
+        Returns
+        -------
+        f : ndarray of shape (n_samples, n_joints) or (n_joints,)
+            Viscous, Coulomb and Stribeck torques at the joints (N m); with a
+            ``transmission``, the motors' friction ``R^T f(R qd)``.
+        f_std : ndarray of the same shape
+            Only if ``return_std``.
+
+        Examples
+        --------
+        >>> from sklearn_kbm import KBMChainDynamics
+        >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+        >>> robot = load_robot("puma560", n_joints=2, friction=True)
+        >>> X, y = make_inverse_dynamics(robot, 100, random_state=0)
+        >>> model = KBMChainDynamics(friction=True, random_state=0).fit(X, y)
+        >>> qd = [[0.5, -0.2]]
+        >>> err = model.friction_torque(qd) - robot.friction_torque(qd)
+        >>> bool(abs(err).max() < 1e-8)
+        True
+        """
+        if not self.friction:
+            check_is_fitted(self)
+            raise ValueError("the model was fitted with friction=False.")
+        Qd, single = self._angles(Qd, what="qd")
+        E = self._extra(Qd, np.zeros_like(Qd))
+        if self.armature:  # the armature columns (of qdd = 0) hold no friction
+            E = E[:, :, self.n_joints_ :]
+        n_friction = E.shape[2]
+        f = E @ self.coef_[-n_friction:]
+        if not return_std:
+            return f[0] if single else f
+        # rows of the linearised model: zero on the geometry and the inertial
+        # parameters, the friction columns on their coefficients
+        std = np.sqrt(((E @ self._cov_root[-n_friction:]) ** 2).sum(axis=-1))
+        if single:
+            return f[0], std[0]
+        return f, std
