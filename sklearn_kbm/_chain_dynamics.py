@@ -12,7 +12,7 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from ._chain import chain_torques, gravity_vector, split_geometry
+from ._chain import gravity_vector, split_geometry
 from ._chain_components import ChainComponentsMixin
 from ._chain_fit import (
     ChainProblem,
@@ -358,20 +358,12 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         self._cov_root = Vt[keep].T / s[keep] * np.sqrt(s2)
 
     # -- predict --------------------------------------------------------------
-    def _torques(self, X):
-        q, qd, qdd = self._split(X)
-        n = self.n_joints_
-        tau = chain_torques(
-            self.geometry_,
-            q,
-            qd,
-            qdd,
-            inertial=self.coef_[: 10 * n],
-            g=self.gravity_magnitude,
-        )
-        extra = self._extra(qd, qdd)
+    def _torques(self, q, qd, qdd, extra):
+        """The rigid chain's torques plus the geometry-free columns' (``extra``
+        of :meth:`_extra`)."""
+        tau = self._rigid(q, qd, qdd)
         if extra.shape[2]:
-            tau = tau + extra @ self.coef_[10 * n :]
+            tau = tau + extra @ self.coef_[10 * self.n_joints_ :]
         return tau
 
     def predict(self, X, return_std=False):
@@ -395,15 +387,19 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, dtype=np.float64)
-        tau = self._torques(X)
+        q, qd, qdd = self._split(X)
+        extra = self._extra(qd, qdd)
+        tau = self._torques(q, qd, qdd, extra)
         if not return_std:
             return tau[:, 0] if self._y_1d else tau
         w = self.output_weights_
         problem = ChainProblem(
-            *self._split(X),
+            q,
+            qd,
+            qdd,
             np.zeros_like(tau),
             w,
-            self._extra(*self._split(X)[1:]),
+            extra,
             g=self.gravity_magnitude,
             rcond=self.rcond,
         )
