@@ -63,15 +63,15 @@ def _time_split(X, y):
     }
 
 
-def _split_panda(path, window):
+def _split_panda(path, window, **delays):
     from sklearn_kbm.datasets import inverse_dynamics_from_log, read_joint_log
 
     log = read_joint_log(path)
-    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
+    X, y, groups, report = inverse_dynamics_from_log(log, window=window, **delays)
     return _time_split(X, y), report
 
 
-def _split_baxter(path, window):
+def _split_baxter(path, window, **delays):
     from sklearn_kbm.datasets import JointLog, inverse_dynamics_from_log
 
     with np.load(path) as f:
@@ -85,7 +85,7 @@ def _split_baxter(path, window):
         t[idx] = np.arange(idx.size) * dt
     names = [str(n) for n in d["trajectory_names"]]
     log = JointLog(t=t, q=d["q"], qd=d["qd"], tau=d["tau"], trajectory=traj)
-    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
+    X, y, groups, report = inverse_dynamics_from_log(log, window=window, **delays)
     test_ids = np.unique(traj[d["is_test"].astype(bool)])
     is_test = np.isin(groups, test_ids)
     tests = {"all 4 test trajectories": (X[is_test], y[is_test])}
@@ -112,7 +112,7 @@ def _tx40_transmission():
     return R
 
 
-def _split_staubli(path, window, every=10):
+def _split_staubli(path, window, every=10, **delays):
     from sklearn_kbm.datasets import inverse_dynamics_from_log, joint_side_log
 
     path = Path(path)
@@ -120,7 +120,10 @@ def _split_staubli(path, window, every=10):
     taum = np.loadtxt(path / "curr_data.csv", delimiter=",", skiprows=1)
     t = np.arange(qm.shape[0]) * TX40_DT
     log = joint_side_log(t, qm, taum, _tx40_transmission(), offset=TX40_OFFSET)
-    X, y, groups, report = inverse_dynamics_from_log(log, window=window, every=every)
+    delays.pop("velocity_delay", None)  # positions only: nothing to align
+    X, y, groups, report = inverse_dynamics_from_log(
+        log, window=window, every=every, **delays
+    )
     return _time_split(X, y), report
 
 
@@ -238,6 +241,17 @@ def main(argv=None):
         action="store_true",
         help="KBM models with serial_chain=True (a serial chain's columns)",
     )
+    ap.add_argument(
+        "--position-delay",
+        type=float,
+        default=0.0,
+        help="the positions' delay behind the torques (s); delay_scan.py chooses it",
+    )
+    ap.add_argument(
+        "--velocity-delay",
+        default="0",
+        help="the logged velocities' delay behind the positions (s) or 'auto'",
+    )
     ap.add_argument("--test-every", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/real_logs.json")
     args = ap.parse_args(argv)
@@ -250,12 +264,26 @@ def main(argv=None):
     ):
         if not path:
             continue
-        data, report = split(path, window)
+        vd = args.velocity_delay
+        delays = dict(
+            position_delay=args.position_delay,
+            velocity_delay=vd if vd == "auto" else float(vd),
+        )
+        data, report = split(path, window, **delays)
         print(f"{arm}: {report}", flush=True)
         urdf = str(Path(path) / "tx40_mdh_modified.urdf") if arm == "staubli" else None
 
         def save(row, report=report):
-            row["filter"] = {k: report[k] for k in ("rate_hz", "window", "polyorder")}
+            row["filter"] = {
+                k: report[k]
+                for k in (
+                    "rate_hz",
+                    "window",
+                    "polyorder",
+                    "position_delay",
+                    "velocity_delay",
+                )
+            }
             results.append(row)
             out.write_text(json.dumps(results, indent=1, default=str))
 

@@ -5,6 +5,7 @@ and measured joint logs (``read_joint_log``, ``joint_side_log``, ``inverse_dynam
 Importing this module does not import Pinocchio; :func:`load_robot` does.
 """
 
+from ._delays import estimate_velocity_delay
 from ._derivatives import inverse_dynamics_from_log, noise_std
 from ._logs import JointLog, read_joint_log
 from ._robot import Robot, example_robot_data_dir, list_robots, load_robot
@@ -21,6 +22,7 @@ from ._truth import lagrangian_parameters
 __all__ = [
     "JointLog",
     "Robot",
+    "estimate_velocity_delay",
     "example_robot_data_dir",
     "figure_eight",
     "inverse_dynamics_from_log",

@@ -16,6 +16,7 @@ import warnings
 
 import numpy as np
 
+from ._delays import MAX_DELAY_SECONDS, align, estimate_velocity_delay
 from ._logs import JointLog
 
 __all__ = ["inverse_dynamics_from_log", "noise_std"]
@@ -125,7 +126,14 @@ def _choose_window(signals, dt, polyorder, deriv):
 
 
 def inverse_dynamics_from_log(
-    log: JointLog, *, window=None, polyorder: int = 3, trim: bool = True, every: int = 1
+    log: JointLog,
+    *,
+    window=None,
+    polyorder: int = 3,
+    trim: bool = True,
+    every: int = 1,
+    position_delay: float = 0.0,
+    velocity_delay=0.0,
 ):
     """``X = [q, qd, qdd]``, torques ``y`` and trajectory ``groups`` of a log.
 
@@ -152,6 +160,19 @@ def inverse_dynamics_from_log(
     every : int, default=1
         Keep every ``every``-th sample after filtering (a 1 kHz log holds
         far more samples than information).
+    position_delay : float, default=0.0
+        How much later than the torques the positions are logged, in
+        seconds: the row of time ``t`` gets the positions logged at ``t +
+        position_delay`` (a cubic spline between samples; rows that would
+        need samples beyond a trajectory's ends are dropped). No model-free
+        estimate exists: choose it by the torque model's error on held-out
+        trajectories (the user guide's "Your robot's log").
+    velocity_delay : float or "auto", default=0.0
+        How much later than the positions the logged velocities are, in
+        seconds (a drive's filtered velocity is older than its position);
+        the velocities are read ``position_delay + velocity_delay`` later.
+        ``"auto"``: :func:`estimate_velocity_delay`'s measurement. Ignored
+        without logged velocities (those from the positions share their time).
 
     Notes
     -----
@@ -182,7 +203,9 @@ def inverse_dynamics_from_log(
         What was done: ``rate_hz``, ``window``, ``polyorder``,
         ``velocities`` (``"logged"`` or ``"from positions"``), ``resampled``
         (trajectory labels), ``trimmed`` and ``kept`` sample counts,
-        ``n_trajectories``; with ``window="auto"`` also ``window_choice``
+        ``n_trajectories``, ``position_delay`` and ``velocity_delay`` (seconds)
+        and the rows ``dropped_by_delays``; with ``velocity_delay="auto"`` also
+        ``velocity_delay_per_joint``; with ``window="auto"`` also ``window_choice``
         (``noise_std`` per joint, ``candidates``, their ``estimated_rmse``,
         the ``reference`` window, the ``chosen`` window, its ``seconds``,
         ``samples_used``).
@@ -208,6 +231,10 @@ def inverse_dynamics_from_log(
             stacklevel=2,
         )
     labels = list(dict.fromkeys(log.trajectory.tolist()))  # in order of appearance
+    position_delay, velocity_delay, per_joint = _delays(
+        log, position_delay, velocity_delay, window, polyorder
+    )
+    dropped = 0
     choice = None
     if isinstance(window, str):
         if window != "auto":
@@ -221,6 +248,8 @@ def inverse_dynamics_from_log(
         q, qd, tau, dt, resampled = _uniform(log, label)
         if resampled:
             report_resampled.append(label)
+        q, qd, tau, lost = align(q, qd, tau, dt, position_delay, velocity_delay)
+        dropped += lost
         w = _window(dt, window if choice is None else seconds / dt, polyorder)
         if q.shape[0] < w + (w - 1 if trim else 0):
             raise ValueError(
@@ -253,10 +282,47 @@ def inverse_dynamics_from_log(
         trimmed=trimmed,
         kept=int(X.shape[0]),
         n_trajectories=len(labels),
+        position_delay=position_delay,
+        velocity_delay=velocity_delay,
+        dropped_by_delays=dropped,
     )
+    if per_joint is not None:
+        report["velocity_delay_per_joint"] = per_joint.tolist()
     if choice is not None:
         report["window_choice"] = choice
     return X, y, groups, report
+
+
+def _delays(log, position_delay, velocity_delay, window, polyorder):
+    """The two delays in seconds (``"auto"`` measured) and the per-joint
+    measurement (None unless measured)."""
+    per_joint = None
+    if isinstance(velocity_delay, str):
+        if velocity_delay != "auto":
+            raise ValueError(
+                f"velocity_delay is a number of seconds or 'auto'; got {velocity_delay!r}."
+            )
+        if log.qd is None:
+            raise ValueError(
+                "velocity_delay='auto' needs logged velocities; this log has none "
+                "(its velocities come from the positions and share their time)."
+            )
+        velocity_delay, per_joint = estimate_velocity_delay(
+            log,
+            window=window if not isinstance(window, str) else None,
+            polyorder=polyorder,
+        )
+    delays = dict(position_delay=position_delay, velocity_delay=velocity_delay)
+    for name, value in delays.items():
+        value = float(value)
+        if not np.isfinite(value) or abs(value) > MAX_DELAY_SECONDS * 10:
+            raise ValueError(
+                f"{name} is {value!r} s; expected a finite delay of at most "
+                f"{MAX_DELAY_SECONDS * 10} s (a few samples of a logging chain)."
+            )
+    if log.qd is None:
+        velocity_delay = 0.0
+    return float(position_delay), float(velocity_delay), per_joint
 
 
 def _uniform(log, label):
