@@ -187,3 +187,32 @@ def test_kbm_bench_log_with_serial_chain(log_file, tmp_path):
         assert row["n_params"] == 84 + 9
         per = row["tests"]["all test trajectories"]["nmse_per_joint"]
         assert max(per) < 1e-12, (row["method"], per)
+
+
+def test_kbm_bench_log_aligns_late_velocities(tmp_path):
+    """A log whose velocities are 4 ms (two samples) late: with
+    ``--velocity-delay auto`` the identification with friction is exact on
+    the held-out trajectories against Pinocchio's torques; without, it is not."""
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    path = _write_log(tmp_path / "late.npz", robot.inverse_dynamics)
+    with np.load(path) as f:
+        d = dict(f)
+    t, traj = d["t"], d["trajectory"]
+    for k in np.unique(traj):  # the velocities of 4 ms earlier: sines shifted
+        rows = traj == k
+        rng = np.random.default_rng(int(k))
+        amp, w, ph = rng.uniform(0.3, 1, 3), rng.uniform(1, 4, 3), rng.uniform(0, 6, 3)
+        d["qd"][rows] = amp * w * np.cos(w * (t[rows, None] - 0.004) + ph)
+    np.savez(path, **d)
+    worst = {}
+    for vd in ("0", "auto"):
+        out = tmp_path / vd
+        argv = ["--log", str(path), "--urdf", "puma560:3", "--sizes", "300"]
+        argv += ["--methods", "rigid-body", "--velocity-delay", vd]
+        assert main(argv + ["--quiet", "--out", str(out)]) == 0
+        res = json.loads((out / "log_results.json").read_text())
+        (row,) = res["rows"]
+        worst[vd] = max(row["tests"]["all test trajectories"]["nmse_per_joint"])
+        delay = res["filter"]["velocity_delay"]
+        assert abs(delay - (0.004 if vd == "auto" else 0.0)) < 1e-6
+    assert worst["auto"] < 1e-10 < 1e-6 < worst["0"]

@@ -258,6 +258,19 @@ def _parser():
         "--every", type=int, default=1, help="keep every k-th filtered sample"
     )
     logs.add_argument(
+        "--position-delay",
+        type=float,
+        default=0.0,
+        help="seconds the logged positions lag the torques (choose it on held-out "
+        "trajectories)",
+    )
+    logs.add_argument(
+        "--velocity-delay",
+        default="0",
+        help="seconds the logged velocities lag the positions, or 'auto' "
+        "(measured by estimate_velocity_delay)",
+    )
+    logs.add_argument(
         "--sizes",
         default=None,
         help="comma-separated training sizes (default 500,1000,2000,5000; "
@@ -422,8 +435,20 @@ def _main_log(args, parser) -> int:
             f"unknown methods {bad} for --log; choose from {', '.join(LOG_METHODS)}"
         )
     log = read_joint_log(args.log)
+    try:
+        velocity_delay = (
+            "auto" if args.velocity_delay == "auto" else float(args.velocity_delay)
+        )
+    except ValueError:
+        parser.error(
+            f"--velocity-delay is seconds or 'auto'; got {args.velocity_delay!r}"
+        )
     X, y, groups, report = inverse_dynamics_from_log(
-        log, window=args.window, every=args.every
+        log,
+        window=args.window,
+        every=args.every,
+        position_delay=args.position_delay,
+        velocity_delay=velocity_delay,
     )
     physics = None
     R = _transmission(args.transmission, y.shape[1], parser)
@@ -461,7 +486,9 @@ def _main_log(args, parser) -> int:
     n_test = {k: len(v[1]) for k, v in data["tests"].items()}
     print(
         f"{args.log}: {report['n_trajectories']} trajectories at "
-        f"{report['rate_hz']:.4g} Hz, window {report['window']}, {len(y)} rows; "
+        f"{report['rate_hz']:.4g} Hz, window {report['window']}, delays "
+        f"{1e3 * report['position_delay']:.3g} ms (positions), "
+        f"{1e3 * report['velocity_delay']:.3g} ms (velocities), {len(y)} rows; "
         f"{len(data['train'][1])} train, tests {n_test}",
         flush=True,
     )
