@@ -185,6 +185,7 @@ def run(
             coulomb_velocity=coulomb_velocity,
             stribeck_velocity=stribeck_velocity,
             serial_chain=serial_chain,
+            seed=seed,
             uptime=os.popen("uptime").read().strip(),
             commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
         )
@@ -252,6 +253,12 @@ def main(argv=None):
         default="0",
         help="the logged velocities' delay behind the positions (s) or 'auto'",
     )
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the training draw (and of GPR's subset and restarts)",
+    )
     ap.add_argument("--test-every", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/real_logs.json")
     args = ap.parse_args(argv)
@@ -294,6 +301,7 @@ def main(argv=None):
             args.n,
             args.gpr_cap,
             args.test_every,
+            seed=args.seed,
             urdf=urdf,
             save=save,
             coulomb_velocity=args.coulomb_velocity,

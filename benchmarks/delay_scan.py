@@ -28,8 +28,14 @@ import numpy as np
 from bench_real_logs import _physics, _split_baxter, _split_panda, _split_staubli
 from stribeck_scan import _nmse, _validation_rows, score_candidate
 
+from sklearn_kbm.experiments import log_kbm_params, log_method
+
 #: candidate delays of the positions behind the torques, in samples of the log
 CANDIDATES = (-2.0, -1.0, -0.5, 0.0, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
+
+
+def _rows(X, y, rows):
+    return X[rows], y[rows]
 
 
 def main(argv=None):
@@ -42,6 +48,24 @@ def main(argv=None):
     ap.add_argument("--stribeck-velocity", type=float, default=None)
     ap.add_argument(
         "--velocity-delay", default="auto", help="seconds, or 'auto' (default)"
+    )
+    ap.add_argument(
+        "--candidates",
+        default=None,
+        help="comma-separated delays in samples of the log (default "
+        + ",".join(f"{c:g}" for c in CANDIDATES)
+        + ")",
+    )
+    ap.add_argument(
+        "--model",
+        default="rigid-body",
+        help="the model that chooses: rigid-body (default) or a kbm-bench --log "
+        "method without kinematics (gpr, kbm-factored, ...)",
+    )
+    ap.add_argument(
+        "--no-test",
+        action="store_true",
+        help="validation only (skips the fit on every training row)",
     )
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
@@ -60,7 +84,12 @@ def main(argv=None):
     )
     rows = []
     # first: the log as it is (no delays), for the record
-    for k, vd_k in [(0.0, 0.0)] + [(k, vd) for k in CANDIDATES]:
+    candidates = (
+        CANDIDATES
+        if args.candidates is None
+        else [float(c) for c in args.candidates.split(",") if c]
+    )
+    for k, vd_k in [(0.0, 0.0)] + [(k, vd) for k in candidates]:
         data, report = split(path, window, position_delay=k * dt, velocity_delay=vd_k)
         Xtr, ytr = data["train"]
         tests = data["tests"]
@@ -69,13 +98,22 @@ def main(argv=None):
         groups = data.get("train_groups")
         val_rows = _validation_rows(len(X), None if groups is None else groups[pick])
 
-        def make(vs=args.stribeck_velocity):
-            return _physics(name, urdf, vs)
+        def make(vs=args.stribeck_velocity, n_joints=y.shape[1]):
+            if args.model == "rigid-body":
+                return _physics(name, urdf, vs)
+            params = log_kbm_params(coulomb_velocity=0.03, stribeck_velocity=vs)
+            return log_method(args.model, n_joints, kbm_params=params)
 
         Xt, yt = next(iter(tests.values()))  # all test rows
-        row = score_candidate(make, X, y, val_rows, Xt, yt)
-        model = make().fit(X, y)
-        row["tests"] = {key: _nmse(model, *xy)[0] for key, xy in tests.items()}
+        if args.no_test:
+            v, v_per = _nmse(
+                make().fit(X[~val_rows], y[~val_rows]), *_rows(X, y, val_rows)
+            )
+            row = dict(validation_nmse=v, validation_per_joint=v_per)
+        else:
+            row = score_candidate(make, X, y, val_rows, Xt, yt)
+            model = make().fit(X, y)
+            row["tests"] = {key: _nmse(model, *xy)[0] for key, xy in tests.items()}
         row |= dict(
             aligned=vd_k != 0.0 or k != 0.0,
             position_delay_samples=k,
@@ -86,18 +124,20 @@ def main(argv=None):
         rows.append(row)
         print(
             f"position delay {k:+.2f} samples: validation {row['validation_nmse']:.4f}"
-            f"   (test {row['test_nmse']:.4f}; velocity delay "
+            f"   (test {row.get('test_nmse', float('nan')):.4f}; velocity delay "
             f"{1e3 * (report.get('velocity_delay') or 0):.2f} ms)",
             flush=True,
         )
     best = min(rows[1:], key=lambda r: r["validation_nmse"])
     print(f"chosen by validation: position delay {best['position_delay']} s")
-    out = Path(args.out or f"benchmarks/results/delay_scan_{name}.json")
+    suffix = "" if args.model == "rigid-body" else f"_{args.model}"
+    out = Path(args.out or f"benchmarks/results/delay_scan_{name}{suffix}.json")
     meta = dict(
         uptime=os.popen("uptime").read().strip(),
         commit=os.popen("git rev-parse --short HEAD").read().strip(),
         stribeck_velocity=args.stribeck_velocity,
         n=args.n,
+        model=args.model,
     )
     out.write_text(json.dumps({"rows": rows, "chosen": best, **meta}, indent=1))
 

@@ -40,14 +40,21 @@ def main(argv=None):
     arm.add_argument("--panda", help="the Panda log (.npz)")
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--stribeck-velocity", type=float, default=None)
+    ap.add_argument("--position-delay", type=float, default=0.0)
+    ap.add_argument("--velocity-delay", default="0", help="seconds or 'auto'")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
+    vd = args.velocity_delay
+    delays = dict(
+        position_delay=args.position_delay,
+        velocity_delay=vd if vd == "auto" else float(vd),
+    )
     name, path = next((k, v) for k, v in vars(args).items() if v and k in CANDIDATES)
     split = {"staubli": _split_staubli, "baxter": _split_baxter, "panda": _split_panda}
     urdf = str(Path(path) / "tx40_mdh_modified.urdf") if name == "staubli" else None
     rows = []
     for window in CANDIDATES[name]:
-        data, report = split[name](path, window)
+        data, report = split[name](path, window, **delays)
         Xtr, ytr = data["train"]
         Xt, yt = next(iter(data["tests"].values()))  # all test rows
         pick = np.sort(np.random.default_rng(0).choice(len(Xtr), args.n, replace=False))
@@ -68,7 +75,12 @@ def main(argv=None):
     out = Path(args.out or f"benchmarks/results/window_scan_{name}.json")
     out.write_text(
         json.dumps(
-            {"stribeck_velocity": args.stribeck_velocity, "rows": rows, "chosen": best},
+            {
+                "stribeck_velocity": args.stribeck_velocity,
+                **delays,
+                "rows": rows,
+                "chosen": best,
+            },
             indent=1,
         )
     )
