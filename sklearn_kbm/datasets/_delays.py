@@ -20,6 +20,12 @@ __all__ = ["estimate_velocity_delay"]
 #: Largest delay :func:`estimate_velocity_delay` considers, in seconds.
 MAX_DELAY_SECONDS = 0.1
 
+#: :func:`estimate_velocity_delay` reads at most this many samples (whole
+#: trajectories in order, the last one cut) and searches a grid of at most
+#: ``2 * GRID_STEPS + 1`` delays before refining between neighbours.
+ESTIMATE_SAMPLES = 200_000
+GRID_STEPS = 50
+
 
 def _shifted(x, shift):
     """``x`` at fractional sample positions ``i + shift`` (a cubic spline
@@ -67,8 +73,9 @@ def estimate_velocity_delay(
     is the velocity at the positions' time; the delay ``d`` is the one that
     makes the logged velocity read ``d`` seconds later (a cubic spline between
     samples) closest to it in the least-squares sense, pooled over joints and
-    trajectories, searched on a grid of half samples up to ``max_delay`` and
-    refined between its neighbours. No model of the torques is involved.
+    trajectories (the first 200,000 samples), searched on a grid of half
+    samples (at most 101 points) up to ``max_delay`` and refined between its
+    neighbours. No model of the torques is involved.
 
     Parameters
     ----------
@@ -118,15 +125,19 @@ def estimate_velocity_delay(
             "the log has no velocities: there is no velocity delay to estimate "
             "(the velocities come from the positions and share their time)."
         )
-    parts = []
+    parts, total = [], 0
     for label in dict.fromkeys(log.trajectory.tolist()):
+        if total >= ESTIMATE_SAMPLES:
+            break
         q, qd, _, dt, _ = _uniform(log, label)
+        q, qd = q[: ESTIMATE_SAMPLES - total], qd[: ESTIMATE_SAMPLES - total]
         w = _window(dt, window, polyorder)
         reach = int(np.ceil(max_delay / dt)) + 1
         if q.shape[0] < w + 2 * reach + 2:
             continue
         v = savgol_filter(q, w, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
         parts.append((v, qd, dt, w // 2 + reach))
+        total += q.shape[0]
     if not parts:
         raise ValueError(
             f"no trajectory is long enough to estimate a delay of up to "
@@ -144,8 +155,8 @@ def estimate_velocity_delay(
             err = err + np.sum((spline(inner + delay / dt) - v[inner]) ** 2, 0)
         return err
 
-    dt0 = parts[0][2]
-    grid = np.arange(-max_delay, max_delay + dt0 / 4, dt0 / 2)
+    step = max(parts[0][2] / 2, max_delay / GRID_STEPS)
+    grid = np.linspace(-max_delay, max_delay, 2 * int(round(max_delay / step)) + 1)
     errs = np.array([sse(d) for d in grid])  # (n_grid, n_joints)
 
     def refine(k, col):
@@ -154,7 +165,7 @@ def estimate_velocity_delay(
             lambda d: float(np.sum(sse(d)[col])),
             bounds=(lo, hi),
             method="bounded",
-            options=dict(xatol=1e-4 * dt0),
+            options=dict(xatol=1e-4 * parts[0][2]),
         )
         return float(res.x)
 
