@@ -53,6 +53,9 @@ from pathlib import Path
 
 import numpy as np
 
+# ``--velocity-delay``'s argument type, kbm-bench's: seconds, or "auto"
+from sklearn_kbm.experiments._cli import _velocity_delay as velocity_delay_arg
+
 
 def _time_split(X, y):
     """The first 70 % of the time trains, the last 30 % tests."""
@@ -250,7 +253,8 @@ def main(argv=None):
     )
     ap.add_argument(
         "--velocity-delay",
-        default="0",
+        type=velocity_delay_arg,
+        default=0.0,
         help="the logged velocities' delay behind the positions (s) or 'auto'",
     )
     ap.add_argument(
@@ -271,12 +275,12 @@ def main(argv=None):
     ):
         if not path:
             continue
-        vd = args.velocity_delay
-        delays = dict(
+        data, report = split(
+            path,
+            window,
             position_delay=args.position_delay,
-            velocity_delay=vd if vd == "auto" else float(vd),
+            velocity_delay=args.velocity_delay,
         )
-        data, report = split(path, window, **delays)
         print(f"{arm}: {report}", flush=True)
         urdf = str(Path(path) / "tx40_mdh_modified.urdf") if arm == "staubli" else None
 

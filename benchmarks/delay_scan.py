@@ -25,17 +25,19 @@ import os
 from pathlib import Path
 
 import numpy as np
-from bench_real_logs import _physics, _split_baxter, _split_panda, _split_staubli
-from stribeck_scan import _nmse, _validation_rows, score_candidate
+from bench_real_logs import (
+    _physics,
+    _split_baxter,
+    _split_panda,
+    _split_staubli,
+    velocity_delay_arg,
+)
+from stribeck_scan import _validation_rows, score_candidate
 
 from sklearn_kbm.experiments import log_kbm_params, log_method
 
 #: candidate delays of the positions behind the torques, in samples of the log
 CANDIDATES = (-2.0, -1.0, -0.5, 0.0, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
-
-
-def _rows(X, y, rows):
-    return X[rows], y[rows]
 
 
 def main(argv=None):
@@ -47,7 +49,10 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--stribeck-velocity", type=float, default=None)
     ap.add_argument(
-        "--velocity-delay", default="auto", help="seconds, or 'auto' (default)"
+        "--velocity-delay",
+        type=velocity_delay_arg,
+        default="auto",
+        help="seconds, or 'auto' (default)",
     )
     ap.add_argument(
         "--candidates",
@@ -77,11 +82,7 @@ def main(argv=None):
         "staubli": (_split_staubli, 201, 2e-4),
     }[name]
     urdf = str(Path(path) / "tx40_mdh_modified.urdf") if name == "staubli" else None
-    vd = (
-        args.velocity_delay
-        if args.velocity_delay == "auto"
-        else float(args.velocity_delay)
-    )
+    vd = args.velocity_delay
     rows = []
     # first: the log as it is (no delays), for the record
     candidates = (
@@ -104,16 +105,11 @@ def main(argv=None):
             params = log_kbm_params(coulomb_velocity=0.03, stribeck_velocity=vs)
             return log_method(args.model, n_joints, kbm_params=params)
 
-        Xt, yt = next(iter(tests.values()))  # all test rows
         if args.no_test:
-            v, v_per = _nmse(
-                make().fit(X[~val_rows], y[~val_rows]), *_rows(X, y, val_rows)
-            )
-            row = dict(validation_nmse=v, validation_per_joint=v_per)
+            row = score_candidate(make, X, y, val_rows)
         else:
-            row = score_candidate(make, X, y, val_rows, Xt, yt)
-            model = make().fit(X, y)
-            row["tests"] = {key: _nmse(model, *xy)[0] for key, xy in tests.items()}
+            Xt, yt = next(iter(tests.values()))  # all test rows
+            row = score_candidate(make, X, y, val_rows, Xt, yt, tests=tests)
         row |= dict(
             aligned=vd_k != 0.0 or k != 0.0,
             position_delay_samples=k,

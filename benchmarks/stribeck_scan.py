@@ -42,19 +42,23 @@ def _validation_rows(n, groups=None):
     return val_rows
 
 
-def score_candidate(make_model, X, y, val_rows, Xt, yt) -> dict:
+def score_candidate(make_model, X, y, val_rows, Xt=None, yt=None, tests=None) -> dict:
     """Validation scores of ``make_model()`` fitted without ``val_rows``,
-    and, for the record, test scores of one fitted on every row."""
+    and, for the record, test scores (on ``Xt, yt``, and the nMSE on each of
+    ``tests``, a dict of named ``(X, y)``) of one fitted on every row; no
+    test fit when neither is given."""
     val, val_per = _nmse(
         make_model().fit(X[~val_rows], y[~val_rows]), X[val_rows], y[val_rows]
     )
-    test, test_per = _nmse(make_model().fit(X, y), Xt, yt)
-    return dict(
-        validation_nmse=val,
-        validation_per_joint=val_per,
-        test_nmse=test,
-        test_per_joint=test_per,
-    )
+    row = dict(validation_nmse=val, validation_per_joint=val_per)
+    if Xt is None and not tests:
+        return row
+    model = make_model().fit(X, y)
+    if Xt is not None:
+        row["test_nmse"], row["test_per_joint"] = _nmse(model, Xt, yt)
+    if tests:
+        row["tests"] = {key: _nmse(model, *xy)[0] for key, xy in tests.items()}
+    return row
 
 
 def main(argv=None):

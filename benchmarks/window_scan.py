@@ -22,7 +22,13 @@ import json
 from pathlib import Path
 
 import numpy as np
-from bench_real_logs import _physics, _split_baxter, _split_panda, _split_staubli
+from bench_real_logs import (
+    _physics,
+    _split_baxter,
+    _split_panda,
+    _split_staubli,
+    velocity_delay_arg,
+)
 from stribeck_scan import _validation_rows, score_candidate
 
 CANDIDATES = {
@@ -41,13 +47,16 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--stribeck-velocity", type=float, default=None)
     ap.add_argument("--position-delay", type=float, default=0.0)
-    ap.add_argument("--velocity-delay", default="0", help="seconds or 'auto'")
+    ap.add_argument(
+        "--velocity-delay",
+        type=velocity_delay_arg,
+        default=0.0,
+        help="seconds or 'auto'",
+    )
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    vd = args.velocity_delay
     delays = dict(
-        position_delay=args.position_delay,
-        velocity_delay=vd if vd == "auto" else float(vd),
+        position_delay=args.position_delay, velocity_delay=args.velocity_delay
     )
     name, path = next((k, v) for k, v in vars(args).items() if v and k in CANDIDATES)
     split = {"staubli": _split_staubli, "baxter": _split_baxter, "panda": _split_panda}

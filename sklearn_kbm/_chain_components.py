@@ -103,7 +103,7 @@ class ChainComponentsMixin:
             Centripetal and Coriolis torques (N m).
         """
         Q, single = self._angles(Q)
-        Qd = np.atleast_2d(np.asarray(Qd, dtype=np.float64))
+        Qd, _ = self._angles(Qd, "Qd")
         tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)
         return tau[0] if single else tau
 

@@ -216,3 +216,5 @@ def test_kbm_bench_log_aligns_late_velocities(tmp_path):
         delay = res["filter"]["velocity_delay"]
         assert abs(delay - (0.004 if vd == "auto" else 0.0)) < 1e-6
     assert worst["auto"] < 1e-10 < 1e-6 < worst["0"]
+    with pytest.raises(SystemExit):
+        main(["--log", str(path), "--velocity-delay", "soon", "--out", str(tmp_path)])

@@ -27,19 +27,24 @@ ESTIMATE_SAMPLES = 200_000
 GRID_STEPS = 50
 
 
+def _spline(x):
+    """The cubic spline through the rows of ``x``, in units of samples."""
+    from scipy.interpolate import make_interp_spline
+
+    n = x.shape[0]
+    return make_interp_spline(np.arange(n), x, k=min(3, n - 1), axis=0)
+
+
 def _shifted(x, shift):
     """``x`` at fractional sample positions ``i + shift`` (a cubic spline
     through the samples, no extrapolation: rows outside become NaN)."""
-    from scipy.interpolate import make_interp_spline
-
     n = x.shape[0]
     if shift == 0:
         return x.copy()
     where = np.arange(n) + float(shift)
     out = np.full_like(x, np.nan, dtype=float)
     inside = (where >= 0) & (where <= n - 1)
-    k = min(3, n - 1)
-    out[inside] = make_interp_spline(np.arange(n), x, k=k, axis=0)(where[inside])
+    out[inside] = _spline(x)(where[inside])
     return out
 
 
@@ -73,9 +78,10 @@ def estimate_velocity_delay(
     is the velocity at the positions' time; the delay ``d`` is the one that
     makes the logged velocity read ``d`` seconds later (a cubic spline between
     samples) closest to it in the least-squares sense, pooled over joints and
-    trajectories (the first 200,000 samples), searched on a grid of half
-    samples (at most 101 points) up to ``max_delay`` and refined between its
-    neighbours. No model of the torques is involved.
+    trajectories (the first 200,000 samples), searched up to ``max_delay``
+    on a grid of steps of half a sample or ``max_delay / 50``, whichever is
+    longer, and refined between the best point's neighbours. No model of the
+    torques is involved.
 
     Parameters
     ----------
@@ -136,7 +142,9 @@ def estimate_velocity_delay(
         if q.shape[0] < w + 2 * reach + 2:
             continue
         v = savgol_filter(q, w, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
-        parts.append((v, qd, dt, w // 2 + reach))
+        edge = w // 2 + reach
+        inner = np.arange(edge, v.shape[0] - edge)
+        parts.append((v[inner], _spline(qd), inner, dt))
         total += q.shape[0]
     if not parts:
         raise ValueError(
@@ -144,18 +152,15 @@ def estimate_velocity_delay(
             f"{max_delay} s with this filter's window."
         )
 
-    from scipy.interpolate import make_interp_spline
-
-    splines = [make_interp_spline(np.arange(p[1].shape[0]), p[1], k=3) for p in parts]
-
     def sse(delay):
-        err = 0.0
-        for (v, _, dt, edge), spline in zip(parts, splines):
-            inner = np.arange(edge, v.shape[0] - edge)
-            err = err + np.sum((spline(inner + delay / dt) - v[inner]) ** 2, 0)
-        return err
+        """Squared error per joint of the velocities read ``delay`` later."""
+        return sum(
+            np.sum((spline(inner + delay / dt) - v) ** 2, 0)
+            for v, spline, inner, dt in parts
+        )
 
-    step = max(parts[0][2] / 2, max_delay / GRID_STEPS)
+    dt0 = parts[0][3]
+    step = max(dt0 / 2, max_delay / GRID_STEPS)
     grid = np.linspace(-max_delay, max_delay, 2 * int(round(max_delay / step)) + 1)
     errs = np.array([sse(d) for d in grid])  # (n_grid, n_joints)
 
@@ -165,7 +170,7 @@ def estimate_velocity_delay(
             lambda d: float(np.sum(sse(d)[col])),
             bounds=(lo, hi),
             method="bounded",
-            options=dict(xatol=1e-4 * parts[0][2]),
+            options=dict(xatol=1e-4 * dt0),
         )
         return float(res.x)
 

@@ -160,6 +160,18 @@ def _load(spec, default_joints, parser):
     return load_robot(name, n_joints=int(k))
 
 
+def _velocity_delay(text: str):
+    """``--velocity-delay``: seconds, or ``"auto"``."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"a number of seconds or 'auto', not {text!r}"
+        ) from None
+
+
 def _parser():
     parser = argparse.ArgumentParser(
         prog="kbm-bench",
@@ -266,7 +278,8 @@ def _parser():
     )
     logs.add_argument(
         "--velocity-delay",
-        default="0",
+        type=_velocity_delay,
+        default=0.0,
         help="seconds the logged velocities lag the positions, or 'auto' "
         "(measured by estimate_velocity_delay)",
     )
@@ -435,20 +448,12 @@ def _main_log(args, parser) -> int:
             f"unknown methods {bad} for --log; choose from {', '.join(LOG_METHODS)}"
         )
     log = read_joint_log(args.log)
-    try:
-        velocity_delay = (
-            "auto" if args.velocity_delay == "auto" else float(args.velocity_delay)
-        )
-    except ValueError:
-        parser.error(
-            f"--velocity-delay is seconds or 'auto'; got {args.velocity_delay!r}"
-        )
     X, y, groups, report = inverse_dynamics_from_log(
         log,
         window=args.window,
         every=args.every,
         position_delay=args.position_delay,
-        velocity_delay=velocity_delay,
+        velocity_delay=args.velocity_delay,
     )
     physics = None
     R = _transmission(args.transmission, y.shape[1], parser)
