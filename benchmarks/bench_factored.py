@@ -29,7 +29,7 @@ import numpy as np
 
 
 def _problem(X, y, n):
-    from sklearn_kbm._chain_fit import ChainProblem
+    from sklearn_kbm._chain.fit import ChainProblem
 
     q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
     span = y.max(0) - y.min(0)
@@ -43,7 +43,7 @@ def run_robot(name, n_samples, n_starts):
     from threadpoolctl import threadpool_limits
 
     from sklearn_kbm import KBMChainDynamics
-    from sklearn_kbm._chain_fit import _start
+    from sklearn_kbm._chain.fit import _start
     from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 
     robot = load_robot(name)

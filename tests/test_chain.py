@@ -7,7 +7,7 @@ import pytest
 
 from sklearn_kbm import KBMChainDynamics
 from sklearn_kbm._chain import chain_torques, geometry_size
-from sklearn_kbm._chain_fit import ChainProblem
+from sklearn_kbm._chain.fit import ChainProblem
 from sklearn_kbm.baselines import RigidBodyRegressor
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.datasets._samplers import add_paper_noise
@@ -86,12 +86,16 @@ def test_complex_step_jacobian_matches_finite_differences():
 
 
 @pytest.mark.parametrize(
-    "name, n_joints, n_train", [("puma560", 4, 120), ("ur5", 4, 120), ("z1", 5, 200)]
+    "name, n_joints, n_train, physical",
+    # the PUMA 560's published links 1 and 3 are no rigid bodies (pseudo-
+    # inertia eigenvalues -0.175 and -0.0037): only the unconstrained chain
+    # reproduces it exactly (the consistent one: test_physical.py)
+    [("puma560", 4, 120, False), ("ur5", 4, 120, True), ("z1", 5, 200, True)],
 )
-def test_noise_free_fit_is_exact(name, n_joints, n_train):
+def test_noise_free_fit_is_exact(name, n_joints, n_train, physical):
     robot = load_robot(name, n_joints=n_joints)
     X, y = make_inverse_dynamics(robot, n_train, random_state=0)
-    model = KBMChainDynamics(random_state=0).fit(X, y)
+    model = KBMChainDynamics(physical=physical, random_state=0).fit(X, y)
     assert model.cost_ < 1e-20
     Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
     nmse = normalized_mean_squared_error(

@@ -20,7 +20,7 @@ thread-safe (one per thread); they pickle and deep-copy.
   (:class:`~sklearn_kbm.KBMChainDynamics`) by Newton-Euler on floats.
 """
 
-from ._chain import ChainTorqueEvaluator
+from .._chain.evaluator import ChainTorqueEvaluator
 from ._lagrangian import LagrangianTorqueEvaluator
 from ._position import PositionEvaluator
 from ._rls import RLSTorqueEvaluator

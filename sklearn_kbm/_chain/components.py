@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from ._chain import chain_torques
+from .newton_euler import chain_torques
 
 __all__ = ["ChainComponentsMixin"]
 

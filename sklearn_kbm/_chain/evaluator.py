@@ -7,7 +7,7 @@ import math
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from .._chain import gravity_vector, split_geometry
+from .newton_euler import gravity_vector, split_geometry
 
 __all__ = ["ChainTorqueEvaluator"]
 

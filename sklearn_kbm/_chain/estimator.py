@@ -12,17 +12,19 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from ._chain import gravity_vector, split_geometry
-from ._chain_components import ChainComponentsMixin
-from ._chain_fit import (
+from .newton_euler import gravity_vector, split_geometry
+from .components import ChainComponentsMixin
+from .fit import (
     ChainProblem,
+    canonical_geometry,
     free_geometry,
     levenberg_marquardt,
     multistart,
     wrap_angles,
 )
-from ._friction import check_transmission, coulomb_columns, stribeck_factor
-from ._warnings import warn_user
+from .physical import link_bodies, physical_solve
+from .._friction import check_transmission, coulomb_columns, stribeck_factor
+from .._warnings import warn_user
 
 __all__ = ["KBMChainDynamics"]
 
@@ -99,6 +101,15 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
     n_jobs : int or None, default=None
         Starts run at once (joblib); None is one unless in a
         ``joblib.parallel_backend`` context, -1 all processors.
+    physical : bool, default=True
+        Return physically consistent linear parameters: every link a rigid
+        body (mass > 0, pseudo-inertia positive definite), armature, viscous
+        friction and the Coulomb level ``(c+ - c-) / 2`` nonnegative; among
+        the parameters that fit best under these constraints, the one
+        closest to a reference body per link (user guide, "Physically
+        consistent parameters"). Then ``inertia_matrix`` is positive
+        definite at every ``q``. False: the minimum-norm least-squares
+        solution, which fits at least as well and need not be a body.
     random_state : int, RandomState instance or None, default=None
         Seeds the screening rows and the starts.
 
@@ -113,11 +124,24 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
     gravity_vector_ : ndarray of shape (3,)
         Gravity in the frame of joint 0 (whose axis is ``z``).
     coef_ : ndarray of shape (10 * n_joints + n_extra,)
-        Minimum-norm linear parameters: the links' inertial parameters, then
+        The linear parameters (physically consistent, or minimum-norm with
+        ``physical=False``): the links' inertial parameters, then
         armature, viscous, Coulomb (``+``, ``-``) and Stribeck (``+``, ``-``)
         per joint as configured.
     rank_ : int
         Identifiable linear parameter combinations at ``geometry_``.
+    link_mass_ : ndarray of shape (n_joints,)
+        Each link's mass (kg): positive with ``physical=True``.
+    link_com_ : ndarray of shape (n_joints, 3)
+        Each link's centre of mass in its frame (m).
+    link_inertia_ : ndarray of shape (n_joints, 3, 3)
+        Each link's inertia about its centre of mass, in its frame (kg m^2):
+        positive definite and satisfying the triangle inequalities with
+        ``physical=True``.
+    unconstrained_cost_ : float
+        The weighted cost of the unconstrained (minimum-norm) solution at
+        ``geometry_``, relative to the targets' energy; ``cost_`` minus it is
+        what physical consistency costs in fit.
     output_weights_ : ndarray of shape (n_joints,)
         Weight of each joint's torque rows: ``max span / span``.
     transmission_ : ndarray of shape (n_joints, n_joints) or None
@@ -159,6 +183,7 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         "length_scale": [Interval(Real, 0, None, closed="neither")],
         "rcond": [Interval(Real, 0, 1, closed="neither")],
         "n_jobs": [Integral, None],
+        "physical": ["boolean"],
         "random_state": ["random_state"],
     }
 
@@ -177,6 +202,7 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         length_scale=0.05,
         rcond=1e-10,
         n_jobs=None,
+        physical=True,
         random_state=None,
     ):
         self.n_starts = n_starts
@@ -191,6 +217,7 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         self.length_scale = length_scale
         self.rcond = rcond
         self.n_jobs = n_jobs
+        self.physical = physical
         self.random_state = random_state
 
     # -- data -----------------------------------------------------------------
@@ -328,13 +355,62 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         theta, coef, cost, self.n_iter_ = levenberg_marquardt(
             full, theta, max_iter=self.max_iter
         )
+        if self.physical:
+            theta = canonical_geometry(full, theta, max_iter=self.max_iter)
         theta = wrap_angles(theta)
         coef, r, _, self.rank_ = full.solve(theta)
+        self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
+        if self.physical:
+            theta, coef, r = self._physical(full, theta)
         self.geometry_, self.coef_ = theta, coef
+        self.link_mass_, self.link_com_, self.link_inertia_ = link_bodies(
+            coef[: 10 * n]
+        )
         beta, gamma, self.dh_ = split_geometry(theta, n)
         self.gravity_vector_ = gravity_vector(beta, gamma, self.gravity_magnitude)
         self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         self._set_uncertainty(full, r)
+
+    def _physical(self, problem, theta):
+        """Physically consistent linear parameters at ``theta``."""
+        A = problem.design(theta)
+        positive, free = self._term_functionals(A.shape[1])
+        coef, _ = physical_solve(
+            A, problem.b, self.n_joints_, positive, free, rcond=self.rcond
+        )
+        return theta, coef, problem.b - A @ coef
+
+    def _term_functionals(self, n_params):
+        """Rows of the joint terms' functionals: those kept positive
+        (armature, viscous, the odd part ``(c+ - c-) / 2`` of Coulomb) and
+        the free ones (Coulomb's offset ``(c+ + c-) / 2``, Stribeck)."""
+        n = self.n_joints_
+        eye = np.eye(n_params)
+        blocks = []  # the column blocks of n, in _extra's order
+        if self.armature:
+            blocks.append("armature")
+        if self.friction:
+            blocks += ["viscous", "coulomb+", "coulomb-"]
+            if self.stribeck_velocity is not None:
+                blocks += ["stribeck+", "stribeck-"]
+        start = {name: 10 * n + i * n for i, name in enumerate(blocks)}
+        positive, free = [], []
+        for k in range(n):
+            for name in ("armature", "viscous"):
+                if name in start:
+                    positive.append(eye[start[name] + k])
+            if "coulomb+" in start:
+                up, down = eye[start["coulomb+"] + k], eye[start["coulomb-"] + k]
+                positive.append(0.5 * (up - down))
+                free.append(0.5 * (up + down))
+            for name in ("stribeck+", "stribeck-"):
+                if name in start:
+                    free.append(eye[start[name] + k])
+        empty = np.zeros((0, n_params))
+        return (
+            np.array(positive) if positive else empty,
+            np.array(free) if free else empty,
+        )
 
     def _set_uncertainty(self, problem, r):
         """The noise per joint and the Laplace covariance of all parameters."""
@@ -427,7 +503,7 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
             ``evaluator(q, qd, qdd)``: one sample by Newton-Euler on floats,
             without validation (a snapshot of the fitted model).
         """
-        from .evaluators import ChainTorqueEvaluator
+        from .evaluator import ChainTorqueEvaluator
 
         return ChainTorqueEvaluator(self)
 

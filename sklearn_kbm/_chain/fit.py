@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._chain import chain_torques, geometry_size
+from .newton_euler import chain_torques, geometry_size
 
 __all__ = [
     "ChainProblem",
+    "canonical_geometry",
     "free_geometry",
     "levenberg_marquardt",
     "multistart",
@@ -211,6 +212,91 @@ def levenberg_marquardt(problem, theta, *, max_iter=100, tol=1e-10):
         if gain < tol:
             break
     return theta, coef, cost, n_iter
+
+
+#: The weight of the links' squared lengths (per m^2) against the targets'
+#: energy in :func:`canonical_geometry`'s second stage.
+LENGTH_PRIOR = 1e-6
+
+
+def canonical_geometry(problem, theta, *, max_iter=60, rtol=1e-7, exact=1e-20):
+    """The geometry moved along the directions the torques do not determine,
+    to the shortest links.
+
+    Some geometric parameters trade against each other and the links'
+    inertial parameters exactly: the offsets ``d`` along consecutive
+    parallel axes, for one. Left where the search ends they can sit metres
+    from the bodies (34 m, measured, on a 3-joint PUMA 560), which fits just
+    as well but asks physically consistent inertial parameters to express
+    every body in frames far from it. As the Denavit-Hartenberg convention
+    does (``d = 0`` on parallel axes), this takes the member of that family
+    with the least ``sum a_k^2 + d_k^2``: a step within the null space of the
+    projected residual's Jacobian, then Levenberg-Marquardt to stay on the
+    exact minimum. On noisy data the axes come out nearly, not exactly,
+    parallel and the offset is weakly determined instead of free (51 m,
+    measured, at 5 % noise); a second Levenberg-Marquardt run adds the
+    lengths' squares with the weight :data:`LENGTH_PRIOR` to the cost (0.2 mm
+    for that offset, the cost up by 5e-6 of itself). A result whose cost rose
+    by more than a thousandth is discarded.
+    """
+    coef, r, U, _ = problem.solve(theta)
+    before = float(r @ r)
+    J = problem.jacobian(theta, coef, U)
+    free = np.flatnonzero(problem.free)
+    lengths = np.zeros(theta.size, bool)
+    lengths[3::4] = True  # a_k
+    lengths[5::4] = True  # d_k
+    L = lengths[free].astype(float)
+    _, s, Vt = np.linalg.svd(J[:, free], full_matrices=True)
+    s = np.concatenate([s, np.zeros(free.size - s.size)])
+    null = Vt[s <= rtol * s[0]].T if s.size and s[0] > 0 else np.zeros((free.size, 0))
+    moved = theta.copy()
+    if null.shape[1]:
+        # min || L (t + N z) ||^2 over z
+        z = -np.linalg.lstsq(null * L[:, None], L * theta[free], rcond=1e-10)[0]
+        moved[free] += null @ z
+        moved, _, _, _ = levenberg_marquardt(problem, moved, max_iter=20)
+    if before > exact * problem.norm2:
+        moved = _shortest_links(problem, moved, lengths, max_iter)
+    cost = problem.cost(moved)
+    return moved if cost <= before * (1 + 1e-3) + exact * problem.norm2 else theta
+
+
+def _shortest_links(problem, theta, lengths, max_iter):
+    """Levenberg-Marquardt on the projected cost plus the links' squared
+    lengths times ``LENGTH_PRIOR`` times the targets' energy."""
+    free = np.flatnonzero(problem.free)
+    w = np.sqrt(LENGTH_PRIOR * problem.norm2)
+    P = w * np.eye(theta.size)[lengths & problem.free][:, free]
+    sel = lengths & problem.free
+
+    def total(theta):
+        coef, r, U, _ = problem.solve(theta)
+        rr = np.concatenate([r, w * theta[sel]])
+        return coef, r, U, rr, float(rr @ rr)
+
+    coef, r, U, rr, cost = total(theta)
+    mu = 1e-3
+    for _ in range(max_iter):
+        J = np.vstack([problem.jacobian(theta, coef, U)[:, free], P])
+        H, grad = J.T @ J, J.T @ rr
+        scale = np.diag(H) + 1e-12 * np.trace(H)
+        while True:
+            step = np.linalg.solve(H + mu * np.diag(scale), -grad)
+            cand = theta.copy()
+            cand[free] += step
+            c2, r2, U2, rr2, new = total(cand)
+            if new < cost:
+                gain = (cost - new) / cost
+                theta, coef, r, U, rr, cost = cand, c2, r2, U2, rr2, new
+                mu = max(mu / 3, 1e-12)
+                break
+            mu *= 4
+            if mu > 1e10:
+                return theta
+        if gain < 1e-10:
+            break
+    return theta
 
 
 def _start(problem, seed, max_iter, length, tol):
