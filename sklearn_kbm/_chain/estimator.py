@@ -12,7 +12,8 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from .newton_euler import gravity_vector, split_geometry
+from .._friction import check_transmission, coulomb_columns, stribeck_factor
+from .._warnings import warn_user
 from .components import ChainComponentsMixin
 from .fit import (
     ChainProblem,
@@ -22,9 +23,8 @@ from .fit import (
     multistart,
     wrap_angles,
 )
+from .newton_euler import gravity_vector, split_geometry
 from .physical import link_bodies, physical_solve
-from .._friction import check_transmission, coulomb_columns, stribeck_factor
-from .._warnings import warn_user
 
 __all__ = ["KBMChainDynamics"]
 

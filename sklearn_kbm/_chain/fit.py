@@ -285,10 +285,10 @@ def _shortest_links(problem, theta, lengths, max_iter):
             step = np.linalg.solve(H + mu * np.diag(scale), -grad)
             cand = theta.copy()
             cand[free] += step
-            c2, r2, U2, rr2, new = total(cand)
+            c2, _, U2, rr2, new = total(cand)
             if new < cost:
                 gain = (cost - new) / cost
-                theta, coef, r, U, rr, cost = cand, c2, r2, U2, rr2, new
+                theta, coef, U, rr, cost = cand, c2, U2, rr2, new
                 mu = max(mu / 3, 1e-12)
                 break
             mu *= 4
