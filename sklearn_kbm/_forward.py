@@ -14,7 +14,17 @@ __all__ = ["ForwardDynamicsMixin"]
 
 class ForwardDynamicsMixin:
     """``forward_dynamics``, ``kinetic_energy``, ``potential_energy`` and
-    ``simulate`` of a fitted :class:`~sklearn_kbm.KBMInverseDynamics`."""
+    ``simulate`` of a fitted torque model.
+
+    A model provides ``predict`` (torques of rows ``[q, qd, qdd]``),
+    ``inertia_matrix(q)``, ``_check_q(q, what)`` (validated 2-D angles),
+    ``_require(term)`` (refuses a term the model lacks) and
+    ``_potential(q)``: :class:`~sklearn_kbm.KBMInverseDynamics` and
+    :class:`~sklearn_kbm.KBMChainDynamics` do."""
+
+    def _potential(self, q):
+        """The learned potential at validated angles ``q`` (a model's hook)."""
+        return self._structure.potential(q, self.coef_)
 
     def _states(self, *arrays, names):
         """Validated 2-D arrays of the same shape, and whether the input was
@@ -107,7 +117,7 @@ class ForwardDynamicsMixin:
         """
         (q,), single = self._states(q, names=("q",))
         self._require("gravity")
-        V = self._structure.potential(q, self.coef_)
+        V = self._potential(q)
         return float(V[0]) if single else V
 
     def simulate(self, q0, qd0, tau_fn, dt, steps, *, method="rk4"):

@@ -24,6 +24,7 @@ TRUSTED_TYPES = [
     "sklearn_kbm._dynamics.KBMInverseDynamics",
     "sklearn_kbm._features.BezierFeatures",
     "sklearn_kbm._features.InverseDynamicsFeatures",
+    "sklearn_kbm._chain.estimator.KBMChainDynamics",
     "sklearn_kbm._inertia.InertiaCertificate",
     "sklearn_kbm._kinematics.KBMForwardKinematics",
     "sklearn_kbm._lagrangian.LagrangianLayout",

@@ -13,14 +13,32 @@ from __future__ import annotations
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from .newton_euler import chain_torques
+from .._forward import ForwardDynamicsMixin
+from .newton_euler import chain_frames, chain_torques
 
 __all__ = ["ChainComponentsMixin"]
 
 
-class ChainComponentsMixin:
+class ChainComponentsMixin(ForwardDynamicsMixin):
     """``inertia_matrix``, ``gravity``, ``coriolis`` and ``friction_torque``
-    of a fitted :class:`~sklearn_kbm.KBMChainDynamics`."""
+    of a fitted :class:`~sklearn_kbm.KBMChainDynamics`, and the shared
+    ``forward_dynamics``, ``kinetic_energy``, ``potential_energy`` and
+    ``simulate`` (:class:`~sklearn_kbm._forward.ForwardDynamicsMixin`)."""
+
+    def _check_q(self, q, what="q"):
+        return self._angles(q, what)[0]
+
+    def _require(self, term):
+        """The chain has every term: inertia, gravity, velocity products."""
+
+    def _potential(self, q):
+        """``V(q) = -sum_k g . (m_k o_k + R_k h_k)`` in the frame of joint 0
+        (zero with every link's centre of mass at the base's origin)."""
+        n = self.n_joints_
+        R, p = chain_frames(self.geometry_, q)
+        params = self.coef_[: 10 * n].reshape(n, 10)
+        moment = params[:, 0, None] * p + np.einsum("nkij,kj->nki", R, params[:, 1:4])
+        return -np.einsum("i,nki->n", self.gravity_vector_, moment)
 
     def _rigid(self, q, qd, qdd, gravity=True):
         n = self.n_joints_

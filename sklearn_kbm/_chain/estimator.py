@@ -494,18 +494,105 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
             return tau[:, 0], std[:, 0]
         return tau, std
 
-    def fast_predictor(self):
+    def fast_predictor(self, backend="auto"):
         """The control-rate evaluator of this model.
+
+        Parameters
+        ----------
+        backend : {"auto", "pinocchio", "python"}, default="auto"
+            ``"pinocchio"``: Pinocchio's RNEA on the exported model
+            (:meth:`to_pinocchio`) plus the friction terms; ``"python"``:
+            Newton-Euler on Python floats (no dependency); ``"auto"``:
+            Pinocchio where it is installed.
 
         Returns
         -------
-        evaluator : ChainTorqueEvaluator
-            ``evaluator(q, qd, qdd)``: one sample by Newton-Euler on floats,
-            without validation (a snapshot of the fitted model).
+        evaluator : ChainRNEAEvaluator or ChainTorqueEvaluator
+            ``evaluator(q, qd, qdd)``: the torques of one sample, without
+            validation (a snapshot of the fitted model).
         """
-        from .evaluator import ChainTorqueEvaluator
+        from .evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
 
+        if backend not in ("auto", "pinocchio", "python"):
+            raise ValueError(
+                f"backend must be 'auto', 'pinocchio' or 'python'; got {backend!r}."
+            )
+        if backend == "auto":
+            try:
+                import pinocchio  # noqa: F401
+            except ImportError:  # pragma: no cover - pinocchio is a dependency
+                backend = "python"
+            else:
+                backend = "pinocchio"
+        if backend == "pinocchio":
+            return ChainRNEAEvaluator(self)
         return ChainTorqueEvaluator(self)
+
+    def to_pinocchio(self):
+        """The learned arm as a Pinocchio model.
+
+        Joint 0 is placed so that the learned gravity points along the
+        world's ``-z`` (``model.gravity``: ``gravity_magnitude``); the links
+        carry the learned inertial parameters, ``model.armature`` the
+        armature (the diagonal of ``R^T J R`` with a coupled transmission),
+        ``model.damping`` and ``model.friction`` the viscous and Coulomb
+        levels. With ``physical=True`` every link is a rigid body.
+
+        Returns
+        -------
+        model : pinocchio.Model
+            Its ``rnea``, ``aba`` and ``crba`` are the chain's rigid-body
+            torques (armature included), forward dynamics and ``M(q)``.
+        """
+        check_is_fitted(self)
+        from .export import chain_pinocchio
+
+        return chain_pinocchio(self)
+
+    def to_urdf(self, path=None, *, name="kbm_chain"):
+        """The learned arm as a URDF.
+
+        Links with the learned masses, centres of mass and inertias; revolute
+        joints about each joint frame's ``z`` with the learned placements
+        (the base turned so that gravity points along ``-z``); ``<dynamics
+        damping friction>`` from the viscous and Coulomb levels. URDF has no
+        rotor inertia: the armature is in a comment at the top (set it as
+        MuJoCo's ``dof_armature`` or Pinocchio's ``model.armature``). The
+        joint limits are wide placeholders (+-2 pi): the chain has none.
+
+        Parameters
+        ----------
+        path : str or path-like, optional
+            Where to write it; None only returns the text.
+        name : str, default="kbm_chain"
+            The robot's name.
+
+        Returns
+        -------
+        urdf : str
+            The URDF text.
+        """
+        check_is_fitted(self)
+        if self.physical is False and not self._is_physical():
+            warn_user(
+                "the model was fitted with physical=False and some link is "
+                "no rigid body (mass <= 0 or a pseudo-inertia not positive "
+                "definite): simulators may refuse this URDF; fit with "
+                "physical=True."
+            )
+        from .export import chain_urdf
+
+        text = chain_urdf(self, name=name)
+        if path is not None:
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(text)
+        return text
+
+    def _is_physical(self):
+        from .physical import pseudo_inertia
+
+        J = pseudo_inertia(self.coef_[: 10 * self.n_joints_])
+        return bool(np.all(np.linalg.eigvalsh(J)[:, 0] > 0))
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

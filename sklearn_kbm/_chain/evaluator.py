@@ -9,7 +9,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .newton_euler import gravity_vector, split_geometry
 
-__all__ = ["ChainTorqueEvaluator"]
+__all__ = ["ChainRNEAEvaluator", "ChainTorqueEvaluator"]
 
 
 class ChainTorqueEvaluator:
@@ -175,6 +175,11 @@ class ChainTorqueEvaluator:
                     F[3] * u0 + F[4] * u1 + F[5] * n2 + p2 * f0 - p0 * f2,
                     F[6] * u0 + F[7] * u1 + F[8] * n2 + p0 * f1 - p1 * f0,
                 )
+        return self._joint_terms(tau, qd, qdd)
+
+    def _joint_terms(self, tau, qd, qdd):
+        """``tau`` plus the armature and friction torques."""
+        n = self.n_joints
         if self._R is not None:  # the joint terms act at the motors
             qd, qdd = self._R @ qd, self._R @ qdd
             motor = np.zeros(n)
@@ -200,3 +205,73 @@ class ChainTorqueEvaluator:
         if self._R is not None:
             tau += self._R.T @ motor
         return tau
+
+
+class ChainRNEAEvaluator(ChainTorqueEvaluator):
+    """Pinocchio's RNEA on the exported model of a fitted
+    :class:`~sklearn_kbm.KBMChainDynamics`, plus its friction terms.
+
+    The model is a rigid-body chain: :meth:`KBMChainDynamics.to_pinocchio`
+    writes it as one, and Pinocchio's compiled recursive Newton-Euler
+    algorithm evaluates it (the armature in ``model.armature``, unless a
+    transmission couples the motors: then it is added here, as the friction
+    is). It is a snapshot of the model, does no input validation, and
+    pickles (the Pinocchio data are rebuilt on loading).
+
+    Parameters
+    ----------
+    model : KBMChainDynamics
+        A fitted model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm import KBMChainDynamics
+    >>> from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    >>> robot = load_robot("puma560", n_joints=3)
+    >>> X, y = make_inverse_dynamics(robot, 100, random_state=0)
+    >>> model = KBMChainDynamics(random_state=0).fit(X, y)
+    >>> tau = model.fast_predictor(backend="pinocchio")
+    >>> q, qd, qdd = X[0, :3], X[0, 3:6], X[0, 6:]
+    >>> bool(np.allclose(tau(q, qd, qdd), model.predict(X[:1])[0], atol=1e-10))
+    True
+    """
+
+    def __init__(self, model):
+        super().__init__(model)
+        self._model = model.to_pinocchio()
+        if self._R is None:  # Pinocchio adds it
+            self._armature = None
+        else:
+            self._model.armature = np.zeros(self.n_joints)
+        self._plain = self._armature is None and self._viscous is None
+        self._data = self._model.createData()
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state["_data"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._data = self._model.createData()
+
+    def __call__(self, q, qd, qdd):
+        """Joint torques for one sample.
+
+        Parameters
+        ----------
+        q, qd, qdd : ndarray of shape (n_joints,)
+            Joint angles (radians), velocities and accelerations (float
+            arrays). Not validated.
+
+        Returns
+        -------
+        tau : ndarray of shape (n_joints,)
+        """
+        import pinocchio as pin
+
+        tau = pin.rnea(self._model, self._data, q, qd, qdd)
+        if self._plain:
+            return tau
+        return self._joint_terms(tau.copy(), qd, qdd)

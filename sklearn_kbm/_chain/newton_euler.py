@@ -27,7 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["chain_torques", "geometry_size", "gravity_vector", "split_geometry"]
+__all__ = [
+    "chain_frames",
+    "chain_torques",
+    "geometry_size",
+    "gravity_vector",
+    "joint_placements",
+    "split_geometry",
+]
 
 #: The order of the inertia entries among the ten parameters of a link.
 _INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
@@ -184,3 +191,33 @@ def chain_torques(theta, q, qd, qdd, *, inertial=None, g: float = 9.81):
         W = np.concatenate([own[k - 1], np.concatenate([f, m], 1)], axis=2)
         Y[:, k - 1, 10 * (k - 1) :] = W[:, 5]
     return Y
+
+
+def joint_placements(theta, n_joints: int):
+    """``(R, p)``: each joint's fixed placement in its parent link's frame,
+    ``(n_joints, 3, 3)`` and ``(n_joints, 3)`` (joint 0: the identity);
+    link ``k``'s frame is then ``(R_k Rz(q_k), p_k)`` in its parent's."""
+    _, _, dh = split_geometry(np.asarray(theta, dtype=float), n_joints)
+    R = np.tile(np.eye(3), (n_joints, 1, 1))
+    p = np.zeros((n_joints, 3))
+    for k in range(1, n_joints):
+        alpha, a, th, d = dh[k - 1]
+        R[k] = _rot_x(np.array(alpha)) @ _rot_z(np.array(th))
+        p[k] = [a, -np.sin(alpha) * d, np.cos(alpha) * d]
+    return R, p
+
+
+def chain_frames(theta, q):
+    """Every link frame in the frame of joint 0 at angles ``q``
+    ``(n_samples, n_joints)``: rotations ``(n_samples, n_joints, 3, 3)`` and
+    origins ``(n_samples, n_joints, 3)``."""
+    N, n = q.shape
+    Rj, pj = joint_placements(theta, n)
+    R = np.empty((N, n, 3, 3))
+    p = np.empty((N, n, 3))
+    Rk, pk = np.tile(np.eye(3), (N, 1, 1)), np.zeros((N, 3))
+    for k in range(n):
+        pk = pk + Rk @ pj[k]
+        Rk = Rk @ Rj[k] @ _rot_z(q[:, k])
+        R[:, k], p[:, k] = Rk, pk
+    return R, p

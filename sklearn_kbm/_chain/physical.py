@@ -7,7 +7,8 @@ density exactly when its 4x4 pseudo-inertia
     J(p) = [[Sigma, h], [h^T, m]],   Sigma = tr(I_o) / 2 * 1 - I_o,
 
 is positive semidefinite (``Sigma`` is the body's second moment of mass). It
-is linear in ``p``. With every link's ``J`` positive definite and the joint
+is linear in ``p``. The solution keeps ``J - MARGIN J_ref`` positive definite:
+no link degenerates to a point or a rod. With every link's ``J`` positive definite and the joint
 terms' armature nonnegative, the chain's ``M(q)`` is positive definite at
 every ``q``: a serial chain's joints move its links independently.
 
@@ -55,6 +56,10 @@ REFERENCE_RADIUS = 0.1
 REFERENCE_TERM = 0.1
 #: The last weight of the divergence against the normalised squared residual.
 FINAL_WEIGHT = 1e-14
+#: Each pseudo-inertia is kept above this multiple of the reference's: a
+#: body of at least a millionth of the reference's mass and moments (a
+#: simulator refuses a degenerate one).
+MARGIN = 1e-6
 
 _INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 
@@ -110,6 +115,7 @@ class _Barrier:
         self.free = free  # (f, n_params): functionals with a small ridge
         r2 = REFERENCE_RADIUS**2
         J_ref = np.diag([r2, r2, r2, 1.0]) * REFERENCE_MASS
+        self.floor = MARGIN * J_ref
         self.ref_grad = np.einsum("ab,iba->i", np.linalg.inv(J_ref), _E)
 
     def start(self, n_params):
@@ -133,7 +139,7 @@ class _Barrier:
 
     def value(self, x):
         """``D_total(x)``, or ``inf`` outside the feasible set."""
-        J = pseudo_inertia(x[: 10 * self.n_links])
+        J = pseudo_inertia(x[: 10 * self.n_links]) - self.floor
         sign, logdet = np.linalg.slogdet(J)
         if np.any(sign <= 0):
             return np.inf
@@ -158,7 +164,7 @@ class _Barrier:
         n_params, nl = x.size, self.n_links
         grad = np.zeros(n_params)
         hess = np.zeros((n_params, n_params))
-        Jinv = np.linalg.inv(pseudo_inertia(x[: 10 * nl]))
+        Jinv = np.linalg.inv(pseudo_inertia(x[: 10 * nl]) - self.floor)
         B = np.einsum("kab,ibc->kiac", Jinv, _E)  # J^-1 E_i per link
         g_links = self.ref_grad[None] - np.einsum("kiaa->ki", B)
         H_links = np.einsum("kiab,kjba->kij", B, B)
@@ -288,8 +294,18 @@ def physical_solve(
         lam = max(lam * 0.1, final)
     if final_weight is not None:
         return x, {"increase": data(x), "n_newton": n_newton}
-    x = _polish(x, sv[keep, None] * Vt[keep], sv[keep] * c[keep], barrier)
+    strong = sv > POLISH_RCOND * sv[0] if sv[0] > 0 else keep
+    x = _polish(x, sv[strong, None] * Vt[strong], sv[strong] * c[strong], barrier)
     return x, {"increase": data(x), "n_newton": n_newton}
+
+
+#: The polish moves only along directions whose singular value is above this
+#: share of the largest: weaker ones carry rounding errors amplified by their
+#: inverse (to parameters on the boundary, measured on a 5-joint Panda).
+POLISH_RCOND = 1e-7
+#: A polished link keeps at least this share of its smallest pseudo-inertia
+#: eigenvalue.
+POLISH_KEEP = 0.1
 
 
 def _polish(x, G, h, barrier, max_rounds=8):
@@ -330,4 +346,7 @@ def _polish(x, G, h, barrier, max_rounds=8):
         feasible = np.isfinite(barrier.value(xn))
     finally:
         barrier.positive = saved
-    return xn if feasible else x
+    nl = barrier.n_links
+    before = np.linalg.eigvalsh(pseudo_inertia(x[: 10 * nl]) - barrier.floor)[:, 0]
+    after = np.linalg.eigvalsh(pseudo_inertia(xn[: 10 * nl]) - barrier.floor)[:, 0]
+    return xn if feasible and np.all(after >= POLISH_KEEP * before) else x

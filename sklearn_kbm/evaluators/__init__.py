@@ -17,16 +17,19 @@ thread-safe (one per thread); they pickle and deep-copy.
   Lagrangian parameters by recursive least squares;
 * :class:`PositionEvaluator` - forward kinematics and its Jacobian;
 * :class:`ChainTorqueEvaluator` - the factored chain
-  (:class:`~sklearn_kbm.KBMChainDynamics`) by Newton-Euler on floats.
+  (:class:`~sklearn_kbm.KBMChainDynamics`) by Newton-Euler on floats;
+* :class:`ChainRNEAEvaluator` - the factored chain through Pinocchio's RNEA
+  on its exported model.
 """
 
-from .._chain.evaluator import ChainTorqueEvaluator
+from .._chain.evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
 from ._lagrangian import LagrangianTorqueEvaluator
 from ._position import PositionEvaluator
 from ._rls import RLSTorqueEvaluator
 from ._torque import TorqueEvaluator
 
 __all__ = [
+    "ChainRNEAEvaluator",
     "ChainTorqueEvaluator",
     "LagrangianTorqueEvaluator",
     "PositionEvaluator",
