@@ -163,6 +163,12 @@ def test_pickle_and_one_dimensional_target():
     assert std.shape == (50,) and np.all(std > 0)
 
 
+def test_an_all_zero_torque_log_is_refused():
+    X, _ = make_inverse_dynamics(load_robot("puma560", n_joints=3), 50, random_state=0)
+    with pytest.raises(ValueError, match="zero everywhere"):
+        KBMChainDynamics().fit(X, np.zeros((50, 3)))
+
+
 def test_errors_say_what_is_expected():
     X = np.zeros((10, 10))
     with pytest.raises(ValueError, match="needs 3\\*n_joints = 9 columns"):

@@ -218,3 +218,23 @@ def test_kbm_bench_log_aligns_late_velocities(tmp_path):
     assert worst["auto"] < 1e-10 < 1e-6 < worst["0"]
     with pytest.raises(SystemExit):
         main(["--log", str(path), "--velocity-delay", "soon", "--out", str(tmp_path)])
+
+
+def test_kbm_bench_log_exports_a_urdf(log_file, tmp_path, capsys):
+    """``--export-urdf``: the factored chain of the log's training rows as a
+    URDF that Pinocchio loads: three revolute joints, rigid bodies, the
+    learned friction as the joints' damping and friction. (That the file is
+    the chain to rounding: test_chain_export.py.)"""
+    pin = pytest.importorskip("pinocchio")
+    out = tmp_path / "arm.urdf"
+    argv = ["--log", str(log_file), "--sizes", "300", "--export-urdf", str(out)]
+    assert main(argv + ["--quiet", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "test all test trajectories: nMSE" in printed
+    model = pin.buildModelFromUrdf(str(out))
+    assert model.nq == 3
+    for inertia in model.inertias[1:]:
+        J = inertia.toPseudoInertia().toMatrix()
+        assert np.linalg.eigvalsh(J)[0] > 0
+    # the log's viscous friction is positive on every joint
+    assert np.all(model.damping > 0) and np.all(model.friction > 0)

@@ -79,3 +79,18 @@ def test_semiparametric_model_round_trip(tmp_path):
         back.predict(X, return_std=True), model.predict(X, return_std=True)
     ):
         assert np.array_equal(a, b)
+
+
+def test_factored_chain_round_trip(tmp_path):
+    from sklearn_kbm import KBMChainDynamics
+
+    robot = load_robot("puma560", n_joints=3, friction=True)
+    X, y = make_inverse_dynamics(robot, 120, random_state=0)
+    model = KBMChainDynamics(friction=True, random_state=0).fit(X, y)
+    path = tmp_path / "chain.skops"
+    dump(model, path)
+    back = load(path)
+    Xt, _ = make_inverse_dynamics(robot, 30, random_state=1)
+    np.testing.assert_array_equal(back.predict(Xt), model.predict(Xt))
+    mean, std = back.predict(Xt, return_std=True)
+    np.testing.assert_array_equal(std, model.predict(Xt, return_std=True)[1])

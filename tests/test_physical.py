@@ -14,9 +14,15 @@ pin = pytest.importorskip("pinocchio")
 
 
 def test_pseudo_inertia_and_bodies_match_pinocchio():
-    for seed in range(5):
-        np.random.seed(seed)
-        inertia = pin.Inertia.Random()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        # a box of random sides, turned and moved at random
+        sides = rng.uniform(0.05, 0.5, 3)
+        mass = rng.uniform(0.5, 5.0)
+        sq = sides**2
+        box = mass / 12 * np.diag(sq.sum() - sq)
+        turn, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        inertia = pin.Inertia(mass, rng.normal(size=3) * 0.2, turn @ box @ turn.T)
         p = inertia.toDynamicParameters()
         J = pseudo_inertia(p)[0]
         # the second moment about the origin: int rho r r^T

@@ -298,6 +298,12 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
                 "stribeck_velocity adds Stribeck levels to the Coulomb friction "
                 f"and needs friction=True; got friction={self.friction!r}."
             )
+        if not np.any(Y):
+            raise ValueError(
+                "y is zero everywhere: the factored chain is learned from "
+                "measured joint torques, and an all-zero torque log (an empty "
+                "channel?) determines no parameter."
+            )
         self.n_joints_ = n
         self.transmission_ = check_transmission(self.transmission, n)
         n_params = (

@@ -250,16 +250,22 @@ def canonical_geometry(problem, theta, *, max_iter=60, rtol=1e-7, exact=1e-20):
     _, s, Vt = np.linalg.svd(J[:, free], full_matrices=True)
     s = np.concatenate([s, np.zeros(free.size - s.size)])
     null = Vt[s <= rtol * s[0]].T if s.size and s[0] > 0 else np.zeros((free.size, 0))
-    moved = theta.copy()
+    limit = before * (1 + 1e-3) + exact * problem.norm2
+    best = theta
     if null.shape[1]:
         # min || L (t + N z) ||^2 over z
         z = -np.linalg.lstsq(null * L[:, None], L * theta[free], rcond=1e-10)[0]
+        moved = theta.copy()
         moved[free] += null @ z
-        moved, _, _, _ = levenberg_marquardt(problem, moved, max_iter=20)
-    if before > exact * problem.norm2:
-        moved = _shortest_links(problem, moved, lengths, max_iter)
-    cost = problem.cost(moved)
-    return moved if cost <= before * (1 + 1e-3) + exact * problem.norm2 else theta
+        moved, _, _, _ = levenberg_marquardt(problem, moved, max_iter=max_iter)
+        if problem.cost(moved) <= limit:
+            best = moved
+    # the weakly determined directions (and a null step too long for its
+    # linearisation): the lengths' prior, then the plain cost again
+    moved = _shortest_links(problem, best, lengths, max_iter)
+    if before <= exact * problem.norm2:
+        moved, _, _, _ = levenberg_marquardt(problem, moved, max_iter=max_iter)
+    return moved if problem.cost(moved) <= limit else best
 
 
 def _shortest_links(problem, theta, lengths, max_iter):

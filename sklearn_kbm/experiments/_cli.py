@@ -290,6 +290,14 @@ def _parser():
         "--quick 500,1000; --tiny 60)",
     )
     logs.add_argument(
+        "--export-urdf",
+        metavar="OUT",
+        default=None,
+        help="fit the factored chain (physically consistent, friction on) to "
+        "the training rows, write its URDF to OUT and report its test nMSE "
+        "instead of the comparison",
+    )
+    logs.add_argument(
         "--test-fraction",
         type=float,
         default=0.3,
@@ -497,6 +505,8 @@ def _main_log(args, parser) -> int:
         f"{len(data['train'][1])} train, tests {n_test}",
         flush=True,
     )
+    if args.export_urdf:
+        return _export_urdf(args, data, sizes, R)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {"log": str(args.log), "filter": report, "rows": []}
@@ -518,6 +528,40 @@ def _main_log(args, parser) -> int:
     )
     print(log_table(rows))
     print(f"wrote {out / 'log_results.json'}")
+    return 0
+
+
+def _export_urdf(args, data, sizes, R) -> int:
+    """``--export-urdf OUT``: the factored chain of the training rows (the
+    largest training size at most), its URDF, and its test nMSE per joint."""
+    import numpy as np
+
+    from sklearn_kbm import KBMChainDynamics
+    from sklearn_kbm.metrics import normalized_mean_squared_error
+
+    X, y = data["train"]
+    rng = np.random.default_rng(args.seed)
+    m = min(max(sizes), len(X))
+    rows = np.sort(rng.choice(len(X), m, replace=False))
+    model = KBMChainDynamics(
+        friction=True,
+        coulomb_velocity=args.coulomb_velocity,
+        stribeck_velocity=args.stribeck_velocity,
+        transmission=R,
+        random_state=args.seed,
+    ).fit(X[rows], y[rows])
+    model.to_urdf(args.export_urdf)
+    print(
+        f"the factored chain of {m} rows: links' masses "
+        f"{np.array2string(model.link_mass_, precision=3)} kg; fit cost "
+        f"{model.cost_:.4g} (unconstrained {model.unconstrained_cost_:.4g})"
+    )
+    for name, (Xt, yt) in data["tests"].items():
+        err = normalized_mean_squared_error(
+            yt, model.predict(Xt), multioutput="raw_values"
+        )
+        print(f"test {name}: nMSE {err.mean():.4g} per joint {np.round(err, 4)}")
+    print(f"wrote {args.export_urdf}")
     return 0
 
 

@@ -58,7 +58,14 @@ NEEDS_KINEMATICS = ("rigid-body", "semi", "semi-noise", "semi-gate")
 
 #: What runs unless ``--methods`` says otherwise (without ``--urdf``, the
 #: ones that do not need the kinematics).
-DEFAULT_LOG_METHODS = ("rigid-body", "kbm-noise", "semi-gate", "gpr", "lwpr")
+DEFAULT_LOG_METHODS = (
+    "rigid-body",
+    "kbm-factored",
+    "kbm-noise",
+    "semi-gate",
+    "gpr",
+    "lwpr",
+)
 
 
 def log_kbm_params(
