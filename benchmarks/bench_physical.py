@@ -28,24 +28,13 @@ from sklearn_kbm.metrics import normalized_mean_squared_error
 
 
 def _bodies(model):
-    n = model.n_joints_
-    p = model.coef_[: 10 * n].reshape(n, 10)
-    bad = 0
-    for row in p:
-        m, h = row[0], row[1:4]
-        Io = np.array(
-            [
-                [row[4], row[5], row[7]],
-                [row[5], row[6], row[8]],
-                [row[7], row[8], row[9]],
-            ]
-        )
-        J = np.zeros((4, 4))
-        J[:3, :3] = 0.5 * np.trace(Io) * np.eye(3) - Io
-        J[:3, 3] = J[3, :3] = h
-        J[3, 3] = m
-        bad += int(np.linalg.eigvalsh(J)[0] <= 0)
-    return bad
+    """Links whose pseudo-inertia (Pinocchio's, of the exported model) is
+    not positive definite."""
+    arm = model.to_pinocchio()
+    return sum(
+        int(np.linalg.eigvalsh(inertia.toPseudoInertia().toMatrix())[0] <= 0)
+        for inertia in arm.inertias[1:]
+    )
 
 
 def _per_call(fn, args, repeat=2000):

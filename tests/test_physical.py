@@ -5,7 +5,7 @@ import pytest
 from scipy import optimize
 
 from sklearn_kbm import KBMChainDynamics
-from sklearn_kbm._chain.physical import link_bodies, pseudo_inertia
+from sklearn_kbm._chain.physical import MARGIN, link_bodies, pseudo_inertia
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.datasets._samplers import add_paper_noise
 from sklearn_kbm.metrics import normalized_mean_squared_error
@@ -40,7 +40,7 @@ def _is_body(model):
     """Each link's smallest pseudo-inertia eigenvalue, less the margin the
     fit keeps (a millionth of a 1 kg, 0.1 m body's)."""
     J = pseudo_inertia(model.coef_[: 10 * model.n_joints_])
-    return np.linalg.eigvalsh(J)[:, 0] - 1e-8
+    return np.linalg.eigvalsh(J)[:, 0] - MARGIN * 0.01
 
 
 def test_noise_free_consistent_fit_is_exact_and_physical():

@@ -15,6 +15,7 @@ from threadpoolctl import threadpool_limits
 from .._friction import check_transmission, coulomb_columns, stribeck_factor
 from .._warnings import warn_user
 from .components import ChainComponentsMixin
+from .export import ChainExportMixin
 from .fit import (
     ChainProblem,
     canonical_geometry,
@@ -24,7 +25,7 @@ from .fit import (
     wrap_angles,
 )
 from .newton_euler import gravity_vector, split_geometry
-from .physical import link_bodies, physical_solve
+from .physical import ChainPhysicalMixin, link_bodies
 
 __all__ = ["KBMChainDynamics"]
 
@@ -32,7 +33,13 @@ __all__ = ["KBMChainDynamics"]
 EXACT_COST = 1e-20
 
 
-class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
+class KBMChainDynamics(
+    ChainExportMixin,
+    ChainPhysicalMixin,
+    ChainComponentsMixin,
+    RegressorMixin,
+    BaseEstimator,
+):
     """Inverse dynamics of a serial revolute arm as a product of joint factors.
 
     :class:`KBMInverseDynamics` with ``structure="lagrangian"`` multiplies the
@@ -367,7 +374,7 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         coef, r, _, self.rank_ = full.solve(theta)
         self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         if self.physical:
-            theta, coef, r = self._physical(full, theta)
+            coef, r = self._physical(full, theta)
         self.geometry_, self.coef_ = theta, coef
         self.link_mass_, self.link_com_, self.link_inertia_ = link_bodies(
             coef[: 10 * n]
@@ -376,47 +383,6 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         self.gravity_vector_ = gravity_vector(beta, gamma, self.gravity_magnitude)
         self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         self._set_uncertainty(full, r)
-
-    def _physical(self, problem, theta):
-        """Physically consistent linear parameters at ``theta``."""
-        A = problem.design(theta)
-        positive, free = self._term_functionals(A.shape[1])
-        coef, _ = physical_solve(
-            A, problem.b, self.n_joints_, positive, free, rcond=self.rcond
-        )
-        return theta, coef, problem.b - A @ coef
-
-    def _term_functionals(self, n_params):
-        """Rows of the joint terms' functionals: those kept positive
-        (armature, viscous, the odd part ``(c+ - c-) / 2`` of Coulomb) and
-        the free ones (Coulomb's offset ``(c+ + c-) / 2``, Stribeck)."""
-        n = self.n_joints_
-        eye = np.eye(n_params)
-        blocks = []  # the column blocks of n, in _extra's order
-        if self.armature:
-            blocks.append("armature")
-        if self.friction:
-            blocks += ["viscous", "coulomb+", "coulomb-"]
-            if self.stribeck_velocity is not None:
-                blocks += ["stribeck+", "stribeck-"]
-        start = {name: 10 * n + i * n for i, name in enumerate(blocks)}
-        positive, free = [], []
-        for k in range(n):
-            for name in ("armature", "viscous"):
-                if name in start:
-                    positive.append(eye[start[name] + k])
-            if "coulomb+" in start:
-                up, down = eye[start["coulomb+"] + k], eye[start["coulomb-"] + k]
-                positive.append(0.5 * (up - down))
-                free.append(0.5 * (up + down))
-            for name in ("stribeck+", "stribeck-"):
-                if name in start:
-                    free.append(eye[start[name] + k])
-        empty = np.zeros((0, n_params))
-        return (
-            np.array(positive) if positive else empty,
-            np.array(free) if free else empty,
-        )
 
     def _set_uncertainty(self, problem, r):
         """The noise per joint and the Laplace covariance of all parameters."""
@@ -499,106 +465,6 @@ class KBMChainDynamics(ChainComponentsMixin, RegressorMixin, BaseEstimator):
         if self._y_1d:
             return tau[:, 0], std[:, 0]
         return tau, std
-
-    def fast_predictor(self, backend="auto"):
-        """The control-rate evaluator of this model.
-
-        Parameters
-        ----------
-        backend : {"auto", "pinocchio", "python"}, default="auto"
-            ``"pinocchio"``: Pinocchio's RNEA on the exported model
-            (:meth:`to_pinocchio`) plus the friction terms; ``"python"``:
-            Newton-Euler on Python floats (no dependency); ``"auto"``:
-            Pinocchio where it is installed.
-
-        Returns
-        -------
-        evaluator : ChainRNEAEvaluator or ChainTorqueEvaluator
-            ``evaluator(q, qd, qdd)``: the torques of one sample, without
-            validation (a snapshot of the fitted model).
-        """
-        from .evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
-
-        if backend not in ("auto", "pinocchio", "python"):
-            raise ValueError(
-                f"backend must be 'auto', 'pinocchio' or 'python'; got {backend!r}."
-            )
-        if backend == "auto":
-            try:
-                import pinocchio  # noqa: F401
-            except ImportError:  # pragma: no cover - pinocchio is a dependency
-                backend = "python"
-            else:
-                backend = "pinocchio"
-        if backend == "pinocchio":
-            return ChainRNEAEvaluator(self)
-        return ChainTorqueEvaluator(self)
-
-    def to_pinocchio(self):
-        """The learned arm as a Pinocchio model.
-
-        Joint 0 is placed so that the learned gravity points along the
-        world's ``-z`` (``model.gravity``: ``gravity_magnitude``); the links
-        carry the learned inertial parameters, ``model.armature`` the
-        armature (the diagonal of ``R^T J R`` with a coupled transmission),
-        ``model.damping`` and ``model.friction`` the viscous and Coulomb
-        levels. With ``physical=True`` every link is a rigid body.
-
-        Returns
-        -------
-        model : pinocchio.Model
-            Its ``rnea``, ``aba`` and ``crba`` are the chain's rigid-body
-            torques (armature included), forward dynamics and ``M(q)``.
-        """
-        check_is_fitted(self)
-        from .export import chain_pinocchio
-
-        return chain_pinocchio(self)
-
-    def to_urdf(self, path=None, *, name="kbm_chain"):
-        """The learned arm as a URDF.
-
-        Links with the learned masses, centres of mass and inertias; revolute
-        joints about each joint frame's ``z`` with the learned placements
-        (the base turned so that gravity points along ``-z``); ``<dynamics
-        damping friction>`` from the viscous and Coulomb levels. URDF has no
-        rotor inertia: the armature is in a comment at the top (set it as
-        MuJoCo's ``dof_armature`` or Pinocchio's ``model.armature``). The
-        joint limits are wide placeholders (+-2 pi): the chain has none.
-
-        Parameters
-        ----------
-        path : str or path-like, optional
-            Where to write it; None only returns the text.
-        name : str, default="kbm_chain"
-            The robot's name.
-
-        Returns
-        -------
-        urdf : str
-            The URDF text.
-        """
-        check_is_fitted(self)
-        if self.physical is False and not self._is_physical():
-            warn_user(
-                "the model was fitted with physical=False and some link is "
-                "no rigid body (mass <= 0 or a pseudo-inertia not positive "
-                "definite): simulators may refuse this URDF; fit with "
-                "physical=True."
-            )
-        from .export import chain_urdf
-
-        text = chain_urdf(self, name=name)
-        if path is not None:
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(text)
-        return text
-
-    def _is_physical(self):
-        from .physical import pseudo_inertia
-
-        J = pseudo_inertia(self.coef_[: 10 * self.n_joints_])
-        return bool(np.all(np.linalg.eigvalsh(J)[:, 0] > 0))
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

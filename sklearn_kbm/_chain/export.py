@@ -15,11 +15,20 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 import numpy as np
+from sklearn.utils.validation import check_is_fitted
 
+from .._warnings import warn_user
+from .evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
 from .newton_euler import joint_placements
-from .physical import link_bodies
+from .physical import link_bodies, pseudo_inertia
 
-__all__ = ["base_rotation", "chain_pinocchio", "chain_urdf", "joint_terms"]
+__all__ = [
+    "ChainExportMixin",
+    "base_rotation",
+    "chain_pinocchio",
+    "chain_urdf",
+    "joint_terms",
+]
 
 #: The joint limits written into a URDF (the chain has none): wide enough
 #: that no simulator clamps a trajectory.
@@ -50,21 +59,22 @@ def joint_terms(model):
     c-) / 2`` (through ``|R|^T``), zeros where the model has none; and
     whether a coupled transmission left off-diagonal terms out."""
     n = model.n_joints_
-    rest = model.coef_[10 * n :].reshape(-1, n) if model.coef_.size > 10 * n else []
-    rest = list(rest)
+    start = model._term_blocks()
     R = model.transmission_
     RR = np.eye(n) if R is None else R
     coupled = R is not None and np.any(np.abs(RR - np.diag(np.diag(RR))) > 0)
 
+    def block(name):
+        return model.coef_[start[name] : start[name] + n]
+
     def at_joints(v):
         return np.diag(RR.T @ np.diag(v) @ RR).copy()
 
-    armature = at_joints(rest.pop(0)) if model.armature else np.zeros(n)
+    armature = at_joints(block("armature")) if "armature" in start else np.zeros(n)
     damping, friction = np.zeros(n), np.zeros(n)
-    if model.friction:
-        viscous, up, down = rest[:3]
-        damping = at_joints(viscous)
-        friction = np.abs(RR).T @ (0.5 * (up - down))
+    if "viscous" in start:
+        damping = at_joints(block("viscous"))
+        friction = np.abs(RR).T @ (0.5 * (block("coulomb+") - block("coulomb-")))
     return armature, damping, friction, coupled
 
 
@@ -166,3 +176,100 @@ def chain_pinocchio(model):
     out.damping = damping
     out.friction = friction
     return out
+
+
+class ChainExportMixin:
+    """``fast_predictor``, ``to_pinocchio`` and ``to_urdf`` of a fitted
+    :class:`~sklearn_kbm.KBMChainDynamics`."""
+
+    def fast_predictor(self, backend="auto"):
+        """The control-rate evaluator of this model.
+
+        Parameters
+        ----------
+        backend : {"auto", "pinocchio", "python"}, default="auto"
+            ``"pinocchio"``: Pinocchio's RNEA on the exported model
+            (:meth:`to_pinocchio`) plus the friction terms; ``"python"``:
+            Newton-Euler on Python floats (no dependency); ``"auto"``:
+            Pinocchio where it is installed.
+
+        Returns
+        -------
+        evaluator : ChainRNEAEvaluator or ChainTorqueEvaluator
+            ``evaluator(q, qd, qdd)``: the torques of one sample, without
+            validation (a snapshot of the fitted model).
+        """
+        if backend not in ("auto", "pinocchio", "python"):
+            raise ValueError(
+                f"backend must be 'auto', 'pinocchio' or 'python'; got {backend!r}."
+            )
+        if backend == "auto":
+            try:
+                import pinocchio  # noqa: F401
+            except ImportError:  # pragma: no cover - pinocchio is a dependency
+                backend = "python"
+            else:
+                backend = "pinocchio"
+        if backend == "pinocchio":
+            return ChainRNEAEvaluator(self)
+        return ChainTorqueEvaluator(self)
+
+    def to_pinocchio(self):
+        """The learned arm as a Pinocchio model.
+
+        Joint 0 is placed so that the learned gravity points along the
+        world's ``-z`` (``model.gravity``: ``gravity_magnitude``); the links
+        carry the learned inertial parameters, ``model.armature`` the
+        armature (the diagonal of ``R^T J R`` with a coupled transmission),
+        ``model.damping`` and ``model.friction`` the viscous and Coulomb
+        levels. With ``physical=True`` every link is a rigid body.
+
+        Returns
+        -------
+        model : pinocchio.Model
+            Its ``rnea``, ``aba`` and ``crba`` are the chain's rigid-body
+            torques (armature included), forward dynamics and ``M(q)``.
+        """
+        check_is_fitted(self)
+        return chain_pinocchio(self)
+
+    def to_urdf(self, path=None, *, name="kbm_chain"):
+        """The learned arm as a URDF.
+
+        Links with the learned masses, centres of mass and inertias; revolute
+        joints about each joint frame's ``z`` with the learned placements
+        (the base turned so that gravity points along ``-z``); ``<dynamics
+        damping friction>`` from the viscous and Coulomb levels. URDF has no
+        rotor inertia: the armature is in a comment at the top (set it as
+        MuJoCo's ``dof_armature`` or Pinocchio's ``model.armature``). The
+        joint limits are wide placeholders (+-2 pi): the chain has none.
+
+        Parameters
+        ----------
+        path : str or path-like, optional
+            Where to write it; None only returns the text.
+        name : str, default="kbm_chain"
+            The robot's name.
+
+        Returns
+        -------
+        urdf : str
+            The URDF text.
+        """
+        check_is_fitted(self)
+        if self.physical is False and not self._is_physical():
+            warn_user(
+                "the model was fitted with physical=False and some link is "
+                "no rigid body (mass <= 0 or a pseudo-inertia not positive "
+                "definite): simulators may refuse this URDF; fit with "
+                "physical=True."
+            )
+        text = chain_urdf(self, name=name)
+        if path is not None:
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(text)
+        return text
+
+    def _is_physical(self):
+        J = pseudo_inertia(self.coef_[: 10 * self.n_joints_])
+        return bool(np.all(np.linalg.eigvalsh(J)[:, 0] > 0))

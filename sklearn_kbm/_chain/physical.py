@@ -40,6 +40,7 @@ import numpy as np
 from scipy import linalg
 
 __all__ = [
+    "ChainPhysicalMixin",
     "FINAL_WEIGHT",
     "REFERENCE_MASS",
     "REFERENCE_RADIUS",
@@ -137,17 +138,18 @@ class _Barrier:
             x[10 * self.n_links :] = extra
         return x
 
-    def value(self, x):
-        """``D_total(x)``, or ``inf`` outside the feasible set."""
+    def value(self, x, positive=None):
+        """``D_total(x)``, or ``inf`` outside the feasible set; ``positive``:
+        other rows to keep positive than the barrier's own."""
         J = pseudo_inertia(x[: 10 * self.n_links]) - self.floor
         sign, logdet = np.linalg.slogdet(J)
         if np.any(sign <= 0):
             return np.inf
-        try:
+        try:  # slogdet's sign alone passes a pair of negative eigenvalues
             np.linalg.cholesky(J)
         except np.linalg.LinAlgError:
             return np.inf
-        u = self.positive @ x
+        u = (self.positive if positive is None else positive) @ x
         if np.any(u <= 0):
             return np.inf
         v = self.free @ x / REFERENCE_TERM
@@ -341,12 +343,58 @@ def _polish(x, G, h, barrier, max_rounds=8):
     if active.any():  # zero, not minus a rounding error
         A = P[active]
         xn = xn - np.linalg.lstsq(A, np.minimum(A @ xn, 0.0), rcond=None)[0]
-    barrier.positive, saved = P[~active], P
-    try:
-        feasible = np.isfinite(barrier.value(xn))
-    finally:
-        barrier.positive = saved
+    feasible = np.isfinite(barrier.value(xn, positive=P[~active]))
     nl = barrier.n_links
     before = np.linalg.eigvalsh(pseudo_inertia(x[: 10 * nl]) - barrier.floor)[:, 0]
     after = np.linalg.eigvalsh(pseudo_inertia(xn[: 10 * nl]) - barrier.floor)[:, 0]
     return xn if feasible and np.all(after >= POLISH_KEEP * before) else x
+
+
+class ChainPhysicalMixin:
+    """The physically consistent solve of a
+    :class:`~sklearn_kbm.KBMChainDynamics`: which joint terms are kept
+    positive, and the solve at a geometry."""
+
+    def _physical(self, problem, theta):
+        """Physically consistent linear parameters at ``theta``."""
+        A = problem.design(theta)
+        positive, free = self._term_functionals(A.shape[1])
+        coef, _ = physical_solve(
+            A, problem.b, self.n_joints_, positive, free, rcond=self.rcond
+        )
+        return coef, problem.b - A @ coef
+
+    def _term_blocks(self):
+        """The joint terms' blocks of ``n_joints`` columns after the links'
+        ``10 n``, in :meth:`_extra`'s order: name -> first column."""
+        names = ["armature"] if self.armature else []
+        if self.friction:
+            names += ["viscous", "coulomb+", "coulomb-"]
+            if self.stribeck_velocity is not None:
+                names += ["stribeck+", "stribeck-"]
+        n = self.n_joints_
+        return {name: 10 * n + i * n for i, name in enumerate(names)}
+
+    def _term_functionals(self, n_params):
+        """Rows of the joint terms' functionals: those kept positive
+        (armature, viscous, the odd part ``(c+ - c-) / 2`` of Coulomb) and
+        the free ones (Coulomb's offset ``(c+ + c-) / 2``, Stribeck)."""
+        start = self._term_blocks()
+        eye = np.eye(n_params)
+        positive, free = [], []
+        for k in range(self.n_joints_):
+            for name in ("armature", "viscous"):
+                if name in start:
+                    positive.append(eye[start[name] + k])
+            if "coulomb+" in start:
+                up, down = eye[start["coulomb+"] + k], eye[start["coulomb-"] + k]
+                positive.append(0.5 * (up - down))
+                free.append(0.5 * (up + down))
+            for name in ("stribeck+", "stribeck-"):
+                if name in start:
+                    free.append(eye[start[name] + k])
+        empty = np.zeros((0, n_params))
+        return (
+            np.array(positive) if positive else empty,
+            np.array(free) if free else empty,
+        )
