@@ -129,8 +129,7 @@ def test_friction_levels_are_nonnegative_and_the_geometry_compact():
     # no link frame far from the arm (the unconstrained search's offsets
     # along nearly parallel axes drift to tens of metres; 1.2 m here)
     assert np.abs(model.dh_[:, [1, 3]]).max() < 2.0
-    # NOT asserted: here the search's geometry (second twist 0.25 rad, true
-    # 0) fits well only with parameters no body has (armature 62 kg m^2):
-    # the consistent fit's cost is 2.0x the unconstrained one's (0.0595
-    # against 0.0295). A search that ranks its starts by the consistent
-    # cost is the open fix.
+    # the search's geometry (second twist 0.25 rad, true 0) fits well only
+    # with parameters no body has; the descent of the consistent cost moves
+    # it to one that a body fits (there 2.0x the unconstrained cost before)
+    assert model.cost_ <= 1.05 * model.unconstrained_cost_

@@ -26,11 +26,15 @@ from .fit import (
 )
 from .newton_euler import gravity_vector, split_geometry
 from .physical import ChainPhysicalMixin, link_bodies
+from .refine import consistent_geometry
 
 __all__ = ["KBMChainDynamics"]
 
 #: A start whose cost is below this share of the targets' energy is exact.
 EXACT_COST = 1e-20
+#: A consistent cost above the unconstrained one by more than this share
+#: starts the descent of the geometry under the consistent cost.
+COMPROMISE = 1e-3
 
 
 class KBMChainDynamics(
@@ -375,6 +379,15 @@ class KBMChainDynamics(
         self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         if self.physical:
             coef, r = self._physical(full, theta)
+            if float(r @ r) > (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2:
+                theta, coef, r, _ = consistent_geometry(
+                    full,
+                    theta,
+                    lambda t: self._physical(full, t),
+                    max_iter=self.max_iter,
+                    floor=self.unconstrained_cost_ * full.norm2,
+                )
+                theta = wrap_angles(theta)
         self.geometry_, self.coef_ = theta, coef
         self.link_mass_, self.link_com_, self.link_inertia_ = link_bodies(
             coef[: 10 * n]
