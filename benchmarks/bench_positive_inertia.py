@@ -239,35 +239,42 @@ def _told_the_support(robot, X, y):
     return model
 
 
-def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
-    from sklearn_kbm import KBMInverseDynamics
+def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0, which=None):
+    from sklearn_kbm import KBMChainDynamics, KBMInverseDynamics
     from sklearn_kbm.baselines import RigidBodyRegressor
     from sklearn_kbm.datasets import load_robot
 
     robot = load_robot("puma560", n_joints=4)
     n = 4
     X, y, _, _ = _data(robot, m, seed)
+    fits = {
+        "kbm_enforced": lambda: KBMInverseDynamics(
+            structure="lagrangian", estimation="bayesian"
+        ).fit(X, y),
+        "kbm_unconstrained": lambda: KBMInverseDynamics(
+            structure="lagrangian", estimation="bayesian", positive_inertia="off"
+        ).fit(X, y),
+        "kbm_told_the_support": lambda: _told_the_support(robot, X, y),
+        # the factored chain: no kinematics given, consistent or not
+        "chain_physical": lambda: KBMChainDynamics(random_state=seed).fit(X, y),
+        "chain_unconstrained": lambda: KBMChainDynamics(
+            physical=False, random_state=seed
+        ).fit(X, y),
+    }
+    which = list(fits) if which is None else list(which)
+    fitted = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        kbm = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(
-            X, y
-        )
-        free = KBMInverseDynamics(
-            structure="lagrangian", estimation="bayesian", positive_inertia="off"
-        ).fit(X, y)
         rb = RigidBodyRegressor(robot=robot).fit(X, y)
-        told = _told_the_support(robot, X, y)
+        for name in which:
+            fitted[name] = fits[name]()
 
     def true_accel(q, qd, tau):
         b = robot.inverse_dynamics(np.r_[q, qd, np.zeros(n)][None])[0]
         return np.linalg.solve(robot.inertia_matrix(q[None])[0], tau - b)
 
-    models = {
-        "kbm_enforced": lambda q, qd, tau: kbm.forward_dynamics(q, qd, tau),
-        "kbm_unconstrained": lambda q, qd, tau: free.forward_dynamics(q, qd, tau),
-        "kbm_told_the_support": lambda q, qd, tau: told.forward_dynamics(q, qd, tau),
-        "rigid_body_oracle": _accel_of_predictor(rb.predict, n),
-    }
+    models = {name: model.forward_dynamics for name, model in fitted.items()}
+    models["rigid_body_oracle"] = _accel_of_predictor(rb.predict, n)
     steps = int(round(seconds / dt))
     marks = {"0.5s": int(round(0.5 / dt)), "2s": steps}
     errors = {k: {t: [] for t in marks} for k in models}
@@ -310,7 +317,7 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0):
     # trajectories (the same resample for both)
     boot = np.random.default_rng(seed + 20).integers(0, n_traj, (2000, n_traj))
     oracle = errors["rigid_body_oracle"]
-    for name in ("kbm_enforced", "kbm_unconstrained", "kbm_told_the_support"):
+    for name in which:
         out[name]["ratio_to_oracle"] = {}
         for t in marks:
             a, b = np.asarray(errors[name][t]), np.asarray(oracle[t])
@@ -397,6 +404,12 @@ def main():
     parser.add_argument("--rows", default=ROWS)
     parser.add_argument("--rollout", action="store_true")
     parser.add_argument("--trajectories", type=int, default=20, help="rollouts")
+    parser.add_argument(
+        "--rollout-models",
+        default=None,
+        help="comma-separated subset of the rollout's models (results under "
+        "'rollout_<first>')",
+    )
     parser.add_argument("--skip-table", action="store_true")
     parser.add_argument("--seven", type=int, default=0, help="7-joint Panda samples")
     parser.add_argument(
@@ -426,8 +439,10 @@ def main():
         print(json.dumps(results["seven_joints"]), flush=True)
         OUT.write_text(json.dumps(results, indent=1))
     if args.rollout:
-        results["rollout"] = rollouts(n_traj=args.trajectories)
-        print(json.dumps(results["rollout"]), flush=True)
+        which = args.rollout_models.split(",") if args.rollout_models else None
+        key = "rollout" if which is None else f"rollout_{which[0]}"
+        results[key] = rollouts(n_traj=args.trajectories, which=which)
+        print(json.dumps(results[key]), flush=True)
         OUT.write_text(json.dumps(results, indent=1))
 
 

@@ -86,7 +86,11 @@ def test_inertia_matrix_positive_definite_where_the_unconstrained_is_not():
     e_phys = normalized_mean_squared_error(yt, model.predict(Xt))
     e_free = normalized_mean_squared_error(yt, free.predict(Xt))
     assert e_phys < 1.05 * e_free, (e_phys, e_free)
-    assert model.cost_ <= 1.01 * model.unconstrained_cost_
+    # in-sample it pays the noise prior's price, about one noise variance
+    # per determined direction at most (rank of m rows)
+    m = y.size
+    prior = 2 * model.rank_ / (m - model.rank_)
+    assert model.cost_ <= (1 + prior) * model.unconstrained_cost_
 
 
 def test_compromise_is_the_semidefinite_optimum():

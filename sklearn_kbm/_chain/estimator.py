@@ -379,7 +379,11 @@ class KBMChainDynamics(
         self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         if self.physical:
             coef, r = self._physical(full, theta)
-            if float(r @ r) > (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2:
+            # the noise prior's own price: at most about one noise variance
+            # per determined direction
+            prior = 2 * self.rank_ / max(full.b.size - self.rank_, 1)
+            limit = (1 + COMPROMISE + prior) * self.unconstrained_cost_ * full.norm2
+            if float(r @ r) > limit:
                 theta, coef, r, _ = consistent_geometry(
                     full,
                     theta,

@@ -40,6 +40,17 @@ __all__ = [
 _INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 
 
+def _cross(a, b, axis=-1):
+    """``np.cross`` along ``axis`` (of length 3) without its axis moves
+    (the one-sample calls of forward dynamics spend most time there)."""
+    if axis != -1:
+        a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    return out if axis == -1 else np.moveaxis(out, -1, axis)
+
+
 def geometry_size(n_joints: int) -> int:
     """Number of geometric parameters of an ``n_joints`` chain: ``4 (n-1) + 2``."""
     return 4 * (n_joints - 1) + 2
@@ -105,8 +116,8 @@ def _own_wrench_regressor(w, wd, acc):
     for j in range(3):
         e = eye[j]
         # f = m acc + wd x mc + w x (w x mc);  n = mc x acc + ...
-        A[:, :3, 1 + j] = np.cross(wd, e) + np.cross(w, np.cross(w, e))
-        A[:, 3:, 1 + j] = np.cross(e, acc)
+        A[:, :3, 1 + j] = _cross(wd, e) + _cross(w, _cross(w, e))
+        A[:, 3:, 1 + j] = _cross(e, acc)
     for c, (i, j) in enumerate(_INERTIA_ENTRIES):
         # n = I wd + w x (I w) with the symmetric unit matrix of entry (i, j)
         Iw = np.zeros_like(w)
@@ -116,7 +127,7 @@ def _own_wrench_regressor(w, wd, acc):
         if i != j:
             Iw[:, j] += w[:, i]
             Iwd[:, j] += wd[:, i]
-        A[:, 3:, 4 + c] = Iwd + np.cross(w, Iw)
+        A[:, 3:, 4 + c] = Iwd + _cross(w, Iw)
     return A
 
 
@@ -160,7 +171,7 @@ def chain_torques(theta, q, qd, qdd, *, inertial=None, g: float = 9.81):
     for k in range(n):
         Rt = np.swapaxes(R[k], 1, 2)
         if k:
-            acc = acc + np.cross(wd, p[k]) + np.cross(w, np.cross(w, p[k]))
+            acc = acc + _cross(wd, p[k]) + _cross(w, _cross(w, p[k]))
         acc = _mv(Rt, acc)
         w_in, wd_in = _mv(Rt, w), _mv(Rt, wd)
         w = w_in.copy()
@@ -178,7 +189,7 @@ def chain_torques(theta, q, qd, qdd, *, inertial=None, g: float = 9.81):
         tau[:, n - 1] = W[:, 5]
         for k in range(n - 1, 0, -1):
             f = _mv(R[k], W[:, :3])
-            m = _mv(R[k], W[:, 3:]) + np.cross(p[k], f)
+            m = _mv(R[k], W[:, 3:]) + _cross(p[k], f)
             W = own[k - 1] + np.concatenate([f, m], 1)
             tau[:, k - 1] = W[:, 5]
         return tau
@@ -187,7 +198,7 @@ def chain_torques(theta, q, qd, qdd, *, inertial=None, g: float = 9.81):
     Y[:, n - 1, 10 * (n - 1) :] = W[:, 5]
     for k in range(n - 1, 0, -1):
         f = _mv(R[k], W[:, :3])
-        m = _mv(R[k], W[:, 3:]) + np.cross(p[k][:, :, None], f, axis=1)
+        m = _mv(R[k], W[:, 3:]) + _cross(p[k][:, :, None], f, axis=1)
         W = np.concatenate([own[k - 1], np.concatenate([f, m], 1)], axis=2)
         Y[:, k - 1, 10 * (k - 1) :] = W[:, 5]
     return Y

@@ -31,7 +31,9 @@ is convex, and is solved for a decreasing sequence of ``lam`` (a barrier
 method) by damped Newton steps, from ``lam = 1`` down to ``FINAL_WEIGHT``:
 in the directions the data determine, the last solution is the constrained
 least-squares one to about ``FINAL_WEIGHT``; in those they do not, the
-reference decides.
+reference decides. On noisy data the links' divergence stops at a weight of
+the noise's size (``noise_prior``): a weak prior, so that directions the data
+determine below the noise go to the reference rather than fit the noise.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from scipy import linalg
 __all__ = [
     "ChainPhysicalMixin",
     "FINAL_WEIGHT",
+    "PRIOR",
     "REFERENCE_MASS",
     "REFERENCE_RADIUS",
     "link_bodies",
@@ -55,6 +58,11 @@ REFERENCE_MASS = 1.0
 REFERENCE_RADIUS = 0.1
 #: The reference value of each constrained joint term (kg m^2, N m s, N m).
 REFERENCE_TERM = 0.1
+#: The noise prior's weight in units of twice the residual variance: a
+#: tenth (measured on 3- and 4-joint arms at 2-5 % noise: 1 biases a heavy
+#: arm's links to the reference, test nMSE 2x; 0.01 leaves 20 kg on an
+#: unidentifiable 1 kg link; 0.1 within 3 % of no prior's nMSE or better).
+PRIOR = 0.1
 #: The last weight of the divergence against the normalised squared residual.
 FINAL_WEIGHT = 1e-14
 #: Each pseudo-inertia is kept above this multiple of the reference's: a
@@ -117,6 +125,9 @@ class _Barrier:
         r2 = REFERENCE_RADIUS**2
         J_ref = np.diag([r2, r2, r2, 1.0]) * REFERENCE_MASS
         self.floor = MARGIN * J_ref
+        # the links' divergence's weight over the joint terms' (a prior on
+        # the links only: see physical_solve's noise_prior)
+        self.link_scale = 1.0
         self.ref_grad = np.einsum("ab,iba->i", np.linalg.inv(J_ref), _E)
 
     def start(self, n_params):
@@ -155,8 +166,7 @@ class _Barrier:
         v = self.free @ x / REFERENCE_TERM
         p = x[: 10 * self.n_links].reshape(-1, 10)
         return float(
-            (p @ self.ref_grad).sum()
-            - logdet.sum()
+            self.link_scale * ((p @ self.ref_grad).sum() - logdet.sum())
             + (u / REFERENCE_TERM - np.log(u)).sum()
             + (v @ v)
         )
@@ -172,8 +182,8 @@ class _Barrier:
         H_links = np.einsum("kiab,kjba->kij", B, B)
         for k in range(nl):
             s = slice(10 * k, 10 * k + 10)
-            grad[s] = g_links[k]
-            hess[s, s] = H_links[k]
+            grad[s] = self.link_scale * g_links[k]
+            hess[s, s] = self.link_scale * H_links[k]
         u = self.positive @ x
         grad += self.positive.T @ (1 / REFERENCE_TERM - 1 / u)
         hess += (self.positive.T / u**2) @ self.positive
@@ -203,7 +213,16 @@ def _newton_step(H, grad):
 
 
 def physical_solve(
-    A, b, n_links, positive, free, *, rcond=1e-10, max_newton=60, final_weight=None
+    A,
+    b,
+    n_links,
+    positive,
+    free,
+    *,
+    rcond=1e-10,
+    max_newton=60,
+    final_weight=None,
+    noise_prior=False,
 ):
     """Constrained least squares with the chain's physical constraints.
 
@@ -231,6 +250,17 @@ def physical_solve(
         The last weight of the divergence (default :data:`FINAL_WEIGHT`); a
         larger one returns a point well inside the constraints, without the
         final polish.
+    noise_prior : bool, default=False
+        Keep the links' divergence at :data:`PRIOR` times twice the
+        unconstrained fit's residual variance per row (relative to
+        ``||b||^2``) while the joint terms' barrier goes on to
+        ``FINAL_WEIGHT``, and skip the polish: the divergence is then a weak
+        log-prior of a maximum a posteriori estimate, and the links'
+        directions that the data determine more weakly than the noise go to
+        the reference bodies instead of fitting the noise (on a 4-joint
+        Panda at 2 % noise the unidentifiable first link's mass 135 kg
+        without, 1.1 kg with it). Without noise (a variance below
+        ``FINAL_WEIGHT``) the same as ``False``.
 
     Returns
     -------
@@ -257,17 +287,25 @@ def physical_solve(
     c = np.zeros(n_params)
     c[keep] = Ub[keep[: Ub.size]] / (sv[keep] * np.sqrt(scale))
     barrier = _Barrier(n_links, positive, free)
+    final = FINAL_WEIGHT if final_weight is None else final_weight
+    prior = 0.0
+    if noise_prior and final_weight is None:
+        rank = int(keep.sum())
+        explained = float(Ub[keep[: Ub.size]] @ Ub[keep[: Ub.size]])
+        variance = max(norm2 - explained, 0.0) / max(A.shape[0] - rank, 1) / scale
+        prior = PRIOR * 2 * variance
+        prior = prior if prior > FINAL_WEIGHT else 0.0
 
     def data(x):
         d = sv * (Vt @ x - c)
         return float(d @ d)
 
     x = barrier.start(n_params)
-    final = FINAL_WEIGHT if final_weight is None else final_weight
     lam, n_newton = 1.0, 0
     while True:
         # Newton in the coordinates w of x = Vt^T diag(1 / s_hat) w
-        s_hat = np.maximum(sv, np.sqrt(lam))
+        barrier.link_scale = max(1.0, prior / lam)
+        s_hat = np.maximum(sv, np.sqrt(lam * barrier.link_scale))
         P = Vt.T / s_hat
         f = data(x) + lam * barrier.value(x)
         for _ in range(max_newton):
@@ -294,7 +332,7 @@ def physical_solve(
         if lam <= final:
             break
         lam = max(lam * 0.1, final)
-    if final_weight is not None:
+    if final_weight is not None or prior > 0:
         return x, {"increase": data(x), "n_newton": n_newton}
     strong = sv > POLISH_RCOND * sv[0] if sv[0] > 0 else keep
     x = _polish(x, sv[strong, None] * Vt[strong], sv[strong] * c[strong], barrier)
@@ -360,7 +398,13 @@ class ChainPhysicalMixin:
         A = problem.design(theta)
         positive, free = self._term_functionals(A.shape[1])
         coef, _ = physical_solve(
-            A, problem.b, self.n_joints_, positive, free, rcond=self.rcond
+            A,
+            problem.b,
+            self.n_joints_,
+            positive,
+            free,
+            rcond=self.rcond,
+            noise_prior=True,
         )
         return coef, problem.b - A @ coef
 
