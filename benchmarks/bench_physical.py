@@ -1,15 +1,25 @@
 """The physically consistent chain against the unconstrained one, and the
 control-rate path through Pinocchio (issue: a robot model out of a log).
 
-For each arm: 2000 samples at 5 % noise (the paper's noise model), the chain
-fitted with ``physical=True`` and ``physical=False`` on the same rows;
-reported: test nMSE against the noise-free torques, the links that are no
+For each arm: 2000 samples at 5 % noise (the paper's noise model) on
+``--q-range`` (default the full circle), the chain fitted with
+``physical=True`` and ``physical=False`` on the same rows, and the oracle:
+the identification given the true URDF (``RigidBodyRegressor``, least
+squares weighted as the chain's, on the true regressor). Reported: test nMSE
+against the noise-free torques on the same range, the links that are no
 rigid body, the smallest eigenvalue of ``M(q)`` on 10^5 angles of the full
-torus, fit times. Then one-sample torque through ``fast_predictor()`` (both
-backends) against ``pinocchio.rnea`` of the true model, in the same run.
-Public API only. Writes ``results/physical.json``.
+torus and at Nelder-Mead minimisers from the lowest ten, the relative
+Frobenius error of ``M`` (mean over 2000 angles of the range) against
+Pinocchio's, for the oracle too (its ``M`` from its torques at zero
+velocity), fit times; the exported model against the chain (Pinocchio's
+RNEA, CRBA and ABA of ``to_pinocchio()``, MuJoCo's ``mj_inverse`` of the
+URDF: largest difference relative to the largest value). Then one-sample
+torque through ``fast_predictor()`` (both backends) against
+``pinocchio.rnea`` of the true model, in the same run. Public API only.
+Writes ``results/physical.json`` (``--tag`` names the run in it).
 
     python benchmarks/bench_physical.py [--arms panda:7,xarm7:7,ur5:6] [--n 2000]
+        [--q-range 1.5708] [--tag NAME]
 """
 
 from __future__ import annotations
@@ -17,12 +27,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
+from scipy import optimize
 
 from sklearn_kbm import KBMChainDynamics
+from sklearn_kbm.baselines import RigidBodyRegressor
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.metrics import normalized_mean_squared_error
 
@@ -35,6 +49,88 @@ def _bodies(model):
         int(np.linalg.eigvalsh(inertia.toPseudoInertia().toMatrix())[0] <= 0)
         for inertia in arm.inertias[1:]
     )
+
+
+def _lam_min(model, Q):
+    M = model.inertia_matrix(np.atleast_2d(Q))
+    return np.linalg.eigvalsh(0.5 * (M + M.transpose(0, 2, 1)))[:, 0]
+
+
+def _torus(model, n):
+    Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (100_000, n))
+    lam = np.concatenate(
+        [_lam_min(model, Q[i : i + 10_000]) for i in range(0, len(Q), 10_000)]
+    )
+    found = [
+        optimize.minimize(
+            lambda q: _lam_min(model, q)[0], Q[i], method="Nelder-Mead"
+        ).fun
+        for i in np.argsort(lam)[:10]
+    ]
+    return float(lam.min()), float(min(found)), float(np.mean(lam <= 0))
+
+
+def _inertia_of_predictor(predict, Q):
+    """``M(q)`` of any inverse-dynamics predictor: torques of unit
+    accelerations at zero velocity minus those at zero acceleration."""
+    m, n = Q.shape
+    Z = np.zeros((m, n + 1, 3 * n))
+    Z[:, :, :n] = Q[:, None]
+    Z[:, 1:, 2 * n :] = np.eye(n)
+    T = predict(Z.reshape(-1, 3 * n)).reshape(m, n + 1, n)
+    return (T[:, 1:] - T[:, :1]).transpose(0, 2, 1)
+
+
+def _m_error(M, M_true):
+    return float(
+        np.mean(
+            np.linalg.norm(M - M_true, axis=(1, 2))
+            / np.linalg.norm(M_true, axis=(1, 2))
+        )
+    )
+
+
+def _exported(model, X, n):
+    """Largest differences of the exported model to the chain, relative to
+    the largest value."""
+    import pinocchio as pin
+
+    q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+    arm = model.to_pinocchio()
+    data = arm.createData()
+    rigid = model.predict(X)
+    if model.friction:
+        rigid = rigid - model.friction_torque(qd)
+    rnea = np.array([pin.rnea(arm, data, *s) for s in zip(q, qd, qdd)])
+    crba = np.array([pin.crba(arm, data, a) for a in q])
+    crba = np.triu(crba) + np.triu(crba, 1).transpose(0, 2, 1)
+    M = model.inertia_matrix(q)
+    tau = rigid  # accelerations of the model's own torques
+    aba = np.array([pin.aba(arm, data, a, v, t) for a, v, t in zip(q, qd, tau)])
+    out = {
+        "rnea": float(np.abs(rnea - rigid).max() / np.abs(rigid).max()),
+        "crba": float(np.abs(crba - M).max() / np.abs(M).max()),
+        "aba": float(np.abs(aba - qdd).max() / np.abs(qdd).max()),
+    }
+    try:
+        import mujoco
+    except ImportError:
+        return out
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "arm.urdf")
+        model.to_urdf(path)
+        mj = mujoco.MjModel.from_xml_path(path)
+    mj.dof_armature[:] = arm.armature
+    mj.dof_damping[:] = 0.0
+    mj.dof_frictionloss[:] = 0.0
+    d = mujoco.MjData(mj)
+    inv = []
+    for s in zip(q, qd, qdd):
+        d.qpos[:], d.qvel[:], d.qacc[:] = s
+        mujoco.mj_inverse(mj, d)
+        inv.append(d.qfrc_inverse.copy())
+    out["mj_inverse"] = float(np.abs(np.array(inv) - rigid).max() / np.abs(rigid).max())
+    return out
 
 
 def _per_call(fn, args, repeat=2000):
@@ -51,6 +147,8 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--arms", default="panda:7,xarm7:7,ur5:6,panda:4")
     parser.add_argument("--n", type=int, default=2000)
+    parser.add_argument("--q-range", type=float, default=np.pi)
+    parser.add_argument("--tag", default="full torus")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = parser.parse_args()
     import pinocchio as pin
@@ -60,27 +158,52 @@ def main():
         name, k = spec.split(":")
         robot = load_robot(name, n_joints=int(k))
         n = robot.n_joints
-        X, y = make_inverse_dynamics(robot, args.n, noise=0.05, random_state=0)
-        Xt, yt = make_inverse_dynamics(robot, 2000, random_state=2)
-        row = {"arm": spec, "n_train": args.n, "load": os.getloadavg()[0]}
+        X, y = make_inverse_dynamics(
+            robot, args.n, q_range=args.q_range, noise=0.05, random_state=0
+        )
+        Xt, yt = make_inverse_dynamics(
+            robot, 2000, q_range=args.q_range, random_state=2
+        )
+        Q = Xt[:, :n]
+        M_true = robot.inertia_matrix(Q)
+        row = {
+            "arm": spec,
+            "tag": args.tag,
+            "q_range": args.q_range,
+            "n_train": args.n,
+            "load": os.getloadavg()[0],
+        }
+        t = time.perf_counter()
+        oracle = RigidBodyRegressor(robot=robot).fit(
+            X, y
+        )  # no armature: the truth has none
+        row["oracle"] = {
+            "fit_s": time.perf_counter() - t,
+            "nmse": normalized_mean_squared_error(yt, oracle.predict(Xt)),
+            "M_rel_error": _m_error(_inertia_of_predictor(oracle.predict, Q), M_true),
+        }
         models = {}
         for physical in (True, False):
             t = time.perf_counter()
-            model = KBMChainDynamics(physical=physical, random_state=0).fit(X, y)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model = KBMChainDynamics(physical=physical, random_state=0).fit(X, y)
+            fit_s = time.perf_counter() - t
             key = "physical" if physical else "unconstrained"
             models[key] = model
-            Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (100_000, n))
-            low = min(
-                np.linalg.eigvalsh(model.inertia_matrix(Q[i : i + 10_000]))[:, 0].min()
-                for i in range(0, len(Q), 10_000)
-            )
+            low, found, share = _torus(model, n)
             row[key] = {
-                "fit_s": time.perf_counter() - t,
+                "fit_s": fit_s,
                 "nmse": normalized_mean_squared_error(yt, model.predict(Xt)),
                 "cost": model.cost_,
+                "unconstrained_cost": model.unconstrained_cost_,
                 "links_not_bodies": _bodies(model),
-                "min_eig_M_torus": float(low),
+                "min_eig_M_torus": low,
+                "min_eig_M_minimiser": found,
+                "share_not_pd_torus": share,
+                "M_rel_error": _m_error(model.inertia_matrix(Q), M_true),
             }
+        row["exported_vs_chain"] = _exported(models["physical"], Xt[:200], n)
         row["nmse_ratio"] = row["physical"]["nmse"] / row["unconstrained"]["nmse"]
         # one sample: the fast paths against Pinocchio's RNEA of the true arm
         truth = robot.model
@@ -98,7 +221,11 @@ def main():
         rows.append(row)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "physical.json").write_text(json.dumps(rows, indent=1))
+    path = out / "physical.json"
+    old = json.loads(path.read_text()) if path.exists() else []
+    keys = {(r["arm"], r["tag"]) for r in rows}
+    old = [r for r in old if (r["arm"], r.get("tag", "full torus")) not in keys]
+    path.write_text(json.dumps(old + rows, indent=1))
 
 
 if __name__ == "__main__":
