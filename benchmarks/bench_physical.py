@@ -43,8 +43,16 @@ from sklearn_kbm.metrics import normalized_mean_squared_error
 
 def _bodies(model):
     """Links whose pseudo-inertia (Pinocchio's, of the exported model) is
-    not positive definite."""
-    arm = model.to_pinocchio()
+    not positive definite; a model that has no export (an unconstrained
+    link of near-zero mass with a first moment) is judged by its public
+    link attributes: mass > 0 and principal moments about the centre of
+    mass positive and satisfying the triangle inequalities."""
+    try:
+        arm = model.to_pinocchio()
+    except ValueError:
+        ev = np.linalg.eigvalsh(model.link_inertia_)
+        ok = (model.link_mass_ > 0) & (ev[:, 0] > 0) & (ev[:, 0] + ev[:, 1] > ev[:, 2])
+        return int((~ok).sum())
     return sum(
         int(np.linalg.eigvalsh(inertia.toPseudoInertia().toMatrix())[0] <= 0)
         for inertia in arm.inertias[1:]

@@ -213,6 +213,13 @@ def _accel_of_predictor(predict, n):
     return accel
 
 
+def _aba_of(arm):
+    import pinocchio as pin
+
+    data = arm.createData()
+    return lambda q, qd, tau: pin.aba(arm, data, q, qd, tau)
+
+
 def _told_the_support(robot, X, y):
     """KBM's Bayesian fit (Fourier basis, default groups) on the columns of
     the arm's exact Lagrangian parameters that are not zero
@@ -273,7 +280,18 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0, which=None):
         b = robot.inverse_dynamics(np.r_[q, qd, np.zeros(n)][None])[0]
         return np.linalg.solve(robot.inertia_matrix(q[None])[0], tau - b)
 
-    models = {name: model.forward_dynamics for name, model in fitted.items()}
+    models = {}
+    for name, model in fitted.items():
+        models[name] = model.forward_dynamics
+        if name.startswith("chain"):
+            # the chain's exported model: Pinocchio's ABA equals its
+            # forward_dynamics to rounding (tests/test_chain_export.py), 100x
+            # faster than the numpy Newton-Euler; an unconstrained link of
+            # near-zero mass has no export (ValueError): the numpy path then
+            try:
+                models[name] = _aba_of(model.to_pinocchio())
+            except ValueError:
+                pass
     models["rigid_body_oracle"] = _accel_of_predictor(rb.predict, n)
     steps = int(round(seconds / dt))
     marks = {"0.5s": int(round(0.5 / dt)), "2s": steps}

@@ -81,7 +81,17 @@ def torus(model, n=100_000, seed=0):
 
 
 def not_bodies(model):
-    arm = model.to_pinocchio()
+    """Links whose pseudo-inertia (Pinocchio's, of the exported model) is
+    not positive definite; a model that has no export (an unconstrained
+    link of near-zero mass with a first moment) is judged by its public
+    link attributes: mass > 0 and principal moments about the centre of
+    mass positive and satisfying the triangle inequalities."""
+    try:
+        arm = model.to_pinocchio()
+    except ValueError:
+        ev = np.linalg.eigvalsh(model.link_inertia_)
+        ok = (model.link_mass_ > 0) & (ev[:, 0] > 0) & (ev[:, 0] + ev[:, 1] > ev[:, 2])
+        return int((~ok).sum())
     return sum(
         int(np.linalg.eigvalsh(inertia.toPseudoInertia().toMatrix())[0] <= 0)
         for inertia in arm.inertias[1:]

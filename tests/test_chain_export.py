@@ -159,3 +159,25 @@ def test_gravity_of_the_export_points_down():
     np.testing.assert_allclose(
         R0 @ model.gravity_vector_, [0, 0, -model.gravity_magnitude], atol=1e-12
     )
+
+
+def test_an_unconstrained_link_without_rigid_body_form_is_not_exported():
+    """physical=False can leave a link of near-zero mass with a first moment
+    (no centre of mass): Pinocchio's Inertia would turn it into garbage
+    (torques of 1e33 measured); the export refuses, the fast path falls back
+    to the float Newton-Euler, which equals predict."""
+    robot = load_robot("puma560", n_joints=4)
+    X, y = make_inverse_dynamics(
+        robot, 300, noise=0.05, q_range=np.pi / 4, random_state=0
+    )
+    model = KBMChainDynamics(physical=False, random_state=0).fit(X, y)
+    p = model.coef_[:40].reshape(4, 10)
+    assert np.any((np.abs(p[:, 0]) < 1e-6) & (np.abs(p[:, 1:4]).max(1) > 1e-3))
+    with pytest.raises(ValueError, match="no rigid-body form"):
+        model.to_pinocchio()
+    with pytest.raises(ValueError, match="no rigid-body form"):
+        model.to_urdf()
+    fast = model.fast_predictor()
+    n = 4
+    q, qd, qdd = X[0, :n], X[0, n : 2 * n], X[0, 2 * n :]
+    np.testing.assert_allclose(fast(q, qd, qdd), model.predict(X[:1])[0], rtol=1e-10)

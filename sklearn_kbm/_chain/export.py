@@ -95,6 +95,7 @@ def chain_urdf(model, *, name="kbm_chain") -> str:
     n = model.n_joints_
     Rj, pj = joint_placements(model.geometry_, n)
     Rj[0] = base_rotation(model.gravity_vector_)
+    check_rigid_form(model.coef_[: 10 * n])
     mass, com, inertia = link_bodies(model.coef_[: 10 * n])
     armature, damping, friction, _ = joint_terms(model)
     robot = ET.Element("robot", name=name)
@@ -148,6 +149,34 @@ def chain_urdf(model, *, name="kbm_chain") -> str:
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
 
+def check_rigid_form(params):
+    """Raise where a link's ten parameters have no form (mass, centre of
+    mass, inertia about it) that Pinocchio or a URDF can hold: a link of
+    (near) zero mass with a nonzero first moment, which only an
+    unconstrained fit has."""
+    p = np.asarray(params).reshape(-1, 10)
+    mass, com, Ic = link_bodies(p.reshape(-1))
+    shift = np.einsum("ki,ki->k", com, com)[:, None, None] * np.eye(3)
+    Io = Ic + mass[:, None, None] * (shift - np.einsum("ki,kj->kij", com, com))
+    back = np.concatenate(
+        [
+            mass[:, None],
+            mass[:, None] * com,
+            Io[:, [0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]],
+        ],
+        axis=1,
+    )
+    bad = ~np.all(np.isclose(back, p, rtol=1e-8, atol=1e-10 * np.abs(p).max()), axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"link {k}'s inertial parameters (mass {p[k, 0]:.3g} kg, first "
+            f"moment {np.round(p[k, 1:4], 4).tolist()} kg m) have no rigid-body "
+            "form that Pinocchio or a URDF can hold; fit with physical=True "
+            "(the default) to export the model."
+        )
+
+
 def chain_pinocchio(model):
     """A ``pinocchio.Model`` of a fitted chain, armature in ``model.armature``
     (the diagonal of ``R^T J R`` with a coupled transmission)."""
@@ -161,15 +190,15 @@ def chain_pinocchio(model):
     out.gravity = pin.Motion(
         np.array([0.0, 0.0, -model.gravity_magnitude]), np.zeros(3)
     )
+    check_rigid_form(model.coef_[: 10 * n])
     params = model.coef_[: 10 * n].reshape(n, 10)
     parent = 0
     for k in range(n):
         joint = out.addJoint(
             parent, pin.JointModelRZ(), pin.SE3(Rj[k], pj[k]), f"joint_{k}"
         )
-        out.appendBodyToJoint(
-            joint, pin.Inertia.FromDynamicParameters(params[k]), pin.SE3.Identity()
-        )
+        inertia = pin.Inertia.FromDynamicParameters(params[k])
+        out.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
         parent = joint
     armature, damping, friction, _ = joint_terms(model)
     out.armature = armature
@@ -191,7 +220,9 @@ class ChainExportMixin:
             ``"pinocchio"``: Pinocchio's RNEA on the exported model
             (:meth:`to_pinocchio`) plus the friction terms; ``"python"``:
             Newton-Euler on Python floats (no dependency); ``"auto"``:
-            Pinocchio where it is installed.
+            Pinocchio where it is installed and the model has a rigid-body
+            form (always with ``physical=True``; an unconstrained fit's link
+            of near-zero mass may not).
 
         Returns
         -------
@@ -209,7 +240,10 @@ class ChainExportMixin:
             except ImportError:  # pragma: no cover - pinocchio is a dependency
                 backend = "python"
             else:
-                backend = "pinocchio"
+                try:
+                    return ChainRNEAEvaluator(self)
+                except ValueError:  # no rigid-body form: the float path
+                    backend = "python"
         if backend == "pinocchio":
             return ChainRNEAEvaluator(self)
         return ChainTorqueEvaluator(self)
