@@ -30,6 +30,18 @@ TRUSTED_TYPES = [
     "sklearn_kbm._lagrangian.LagrangianLayout",
     "sklearn_kbm._semiparametric.SemiParametricRegressor",
     "sklearn_kbm.baselines._rigid_body.RigidBodyRegressor",
+    "sklearn_kbm.baselines._ard_gpr.ARDGaussianProcessRegressor",
+    "sklearn_kbm.baselines._gpr.PerOutputRegressor",
+    "sklearn_kbm.baselines._lwpr.LWPRRegressor",
+    "sklearn_kbm.baselines._lwpr_core.LWPRSubmodel",
+    "sklearn_kbm.baselines._lwpr_core.Options",
+    "sklearn_kbm.baselines._lwpr_core.ReceptiveField",
+    # the kernels of make_gpr (scikit-learn's own)
+    "sklearn.gaussian_process.kernels.ConstantKernel",
+    "sklearn.gaussian_process.kernels.Product",
+    "sklearn.gaussian_process.kernels.RBF",
+    "sklearn.gaussian_process.kernels.Sum",
+    "sklearn.gaussian_process.kernels.WhiteKernel",
     "sklearn_kbm.datasets._robot.Robot",
 ]
 

@@ -94,3 +94,67 @@ def test_factored_chain_round_trip(tmp_path):
     np.testing.assert_array_equal(back.predict(Xt), model.predict(Xt))
     mean, std = back.predict(Xt, return_std=True)
     np.testing.assert_array_equal(std, model.predict(Xt, return_std=True)[1])
+
+
+def _public_estimators():
+    """Every public estimator of the package, with data it fits in a second:
+    (estimator, X, y, method)."""
+    from sklearn_kbm import (
+        InverseDynamicsFeatures,
+        KBMChainDynamics,
+        SemiParametricRegressor,
+    )
+    from sklearn_kbm.baselines import (
+        ARDGaussianProcessRegressor,
+        LWPRRegressor,
+        RigidBodyRegressor,
+        make_gpr,
+    )
+    from sklearn_kbm.datasets import make_forward_kinematics
+
+    robot = load_robot("ur5", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 60, random_state=0)
+    Q, P = make_forward_kinematics(robot, 40, random_state=0)
+    rigid = RigidBodyRegressor(robot=robot)
+    return {
+        "BezierFeatures": (BezierFeatures(), Q, None, "transform"),
+        "InverseDynamicsFeatures": (InverseDynamicsFeatures(), X, None, "transform"),
+        "KBMForwardKinematics": (KBMForwardKinematics(), Q, P, "predict"),
+        "KBMInverseDynamics": (KBMInverseDynamics(), X, y, "predict"),
+        "KBMChainDynamics": (
+            KBMChainDynamics(n_starts=2, random_state=0),
+            X,
+            y,
+            "predict",
+        ),
+        "SemiParametricRegressor": (SemiParametricRegressor(rigid), X, y, "predict"),
+        "RigidBodyRegressor": (rigid, X, y, "predict"),
+        "ARDGaussianProcessRegressor": (
+            ARDGaussianProcessRegressor(),
+            X[:30],
+            y[:30, 0],
+            "predict",
+        ),
+        "PerOutputRegressor (make_gpr)": (
+            make_gpr(6, per_output=True),
+            X[:30],
+            y[:30],
+            "predict",
+        ),
+        "LWPRRegressor": (LWPRRegressor(n_epochs=1, random_state=0), X, y, "predict"),
+    }
+
+
+@pytest.mark.parametrize("name", list(_public_estimators()))
+def test_every_public_estimator_round_trips(name, tmp_path):
+    """Each public estimator, fitted, saved by ``io.dump`` and read back by
+    ``io.load`` (only trusted types), gives the same outputs bit for bit."""
+    estimator, X, y, method = _public_estimators()[name]
+    estimator.fit(X, y)
+    path = tmp_path / "model.skops"
+    dump(estimator, path)
+    again = load(path)
+    assert type(again) is type(estimator)
+    np.testing.assert_array_equal(
+        getattr(again, method)(X[:10]), getattr(estimator, method)(X[:10])
+    )
