@@ -59,10 +59,12 @@ REFERENCE_RADIUS = 0.1
 #: The reference value of each constrained joint term (kg m^2, N m s, N m).
 REFERENCE_TERM = 0.1
 #: The noise prior's weight in units of twice the residual variance: a
-#: tenth (measured on 3- and 4-joint arms at 2-5 % noise: 1 biases a heavy
-#: arm's links to the reference, test nMSE 2x; 0.01 leaves 20 kg on an
-#: unidentifiable 1 kg link; 0.1 within 3 % of no prior's nMSE or better).
-PRIOR = 0.1
+#: hundredth. Measured on 3- and 4-joint arms at 2-5 % noise: 1 biases a
+#: heavy arm's links to the reference (test nMSE 2x on a PUMA 560), 0.1
+#: still costs extrapolation (+-45 deg to +-90 deg: 1.4x the unconstrained
+#: chain's nMSE on average), 0.01 is below it (0.89x) and below no prior
+#: (0.97x), and leaves 19 kg instead of 135 kg on a link the data barely see.
+PRIOR = 0.01
 #: The last weight of the divergence against the normalised squared residual.
 FINAL_WEIGHT = 1e-14
 #: Each pseudo-inertia is kept above this multiple of the reference's: a
@@ -258,8 +260,8 @@ def physical_solve(
         log-prior of a maximum a posteriori estimate, and the links'
         directions that the data determine more weakly than the noise go to
         the reference bodies instead of fitting the noise (on a 4-joint
-        Panda at 2 % noise the unidentifiable first link's mass 135 kg
-        without, 1.1 kg with it). Without noise (a variance below
+        Panda at 2 % noise the barely seen first link's mass 135 kg
+        without, 19 kg with it). Without noise (a variance below
         ``FINAL_WEIGHT``) the same as ``False``.
 
     Returns
