@@ -86,10 +86,7 @@ EXPECTED_FAILED = {
         ],
         _CONTRACT,  # it has no partial_fit
     ),
-    "KBMChainDynamics": dict.fromkeys(
-        [c for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS if "partial_fit" not in c],
-        _CONTRACT,  # it has no partial_fit
-    ),
+    "KBMChainDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
     # its parts are the inverse-dynamics estimators above
     "SemiParametricRegressor": dict.fromkeys(
         [c for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS if "n_iter" not in c], _CONTRACT

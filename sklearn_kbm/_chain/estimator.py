@@ -14,6 +14,7 @@ from threadpoolctl import threadpool_limits
 
 from .._friction import check_transmission, coulomb_columns, stribeck_factor
 from .._warnings import warn_user
+from .adapt import ChainAdaptMixin
 from .components import ChainComponentsMixin
 from .export import ChainExportMixin
 from .fit import (
@@ -38,6 +39,7 @@ COMPROMISE = 1e-3
 
 
 class KBMChainDynamics(
+    ChainAdaptMixin,
     ChainExportMixin,
     ChainPhysicalMixin,
     ChainComponentsMixin,
@@ -121,6 +123,11 @@ class KBMChainDynamics(
         consistent parameters"). Then ``inertia_matrix`` is positive
         definite at every ``q``. False: the minimum-norm least-squares
         solution, which fits at least as well and need not be a body.
+    forgetting : float in (0, 1], default=1.0
+        :meth:`partial_fit`'s forgetting factor per sample: 1 weighs every
+        sample alike; below 1 a sample's weight halves after
+        ``log(0.5) / log(forgetting)`` later samples (0.999: 693), so that
+        the model follows a change (a grasped load).
     random_state : int, RandomState instance or None, default=None
         Seeds the screening rows and the starts.
 
@@ -168,6 +175,14 @@ class KBMChainDynamics(
         energy.
     n_iter_ : int
         Refinement iterations.
+    rls_basis_ : ndarray of shape (n_params, rank_)
+        The directions of the linear parameters that :meth:`partial_fit`
+        adapts (those the fit's rows determine).
+    rls_covariance_ : ndarray of shape (rank_, rank_)
+        The recursive least squares' covariance along them (weighted rows,
+        unit noise).
+    n_updates_ : int
+        Samples seen by :meth:`partial_fit` since the fit.
 
     Examples
     --------
@@ -195,6 +210,7 @@ class KBMChainDynamics(
         "rcond": [Interval(Real, 0, 1, closed="neither")],
         "n_jobs": [Integral, None],
         "physical": ["boolean"],
+        "forgetting": [Interval(Real, 0, 1, closed="right")],
         "random_state": ["random_state"],
     }
 
@@ -214,6 +230,7 @@ class KBMChainDynamics(
         rcond=1e-10,
         n_jobs=None,
         physical=True,
+        forgetting=1.0,
         random_state=None,
     ):
         self.n_starts = n_starts
@@ -229,6 +246,7 @@ class KBMChainDynamics(
         self.rcond = rcond
         self.n_jobs = n_jobs
         self.physical = physical
+        self.forgetting = forgetting
         self.random_state = random_state
 
     # -- data -----------------------------------------------------------------
@@ -400,6 +418,7 @@ class KBMChainDynamics(
         self.gravity_vector_ = gravity_vector(beta, gamma, self.gravity_magnitude)
         self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         self._set_uncertainty(full, r)
+        self._init_adaptation(full)
 
     def _set_uncertainty(self, problem, r):
         """The noise per joint and the Laplace covariance of all parameters."""

@@ -1,0 +1,200 @@
+"""Online adaptation and payload identification of a fitted chain.
+
+The chain's torques are linear in its linear parameters ``x`` (the links'
+inertial parameters and the joint terms) once the geometry is fixed:
+``tau = A(q, qd, qdd) x``. Both methods here keep the learned geometry and
+work on ``x`` alone.
+
+``partial_fit`` is recursive least squares with exponential forgetting
+``lambda`` per sample. A batch of ``k`` samples (rows ``A_i``, weighted
+targets ``b_i``) updates the state ``(x, P)`` exactly as the information
+form
+
+    P_new^-1 = lambda^k P^-1 + sum_i lambda^(k-1-i) A_i^T A_i
+    x_new    = x + P_new sum_i lambda^(k-1-i) A_i^T (b_i - A_i x)
+
+says, through the Woodbury identity in chunks (no inverse of ``P``). The
+update moves ``x`` only within the directions the fit's rows determine (the
+chain's unidentifiable combinations are structural: no later row sees them
+either, and forgetting would blow ``P`` up along them): ``x = x_fit + V z``
+with ``V`` the fit design's right singular vectors, and after ``fit``
+``P = diag(1 / s^2)`` of its singular values, so that with ``lambda = 1``
+the next batch is weighed against the training rows as one least squares
+would.
+
+``fit_payload`` identifies a load fixed to the last link: the residual
+torques of loaded data against the model are linear in the load's ten
+parameters in the last link's frame, which a physically consistent solve
+(one body) and its covariance under the model's noise give.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from .physical import link_bodies, physical_solve
+
+__all__ = ["ChainAdaptMixin"]
+
+#: Samples per Woodbury step of the recursive least squares.
+_CHUNK = 32
+
+
+class ChainAdaptMixin:
+    """``partial_fit`` (recursive least squares with forgetting) and
+    ``fit_payload`` of a :class:`~sklearn_kbm.KBMChainDynamics`."""
+
+    def _init_adaptation(self, problem):
+        """The recursive least squares' basis and covariance of the fit's
+        rows."""
+        A = problem.design(self.geometry_)
+        _, s, Vt = np.linalg.svd(A, full_matrices=False)
+        keep = s > self.rcond * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
+        self.rls_basis_ = Vt[keep].T
+        self.rls_covariance_ = np.diag(1.0 / s[keep] ** 2)
+        self.n_updates_ = 0
+
+    def _rows(self, X, Y):
+        problem = self._problem(X, Y)
+        return problem.design(self.geometry_), problem.b
+
+    def _rls_update(self, X, Y):
+        """One batch of recursive least squares with forgetting."""
+        n, lam = self.n_joints_, float(self.forgetting)
+        x, P, V = self.coef_.copy(), self.rls_covariance_, self.rls_basis_
+        for a in range(0, len(X), _CHUNK):
+            A, b = self._rows(X[a : a + _CHUNK], Y[a : a + _CHUNK])
+            Az = A @ V
+            k = len(A) // n
+            # sample i of k weighs lambda^(k-1-i); the prior lambda^k
+            w = np.repeat(lam ** np.arange(k - 1, -1, -1.0), n)
+            Pk = P / lam**k
+            S = np.diag(1.0 / w) + Az @ Pk @ Az.T
+            G = np.linalg.solve(S, Az @ Pk).T  # Pk Az^T S^-1
+            x = x + V @ (G @ (b - A @ x))
+            P = Pk - G @ (Az @ Pk)
+            P = 0.5 * (P + P.T)
+        self.coef_ = x
+        self.rls_covariance_ = P
+        self.n_updates_ += len(X)
+        self._set_links()
+
+    def _set_links(self):
+        n = self.n_joints_
+        self.link_mass_, self.link_com_, self.link_inertia_ = link_bodies(
+            self.coef_[: 10 * n]
+        )
+
+    def partial_fit(self, X, y):
+        """Adapt the linear parameters to new samples (geometry fixed).
+
+        The first call on an unfitted estimator is :meth:`fit` (the geometry
+        search needs a batch that determines it); later calls update the
+        links' inertial parameters and the joint terms by recursive least
+        squares with the forgetting factor ``forgetting`` per sample, the
+        learned geometry and ``output_weights_`` fixed. The update is not
+        constrained: after it, a link need not be a rigid body (use
+        :meth:`fit_payload` for a physically consistent load).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]``.
+        y : array-like of shape (n_samples, n_joints) or (n_samples,)
+            Joint torques (N m).
+
+        Returns
+        -------
+        self : KBMChainDynamics
+        """
+        if not hasattr(self, "coef_"):
+            return self.fit(X, y)
+        X, Y = self._adapt_data(X, y)
+        self._rls_update(X, Y)
+        return self
+
+    def _adapt_data(self, X, y):
+        check_is_fitted(self)
+        X, y = validate_data(
+            self, X, y, reset=False, multi_output=True, y_numeric=True, dtype=np.float64
+        )
+        Y = y.reshape(len(y), -1)
+        n = self.n_joints_
+        if Y.shape[1] != n:
+            raise ValueError(
+                f"y has {Y.shape[1]} columns; the model was fitted to {n} joint torques."
+            )
+        return X, Y
+
+    def fit_payload(self, X, y):
+        """Identify a load fixed to the last link from loaded joint data.
+
+        The torques ``y`` of the arm carrying the load, less this model's
+        prediction, are linear in the load's ten inertial parameters in the
+        last link's frame (mass, first moment, inertia about the frame's
+        origin). They are solved for with the load a rigid body (its
+        pseudo-inertia positive definite, as the links' with
+        ``physical=True``), with a weak prior around a reference body for
+        what the motion does not excite, and their covariance follows from
+        the model's noise (``noise_std_``).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]`` of the loaded arm.
+        y : array-like of shape (n_samples, n_joints) or (n_samples,)
+            Its joint torques (N m).
+
+        Returns
+        -------
+        model : KBMChainDynamics
+            A copy of this model with the load added to its last link, and
+            ``payload_``: a dict with ``mass`` (kg), ``com`` (3,) (m, in the
+            last link's frame: the last joint's axis is ``z``), ``inertia``
+            (3, 3) about the centre of mass (kg m^2), ``params`` (10,),
+            ``covariance`` (10, 10) of ``params``, ``mass_std``, ``com_std``
+            (3,), and ``excitation`` (10,): the singular values of the
+            whitened regressor, relative to the largest (a direction near 0
+            is not excited by the motion and is decided by the prior).
+        """
+        X, Y = self._adapt_data(X, y)
+        n = self.n_joints_
+        q, qd, qdd = self._split(X)
+        residual = Y - self._torques(q, qd, qdd, self._extra(qd, qdd))
+        A, b = self._rows(X, residual)
+        A = A[:, 10 * (n - 1) : 10 * n]
+        empty = np.zeros((0, 10))
+        params, _ = physical_solve(
+            A, b, 1, empty, empty, rcond=self.rcond, noise_prior=True
+        )
+        # covariance under the model's noise: weighted rows have the std
+        # noise_std_ * output_weights_ per joint
+        s = np.tile(self.noise_std_ * self.output_weights_, len(X))
+        s = np.where(s > 0, s, 1.0)
+        Aw = A / s[:, None]
+        _, sv, Vt = np.linalg.svd(Aw, full_matrices=False)
+        keep = sv > 1e-12 * sv[0] if sv[0] > 0 else np.zeros(sv.size, bool)
+        cov = (Vt[keep].T / sv[keep] ** 2) @ Vt[keep]
+        mass, com, inertia = (v[0] for v in link_bodies(params))
+        # the centre of mass h / m by the delta method
+        J = np.zeros((3, 10))
+        J[:, 0] = -params[1:4] / params[0] ** 2
+        J[:, 1:4] = np.eye(3) / params[0]
+        model = copy.deepcopy(self)
+        model.coef_ = self.coef_.copy()
+        model.coef_[10 * (n - 1) : 10 * n] += params
+        model._set_links()
+        model.payload_ = {
+            "mass": float(mass),
+            "com": com,
+            "inertia": inertia,
+            "params": params,
+            "covariance": cov,
+            "mass_std": float(np.sqrt(cov[0, 0])),
+            "com_std": np.sqrt(np.clip(np.diag(J @ cov @ J.T), 0.0, None)),
+            "excitation": sv / sv[0] if sv[0] > 0 else sv,
+        }
+        return model

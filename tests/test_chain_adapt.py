@@ -1,0 +1,118 @@
+"""Online adaptation (partial_fit by recursive least squares with forgetting)
+and payload identification of the factored chain, against Pinocchio's arm
+with the load attached."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from sklearn_kbm import KBMChainDynamics
+from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+from sklearn_kbm.metrics import normalized_mean_squared_error
+
+LOAD = dict(mass=1.5, com=[0.03, -0.02, 0.08])
+
+
+@pytest.fixture(scope="module")
+def panda4():
+    robot = load_robot("panda", n_joints=4)
+    X, y = make_inverse_dynamics(robot, 200, random_state=0)
+    model = KBMChainDynamics(random_state=0).fit(X, y)
+    loaded = load_robot("panda", n_joints=4, payload=LOAD)
+    return model, loaded
+
+
+def test_partial_fit_follows_a_load_with_forgetting(panda4):
+    """Fitted on the bare arm (noise-free), adapted sample by sample to the
+    arm carrying 1.5 kg: with forgetting the old data fade and the model
+    becomes the loaded arm's, to rounding, on new angles."""
+    model, loaded = panda4
+    adapt = KBMChainDynamics(**{**model.get_params(), "forgetting": 0.98})
+    adapt.fit(
+        *make_inverse_dynamics(load_robot("panda", n_joints=4), 200, random_state=0)
+    )
+    Xl, yl = make_inverse_dynamics(loaded, 1500, random_state=5)
+    Xt, yt = make_inverse_dynamics(loaded, 300, random_state=6)
+    before = normalized_mean_squared_error(yt, adapt.predict(Xt))
+    for a in range(0, 1500, 100):  # any batching: the same recursion
+        adapt.partial_fit(Xl[a : a + 100], yl[a : a + 100])
+    after = normalized_mean_squared_error(yt, adapt.predict(Xt))
+    assert before > 1e-3  # the load matters
+    assert after < 1e-10, after
+    assert adapt.n_updates_ == 1500
+
+
+def test_partial_fit_without_forgetting_is_least_squares(panda4):
+    """With forgetting 1 the recursion after the fit is the least squares of
+    the fit's rows (as the fit predicts them) and the new rows together:
+    batches of any size give the same parameters."""
+    model, loaded = panda4
+    Xl, yl = make_inverse_dynamics(loaded, 90, random_state=7)
+    a, b = copy.deepcopy(model), copy.deepcopy(model)
+    a.partial_fit(Xl, yl)
+    for i in range(0, 90, 7):
+        b.partial_fit(Xl[i : i + 7], yl[i : i + 7])
+    Xt, _ = make_inverse_dynamics(loaded, 100, random_state=8)
+    pa, pb = a.predict(Xt), b.predict(Xt)
+    np.testing.assert_allclose(pa, pb, rtol=0, atol=1e-7 * np.abs(pa).max())
+    # the new rows pull the torques towards the loaded arm's, the fit's rows
+    # hold them near the bare arm's: between the two
+    yt_bare = model.predict(Xt)
+    yt_load = loaded.inverse_dynamics(Xt)
+    d_load = np.abs(pa - yt_load).mean()
+    assert d_load < np.abs(yt_bare - yt_load).mean()
+    assert np.abs(pa - yt_bare).mean() > 0
+
+
+def test_first_partial_fit_is_fit_and_later_calls_validate():
+    robot = load_robot("ur5", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 60, random_state=0)
+    model = KBMChainDynamics(random_state=0).partial_fit(X, y)
+    fitted = KBMChainDynamics(random_state=0).fit(X, y)
+    np.testing.assert_array_equal(model.predict(X), fitted.predict(X))
+    with pytest.raises(ValueError, match="features"):
+        model.partial_fit(X[:, :5], y)
+
+
+def _frame_free(com_last_frame):
+    """Distance of a point from the last joint's axis (z of the chain's last
+    frame; also of Pinocchio's last joint frame for the Panda's z joints)."""
+    return float(np.hypot(com_last_frame[0], com_last_frame[1]))
+
+
+def test_fit_payload_recovers_the_load_noise_free(panda4):
+    model, loaded = panda4
+    Xl, yl = make_inverse_dynamics(loaded, 300, random_state=9)
+    with_load = model.fit_payload(Xl, yl)
+    p = with_load.payload_
+    assert p["mass"] == pytest.approx(LOAD["mass"], rel=1e-6)
+    # frame-free: the centre of mass's distance from the last axis
+    assert _frame_free(p["com"]) == pytest.approx(_frame_free(LOAD["com"]), rel=1e-5)
+    Xt, yt = make_inverse_dynamics(loaded, 300, random_state=10)
+    nmse = normalized_mean_squared_error(yt, with_load.predict(Xt))
+    assert nmse < 1e-14
+    # the load is a rigid body, and so the loaded last link
+    assert with_load.link_mass_[-1] > model.link_mass_[-1]
+    ev = np.linalg.eigvalsh(p["inertia"])
+    assert np.all(ev[:2].sum() >= ev[2] - 1e-12)
+    assert type(with_load) is KBMChainDynamics and not hasattr(model, "payload_")
+
+
+def test_fit_payload_uncertainty_under_noise(panda4):
+    """At 2 % noise: the mass within a few of its standard deviations, and
+    the standard deviation shrinks with more data (as 1 / sqrt(n))."""
+    model, loaded = panda4
+    Xl, yl0 = make_inverse_dynamics(loaded, 4000, random_state=11)
+    rng = np.random.default_rng(12)
+    sigma = 0.02 * (yl0.max(0) - yl0.min(0))
+    yl = yl0 + rng.normal(size=yl0.shape) * sigma
+    # the model's noise level is that of its own (noise-free) fit: give it
+    # the loaded data's
+    noisy = copy.deepcopy(model)
+    noisy.noise_std_ = sigma
+    small = noisy.fit_payload(Xl[:1000], yl[:1000]).payload_
+    large = noisy.fit_payload(Xl, yl).payload_
+    assert abs(large["mass"] - LOAD["mass"]) < 4 * large["mass_std"]
+    assert large["mass_std"] == pytest.approx(small["mass_std"] / 2, rel=0.15)
+    assert abs(large["mass"] - LOAD["mass"]) / LOAD["mass"] < 0.02
