@@ -116,3 +116,34 @@ def test_fit_payload_uncertainty_under_noise(panda4):
     assert abs(large["mass"] - LOAD["mass"]) < 4 * large["mass_std"]
     assert large["mass_std"] == pytest.approx(small["mass_std"] / 2, rel=0.15)
     assert abs(large["mass"] - LOAD["mass"]) / LOAD["mass"] < 0.02
+
+
+def test_adaptive_predictor_steps_equal_partial_fit(panda4):
+    """The control-rate evaluator: its torques equal predict, the regressor
+    of the exported model times the parameters; one rls_step per sample is
+    partial_fit one sample at a time (forgetting 0.99)."""
+    model, loaded = panda4
+    model = copy.deepcopy(model)
+    model.set_params(forgetting=0.99)
+    ev = model.adaptive_predictor(forgetting_factor=0.99)
+    Xl, yl = make_inverse_dynamics(loaded, 40, random_state=13)
+    n = 4
+    np.testing.assert_allclose(
+        ev(Xl[0, :n], Xl[0, n : 2 * n], Xl[0, 2 * n :]),
+        model.predict(Xl[:1])[0],
+        rtol=1e-10,
+    )
+    for x, t in zip(Xl, yl):
+        ev.rls_step(x[:n], x[n : 2 * n], x[2 * n :], t)
+    model.partial_fit(Xl, yl)
+    np.testing.assert_allclose(
+        ev.coef, model.coef_, rtol=0, atol=1e-8 * np.abs(model.coef_).max()
+    )
+    Xt, _ = make_inverse_dynamics(loaded, 5, random_state=14)
+    for x in Xt:
+        np.testing.assert_allclose(
+            ev(x[:n], x[n : 2 * n], x[2 * n :]),
+            model.predict(x[None])[0],
+            rtol=0,
+            atol=1e-8 * np.abs(model.predict(Xt)).max(),
+        )

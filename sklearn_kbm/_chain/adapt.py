@@ -35,6 +35,7 @@ import copy
 import numpy as np
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .adaptive import ChainRLSEvaluator
 from .physical import link_bodies, physical_solve
 
 __all__ = ["ChainAdaptMixin"]
@@ -128,6 +129,30 @@ class ChainAdaptMixin:
                 f"y has {Y.shape[1]} columns; the model was fitted to {n} joint torques."
             )
         return X, Y
+
+    def adaptive_predictor(self, *, forgetting_factor=1.0, inflation=1.0):
+        """A control-rate evaluator that adapts by recursive least squares.
+
+        As :meth:`fast_predictor`, plus ``rls_step(q, qd, qdd, tau)``: one
+        step of :meth:`partial_fit`'s recursion from a measured sample, in
+        microseconds (Pinocchio's joint torque regressor of the exported
+        model); see :class:`~sklearn_kbm.evaluators.ChainRLSEvaluator`.
+
+        Parameters
+        ----------
+        forgetting_factor : float, default=1.0
+            ``lambda`` in (0, 1] per step.
+        inflation : float, default=1.0
+            Factor on ``rls_covariance_`` at the start.
+
+        Returns
+        -------
+        evaluator : ChainRLSEvaluator
+        """
+        check_is_fitted(self)
+        return ChainRLSEvaluator(
+            self, forgetting_factor=forgetting_factor, inflation=inflation
+        )
 
     def fit_payload(self, X, y):
         """Identify a load fixed to the last link from loaded joint data.

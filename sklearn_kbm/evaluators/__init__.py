@@ -19,9 +19,12 @@ thread-safe (one per thread); they pickle and deep-copy.
 * :class:`ChainTorqueEvaluator` - the factored chain
   (:class:`~sklearn_kbm.KBMChainDynamics`) by Newton-Euler on floats;
 * :class:`ChainRNEAEvaluator` - the factored chain through Pinocchio's RNEA
-  on its exported model.
+  on its exported model;
+* :class:`ChainRLSEvaluator` - the factored chain adapted by recursive least
+  squares, one sample per step.
 """
 
+from .._chain.adaptive import ChainRLSEvaluator
 from .._chain.evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
 from ._lagrangian import LagrangianTorqueEvaluator
 from ._position import PositionEvaluator
@@ -29,6 +32,7 @@ from ._rls import RLSTorqueEvaluator
 from ._torque import TorqueEvaluator
 
 __all__ = [
+    "ChainRLSEvaluator",
     "ChainRNEAEvaluator",
     "ChainTorqueEvaluator",
     "LagrangianTorqueEvaluator",
