@@ -7,6 +7,7 @@ problem (rational Bézier / Fourier tensor-product bases).
 
 from . import _legacy  # noqa: F401  (the module paths of 0.1.0, for model files)
 from ._chain.estimator import KBMChainDynamics
+from ._detect import ResidualChangeDetector
 from ._dynamics import KBMInverseDynamics
 from ._features import BezierFeatures, InverseDynamicsFeatures
 from ._inertia import InertiaCertificate
@@ -33,6 +34,7 @@ __all__ = [
     "LagrangianTorqueEvaluator",
     "PositionEvaluator",
     "RLSTorqueEvaluator",
+    "ResidualChangeDetector",
     "SemiParametricRegressor",
     "TorqueEvaluator",
     "__version__",

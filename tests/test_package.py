@@ -31,6 +31,7 @@ def test_public_names():
         "PositionEvaluator",
         "RLSTorqueEvaluator",
         "InertiaCertificate",
+        "ResidualChangeDetector",
         "SemiParametricRegressor",
         "TorqueEvaluator",
         "__version__",

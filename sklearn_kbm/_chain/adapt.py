@@ -110,6 +110,7 @@ class ChainAdaptMixin:
         Returns
         -------
         self : KBMChainDynamics
+            The adapted estimator.
         """
         if not hasattr(self, "coef_"):
             return self.fit(X, y)
@@ -148,6 +149,7 @@ class ChainAdaptMixin:
         Returns
         -------
         evaluator : ChainRLSEvaluator
+            ``evaluator(q, qd, qdd)``, ``evaluator.rls_step(q, qd, qdd, tau)``.
         """
         check_is_fitted(self)
         return ChainRLSEvaluator(
