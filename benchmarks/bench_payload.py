@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sklearn_kbm import KBMChainDynamics
+from sklearn_kbm import KBMChainDynamics, ResidualChangeDetector
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 
 OUT = Path(__file__).parent / "results" / "payload.json"
@@ -71,8 +71,8 @@ def excitation(n, seconds, rate, seed):
     return t, np.hstack([q, qd, qdd])
 
 
-def noisy(y, rng, level=0.05):
-    return y + rng.normal(size=y.shape) * level * (y.max(0) - y.min(0))
+def noisy(y, rng, sigma):
+    return y + rng.normal(size=y.shape) * sigma
 
 
 def true_frame_free(robot, com, frame="body"):
@@ -131,6 +131,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--joints", type=int, default=7)
+    ap.add_argument("--hour", type=float, default=1.0, help="hours of unloaded motion")
     ap.add_argument("--forgetting", type=float, default=0.995)
     ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args()
@@ -139,7 +140,11 @@ def main():
     rng = np.random.default_rng(0)
     bare = load_robot("panda", n_joints=args.joints)
     n = bare.n_joints
-    X, y = make_inverse_dynamics(bare, args.n, noise=0.05, random_state=0)
+    X, y0 = make_inverse_dynamics(bare, args.n, random_state=0)
+    # one torque sensor: 5 % of each joint's range over the training set, the
+    # same noise on the loaded data
+    sigma = 0.05 * (y0.max(0) - y0.min(0))
+    y = noisy(y0, rng, sigma)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -158,8 +163,7 @@ def main():
     for load in LOADS:
         loaded = load_robot("panda", n_joints=args.joints, payload=load)
         y0 = loaded.inverse_dynamics(Xe)
-        ye = noisy(y0, rng)
-        sigma = 0.05 * (y0.max(0) - y0.min(0))
+        ye = noisy(y0, rng, sigma)
         row = {"mass": load["mass"], "com": list(load["com"])}
         true_r, true_a = true_frame_free(bare, load["com"])
         row["true_radial"], row["true_along"] = true_r, true_a
@@ -194,14 +198,19 @@ def main():
         grasp = 2000
         yb, yl = bare.inverse_dynamics(Xo[:grasp]), loaded.inverse_dynamics(Xo[grasp:])
         truth = np.vstack([yb, yl])
-        meas = noisy(truth, rng)
+        meas = noisy(truth, rng, sigma)
         ev = model.adaptive_predictor(forgetting_factor=args.forgetting)
         fixed = model.fast_predictor()
+        detector = ResidualChangeDetector(model.noise_std_)
+        alarms = []
         err, err_fixed = np.zeros_like(truth), np.zeros_like(truth)
         for k, x in enumerate(Xo):
             q, qd, qdd = x[:n], x[n : 2 * n], x[2 * n :]
             err[k] = ev(q, qd, qdd) - truth[k]
             err_fixed[k] = fixed(q, qd, qdd) - truth[k]
+            # the detector watches the model that does not adapt
+            if detector.update(meas[k] - fixed(q, qd, qdd)):
+                alarms.append((k, detector.change_start))
             ev.rls_step(q, qd, qdd, meas[k])
         win = 50
         rmse = np.sqrt((err**2).mean(1)).reshape(-1, win).mean(1)
@@ -216,9 +225,28 @@ def main():
             "peak_after_grasp": float(after.max()),
             "recovery_s": float(back[0] * win / 1000) if back.size else None,
             "no_adaptation_rmse_loaded": float(rmse_fixed[grasp // win :].mean()),
+            "alarms_before_grasp": sum(k < grasp for k, _ in alarms),
+            "detection_delay_s": next(
+                ((k - grasp) / 1000 for k, _ in alarms if k >= grasp), None
+            ),
+            "detected_start_s": next(
+                (start / 1000 for k, start in alarms if k >= grasp), None
+            ),
         }
         print(json.dumps(row), flush=True)
         out["loads"].append(row)
+    # false alarms on an hour of unloaded motion at 1 kHz (the fixed model's
+    # residuals, in chunks)
+    if args.hour > 0:
+        detector = ResidualChangeDetector(model.noise_std_)
+        steps, alarms = int(args.hour * 3.6e6), 0
+        for a in range(0, steps, 100_000):
+            _, Xh = excitation(n, 100.0, 1000, seed=100 + a // 100_000)
+            r = noisy(bare.inverse_dynamics(Xh), rng, sigma) - model.predict(Xh)
+            alarms += sum(detector.update(x) for x in r)
+        out["unloaded_hours"] = args.hour
+        out["false_alarms"] = alarms
+        print("false alarms", alarms, "in", args.hour, "h", flush=True)
     # steps per second, against the true arm's RNEA in the same run
     q, qd, qdd = Xe[0, :n], Xe[0, n : 2 * n], Xe[0, 2 * n :]
     ev = model.adaptive_predictor(forgetting_factor=args.forgetting)
