@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._grid import _uniform, _window
+
 __all__ = ["estimate_velocity_delay"]
 
 #: Largest delay :func:`estimate_velocity_delay` considers, in seconds.
@@ -123,8 +125,6 @@ def estimate_velocity_delay(
     """
     from scipy.optimize import minimize_scalar
     from scipy.signal import savgol_filter
-
-    from ._derivatives import _uniform, _window
 
     if log.qd is None:
         raise ValueError(

@@ -17,28 +17,16 @@ import warnings
 import numpy as np
 
 from ._delays import MAX_DELAY_SECONDS, align, estimate_velocity_delay
+from ._grid import IRREGULAR_DT, WINDOW_SECONDS, _uniform, _window  # noqa: F401
 from ._logs import JointLog
 
 __all__ = ["inverse_dynamics_from_log", "noise_std"]
-
-#: Default length of the derivative filter's window, in seconds.
-WINDOW_SECONDS = 0.02
-
-#: Relative spread of the time steps beyond which a trajectory is resampled.
-IRREGULAR_DT = 0.01
 
 #: ``window="auto"``: candidate windows (geometric, from the shortest the
 #: filter allows), their longest in seconds, and the samples the choice uses.
 AUTO_CANDIDATES = 16
 AUTO_MAX_SECONDS = 1.0
 AUTO_SAMPLES = 200_000
-
-
-def _window(dt, window, polyorder):
-    if window is None:
-        window = int(round(WINDOW_SECONDS / dt))
-    window = max(int(window), polyorder + 2)
-    return window + 1 - window % 2  # odd
 
 
 def noise_std(x) -> np.ndarray:
@@ -323,32 +311,6 @@ def _delays(log, position_delay, velocity_delay, window, polyorder):
     if log.qd is None:
         velocity_delay = 0.0
     return float(position_delay), float(velocity_delay), per_joint
-
-
-def _uniform(log, label):
-    """One trajectory's ``q, qd, tau`` on a uniform time grid, its step and
-    whether it was resampled."""
-    rows = np.flatnonzero(log.trajectory == label)
-    t = log.t[rows]
-    steps = np.diff(t)
-    if steps.size == 0 or np.any(steps <= 0):
-        bad = rows[1:][steps <= 0]
-        where = f" at row {int(bad[0])}" if bad.size else ""
-        raise ValueError(
-            f"time does not increase within trajectory {label!r}{where}: sort "
-            "the log by time, or label its trajectories."
-        )
-    q, tau = log.q[rows], log.tau[rows]
-    qd = None if log.qd is None else log.qd[rows]
-    dt = float(np.median(steps))
-    if np.ptp(steps) <= IRREGULAR_DT * dt:
-        return q, qd, tau, dt, False
-    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
-
-    def on_grid(a):
-        return np.column_stack([np.interp(grid, t, c) for c in a.T])
-
-    return on_grid(q), None if qd is None else on_grid(qd), on_grid(tau), dt, True
 
 
 def _auto_window(log, labels, polyorder):
