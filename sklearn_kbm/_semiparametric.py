@@ -34,6 +34,7 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._dynamics import KBMInverseDynamics
+from ._warnings import warn_user
 
 __all__ = ["MIN_VALIDATION_ROWS", "SemiParametricRegressor"]
 
@@ -64,9 +65,13 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         basis="fourier", friction=True, positive_inertia="off")``: the
         residual's inertia matrix is a correction, which need not be positive
         definite. Cloned.
-    gate : {"validation"} or None, default=None
+    gate : {"auto", "validation"} or None, default="auto"
         None: the prediction is ``physics + residual`` with the residual
-        model's standard deviation. ``"validation"``: each joint's residual
+        model's standard deviation (which can be worse than the physics
+        alone: 0.080 against 0.058 on a measured Panda log, user guide).
+        ``"auto"``: ``"validation"`` where the rows allow it (at least
+        ``MIN_VALIDATION_ROWS`` on each side of the split), else None with a
+        warning. ``"validation"``: each joint's residual
         torque is scaled by ``gate_[j]`` in ``[0, 1]`` and its standard
         deviation by ``interval_scale_[j]``, both measured on the last
         ``validation_fraction`` of the training rows with models fitted on
@@ -120,11 +125,11 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints: dict = {
         "physics": [HasMethods(["fit", "predict"])],
         "residual": [HasMethods(["fit", "predict"]), None],
-        "gate": [StrOptions({"validation"}), None],
+        "gate": [StrOptions({"auto", "validation"}), None],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
     }
 
-    def __init__(self, physics, *, residual=None, gate=None, validation_fraction=0.2):
+    def __init__(self, physics, *, residual=None, gate="auto", validation_fraction=0.2):
         self.physics = physics
         self.residual = residual
         self.gate = gate
@@ -172,10 +177,18 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         self.gate_ = np.ones(n_out)
         self.interval_scale_ = np.ones(n_out) if self._has_std() else None
         self.validation_mse_ = None
-        if self.gate == "validation":
-            self._fit_gate(
-                X, y, _held_out(self.validation_fraction, X.shape[0], groups)
-            )
+        if self.gate is not None:
+            try:
+                held = _held_out(self.validation_fraction, X.shape[0], groups)
+            except ValueError as exc:
+                if self.gate == "validation":
+                    raise
+                warn_user(
+                    f"the residual model is not gated (gate='auto'): {exc}",
+                    UserWarning,
+                )
+            else:
+                self._fit_gate(X, y, held)
         self.physics_ = clone(self.physics).fit(X, y)
         self.residual_ = self._residual_model().fit(X, _left(self.physics_, X, y))
         return self
@@ -188,11 +201,15 @@ class SemiParametricRegressor(RegressorMixin, BaseEstimator):
         physics = clone(self.physics).fit(X[a], y[a])
         residual = self._residual_model().fit(X[a], _left(physics, X[a], y[a]))
         r = _left(physics, X[b], y[b]).reshape(n_val, -1)
+        p, std = None, None
         if self._has_std():
-            p, std = residual.predict(X[b], return_std=True)
-            std = np.reshape(std, r.shape)
-        else:
-            p, std = residual.predict(X[b]), None
+            try:
+                p, std = residual.predict(X[b], return_std=True)
+                std = np.reshape(std, r.shape)
+            except ValueError:  # e.g. a ridge KBM model: no intervals
+                p, std = None, None
+        if p is None:
+            p = residual.predict(X[b])
         p = np.reshape(p, r.shape)
         pp = np.sum(p**2, axis=0)
         c = np.clip(np.sum(r * p, axis=0) / np.where(pp > 0, pp, 1.0), 0.0, 1.0)

@@ -37,7 +37,9 @@ def test_the_residual_model_learns_the_friction_the_physics_lacks(puma3):
 def test_standard_deviations_are_the_residual_models(puma3):
     X, y = make_inverse_dynamics(puma3, 300, noise=0.05, random_state=2)
     Xt, _ = make_inverse_dynamics(puma3, 50, random_state=3)
-    model = SemiParametricRegressor(RigidBodyRegressor(robot=puma3)).fit(X, y)
+    model = SemiParametricRegressor(RigidBodyRegressor(robot=puma3), gate=None).fit(
+        X, y
+    )
     p, s = model.predict(Xt, return_std=True)
     r, sr = model.residual_.predict(Xt, return_std=True)
     assert_allclose(p, model.physics_.predict(Xt) + r, rtol=1e-12)
@@ -145,7 +147,9 @@ def test_the_gate_closes_on_a_residual_that_fits_only_noise(puma3):
     gated = SemiParametricRegressor(
         RigidBodyRegressor(robot=arm), gate="validation", **kw
     ).fit(X, y)
-    plain = SemiParametricRegressor(RigidBodyRegressor(robot=arm), **kw).fit(X, y)
+    plain = SemiParametricRegressor(RigidBodyRegressor(robot=arm), gate=None, **kw).fit(
+        X, y
+    )
     assert np.all(gated.gate_ < 0.3)
     err = np.mean((gated.predict(Xt) - yt) ** 2, 0)
     assert np.all(err < 0.5 * np.mean((plain.predict(Xt) - yt) ** 2, 0))
@@ -170,3 +174,24 @@ def test_the_gate_needs_a_trajectory_to_fit_and_one_id_per_row(puma3):
         model.fit(X, y, groups=np.zeros(60))
     with pytest.raises(ValueError, match=r"one trajectory id per row, shape \(60,\)"):
         model.fit(X, y, groups=np.zeros(59))
+
+
+def test_the_default_gates_where_the_rows_allow(puma3):
+    """gate="auto" (the default): a residual model that hurts on held-out
+    rows is gated as with gate="validation"; too few rows to validate: the
+    ungated sum, with a warning."""
+    arm = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(arm, 600, noise=0.05, random_state=11)
+    from sklearn.neighbors import KNeighborsRegressor
+
+    kw = dict(residual=KNeighborsRegressor(n_neighbors=1))
+    auto = SemiParametricRegressor(RigidBodyRegressor(robot=arm), **kw).fit(X, y)
+    explicit = SemiParametricRegressor(
+        RigidBodyRegressor(robot=arm), gate="validation", **kw
+    ).fit(X, y)
+    np.testing.assert_array_equal(auto.gate_, explicit.gate_)
+    assert np.all(auto.gate_ < 0.3)
+    X, y = make_inverse_dynamics(puma3, 30, random_state=13)
+    with pytest.warns(UserWarning, match="not gated"):
+        few = SemiParametricRegressor(RigidBodyRegressor(robot=puma3)).fit(X, y)
+    assert few.validation_mse_ is None and np.all(few.gate_ == 1)
