@@ -175,10 +175,11 @@ class KBMChainDynamics(
         energy.
     n_iter_ : int
         Refinement iterations.
-    rls_basis_ : ndarray of shape (n_params, rank_)
+    rls_basis_ : ndarray of shape (n_params, n_directions)
         The directions of the linear parameters that :meth:`partial_fit`
-        adapts (those the fit's rows determine).
-    rls_covariance_ : ndarray of shape (rank_, rank_)
+        adapts: those the fit's rows determine (``n_directions`` is
+        ``rank_``).
+    rls_covariance_ : ndarray of shape (n_directions, n_directions)
         The recursive least squares' covariance along them (weighted rows,
         unit noise).
     n_updates_ : int
