@@ -398,10 +398,10 @@ class KBMChainDynamics(
         self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         if self.physical:
             coef, r = self._physical(full, theta)
-            # the noise prior's own price: at most about one noise variance
-            # per determined direction
-            prior = 2 * self.rank_ / max(full.b.size - self.rank_, 1)
-            limit = (1 + COMPROMISE + prior) * self.unconstrained_cost_ * full.norm2
+            # (the noise prior's own price is far smaller: 2e-4 of the cost
+            # on a 6-joint UR5 at 5 % noise, where the search's geometry cost
+            # 7.5e-3 more and the descent took it back)
+            limit = (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2
             if float(r @ r) > limit:
                 theta, coef, r, _ = consistent_geometry(
                     full,
