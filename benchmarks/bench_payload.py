@@ -132,6 +132,7 @@ def main():
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--joints", type=int, default=7)
     ap.add_argument("--hour", type=float, default=1.0, help="hours of unloaded motion")
+    ap.add_argument("--drift-sd", type=float, default=1.0, help="the detector's drift")
     ap.add_argument("--forgetting", type=float, default=0.995)
     ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args()
@@ -152,6 +153,8 @@ def main():
     out = {
         "arm": f"panda:{args.joints}",
         "learned_last_offset_d": float(model.dh_[-1, 3]),
+        "learned_last_length_a": float(model.dh_[-1, 1]),
+        "drift_sd": args.drift_sd,
         "n_train": args.n,
         "fit_s": time.perf_counter() - t0,
         "uptime": os.popen("uptime").read().strip(),
@@ -201,7 +204,7 @@ def main():
         meas = noisy(truth, rng, sigma)
         ev = model.adaptive_predictor(forgetting_factor=args.forgetting)
         fixed = model.fast_predictor()
-        detector = ResidualChangeDetector(model.noise_std_)
+        detector = ResidualChangeDetector(model.noise_std_, drift_sd=args.drift_sd)
         alarms = []
         err, err_fixed = np.zeros_like(truth), np.zeros_like(truth)
         for k, x in enumerate(Xo):
@@ -238,7 +241,7 @@ def main():
     # false alarms on an hour of unloaded motion at 1 kHz (the fixed model's
     # residuals, in chunks)
     if args.hour > 0:
-        detector = ResidualChangeDetector(model.noise_std_)
+        detector = ResidualChangeDetector(model.noise_std_, drift_sd=args.drift_sd)
         steps, alarms = int(args.hour * 3.6e6), 0
         for a in range(0, steps, 100_000):
             _, Xh = excitation(n, 100.0, 1000, seed=100 + a // 100_000)

@@ -48,7 +48,9 @@ measured = truth + rng.normal(size=truth.shape) * sigma
 
 fixed = model.fast_predictor()
 adaptive = model.adaptive_predictor(forgetting_factor=0.995)
-detector = ResidualChangeDetector(model.noise_std_)
+# a small drift finds the grasp sooner (0.12 s here, 0.92 s with the
+# default 1.0), at more false alarms on long unloaded motion
+detector = ResidualChangeDetector(model.noise_std_, drift_sd=0.25)
 err_fixed, err_adapt = np.zeros_like(truth), np.zeros_like(truth)
 start, masses = None, []
 for k, x in enumerate(Xs):

@@ -33,13 +33,16 @@ class ResidualChangeDetector:
         The model's noise per joint (``noise_std_`` of a fitted estimator).
     false_alarms_per_step : float, default=1 / 3.6e6
         Target false-alarm rate per step (default: one per hour at 1 kHz).
-    drift_sd : float, default=0.25
+    drift_sd : float, default=1.0
         ``nu`` in standard deviations of ``s``: changes that raise the
         mean of ``s`` by less than this are not looked for; smaller values
-        find smaller changes, later (a 1.5 kg grasp on a 4-joint Panda at
-        2 % noise: flagged after 0.92 s with 1.0, 0.12 s with 0.25). The
-        false-alarm rate measured on Gaussian residuals is half the asked
-        one at 0.25, an eighth at 1.0.
+        find smaller changes sooner and raise more false alarms on real
+        residuals, whose model error is correlated along a trajectory
+        (measured on a 7-joint Panda learned at 5 % noise, an hour of
+        unloaded motion at 1 kHz: 0 false alarms at 1.0, 4 at 0.25 where 1
+        was asked; a 0.5 kg grasp flagged after 276 ms and 60 ms). On
+        Gaussian residuals the rate is an eighth of the asked one at 1.0,
+        half at 0.25.
 
     Attributes
     ----------
@@ -65,7 +68,7 @@ class ResidualChangeDetector:
     (True, True)
     """
 
-    def __init__(self, noise_std, *, false_alarms_per_step=1 / 3.6e6, drift_sd=0.25):
+    def __init__(self, noise_std, *, false_alarms_per_step=1 / 3.6e6, drift_sd=1.0):
         sigma = np.asarray(noise_std, dtype=float).reshape(-1)
         if sigma.size == 0 or not np.all(sigma > 0):
             raise ValueError(
