@@ -147,3 +147,18 @@ def test_adaptive_predictor_steps_equal_partial_fit(panda4):
             rtol=0,
             atol=1e-8 * np.abs(model.predict(Xt)).max(),
         )
+
+
+def test_rls_inflation_set_after_the_fit_speeds_adaptation(panda4):
+    """rls_inflation is read at the first update after the fit: the same
+    fitted model with 1e4 follows the load from 30 samples far closer than
+    with 1 (which weighs them against the 200 training samples)."""
+    model, loaded = panda4
+    Xl, yl = make_inverse_dynamics(loaded, 30, random_state=15)
+    Xt, yt = make_inverse_dynamics(loaded, 200, random_state=16)
+    errors = {}
+    for c in (1.0, 1e4):
+        m = copy.deepcopy(model).set_params(rls_inflation=c)
+        m.partial_fit(Xl, yl)
+        errors[c] = normalized_mean_squared_error(yt, m.predict(Xt))
+    assert errors[1e4] < 1e-3 * errors[1.0], errors

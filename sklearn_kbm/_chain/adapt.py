@@ -58,6 +58,13 @@ class ChainAdaptMixin:
         self.rls_covariance_ = np.diag(1.0 / s[keep] ** 2)
         self.n_updates_ = 0
 
+    def _rls_start(self):
+        """The covariance the next update starts from: after the fit, times
+        ``rls_inflation`` (read then, so that ``set_params`` after ``fit``
+        counts)."""
+        P = self.rls_covariance_
+        return P * self.rls_inflation if self.n_updates_ == 0 else P
+
     def _rows(self, X, Y):
         problem = self._problem(X, Y)
         return problem.design(self.geometry_), problem.b
@@ -65,7 +72,7 @@ class ChainAdaptMixin:
     def _rls_update(self, X, Y):
         """One batch of recursive least squares with forgetting."""
         n, lam = self.n_joints_, float(self.forgetting)
-        x, P, V = self.coef_.copy(), self.rls_covariance_, self.rls_basis_
+        x, P, V = self.coef_.copy(), self._rls_start(), self.rls_basis_
         for a in range(0, len(X), _CHUNK):
             A, b = self._rows(X[a : a + _CHUNK], Y[a : a + _CHUNK])
             Az = A @ V

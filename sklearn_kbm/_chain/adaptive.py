@@ -29,7 +29,7 @@ class ChainRLSEvaluator:
         ``lambda`` in (0, 1] per step.
     inflation : float, default=1.0
         Factor on the model's covariance at the start (above 1: trust the
-        fit less, adapt faster).
+        fit less, adapt faster; on top of the model's ``rls_inflation``).
 
     Examples
     --------
@@ -62,7 +62,7 @@ class ChainRLSEvaluator:
         self.forgetting_factor = float(forgetting_factor)
         self.coef = model.coef_.copy()
         self.basis = model.rls_basis_
-        self.covariance = inflation * model.rls_covariance_.copy()
+        self.covariance = inflation * model._rls_start().copy()
         self.weights = model.output_weights_.copy()
         self.n_steps = 0
 
