@@ -78,7 +78,9 @@ def main():
         for c in (1.0, 1e4)
         for f in (0.95, 0.99, 1.0)
     ]
-    settings.append(("chain-free-rls", "chain-free", dict(rls_inflation=1e4), (1.0, 1e4)))
+    settings.append(
+        ("chain-free-rls", "chain-free", dict(rls_inflation=1e4), (1.0, 1e4))
+    )
     rows = []
     for name, key, params, setting in settings:
         model = copy.deepcopy(base[key])

@@ -49,8 +49,11 @@ OUT = Path(__file__).parent / "results" / "positive_inertia.json"
 
 
 def _data(robot, m, seed):
-    from sklearn_kbm.datasets import make_inverse_dynamics, paper_regions
-    from sklearn_kbm.datasets._samplers import add_paper_noise
+    from sklearn_kbm.datasets import (
+        add_paper_noise,
+        make_inverse_dynamics,
+        paper_regions,
+    )
 
     train, test = paper_regions(robot.n_joints)
     X, y0 = make_inverse_dynamics(robot, m, q_range=train, random_state=seed)
@@ -356,8 +359,12 @@ def seven_joints(m=1000, seed=0):
     around each joint's range centre: the fit with ``"check"``, then
     ``enforce_positive_inertia`` on it."""
     from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
-    from sklearn_kbm.datasets._samplers import add_paper_noise
+    from sklearn_kbm.datasets import (
+        add_paper_noise,
+        load_robot,
+        make_inverse_dynamics,
+        paper_regions,
+    )
 
     robot = load_robot("panda")
     n = robot.n_joints

@@ -27,8 +27,12 @@ ARMS = (("puma560", 4), ("ur5", 4), ("panda", 4), ("puma560", 5), ("ur5", 5))
 
 def main(argv=None):
     from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
-    from sklearn_kbm.datasets._samplers import add_paper_noise
+    from sklearn_kbm.datasets import (
+        add_paper_noise,
+        load_robot,
+        make_inverse_dynamics,
+        paper_regions,
+    )
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="300,1000")

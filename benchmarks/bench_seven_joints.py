@@ -74,8 +74,7 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
     for fn in ("_screen", "_posterior"):
         _timed(wide, fn, spent)
     from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
-    from sklearn_kbm.datasets._samplers import add_paper_noise
+    from sklearn_kbm.datasets import add_paper_noise, load_robot, make_inverse_dynamics
     from sklearn_kbm.experiments._methods import make_method
 
     robot = load_robot(name)

@@ -56,11 +56,11 @@ def _structure(n):
 def run(name, sizes, noise=0.05, seed=0):
     from sklearn_kbm._estimation.evidence import evidence_maximisation
     from sklearn_kbm.datasets import (
+        add_paper_noise,
         lagrangian_parameters,
         load_robot,
         make_inverse_dynamics,
     )
-    from sklearn_kbm.datasets._samplers import add_paper_noise
     from sklearn_kbm.experiments._seven import seven_regions
 
     robot = load_robot(name)

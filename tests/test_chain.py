@@ -9,8 +9,7 @@ from sklearn_kbm import KBMChainDynamics
 from sklearn_kbm._chain import chain_torques, geometry_size
 from sklearn_kbm._chain.fit import ChainProblem
 from sklearn_kbm.baselines import RigidBodyRegressor
-from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
-from sklearn_kbm.datasets._samplers import add_paper_noise
+from sklearn_kbm.datasets import add_paper_noise, load_robot, make_inverse_dynamics
 from sklearn_kbm.metrics import normalized_mean_squared_error
 
 pin = pytest.importorskip("pinocchio")

@@ -6,8 +6,7 @@ from scipy import optimize
 
 from sklearn_kbm import KBMChainDynamics
 from sklearn_kbm._chain.physical import MARGIN, link_bodies, pseudo_inertia
-from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
-from sklearn_kbm.datasets._samplers import add_paper_noise
+from sklearn_kbm.datasets import add_paper_noise, load_robot, make_inverse_dynamics
 from sklearn_kbm.metrics import normalized_mean_squared_error
 
 pin = pytest.importorskip("pinocchio")

@@ -13,8 +13,12 @@ from sklearn.base import clone
 from sklearn_kbm import InertiaCertificate, KBMInverseDynamics
 from sklearn_kbm._inertia import InertiaMap
 from sklearn_kbm._inertia_projection import InertiaParameters
-from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
-from sklearn_kbm.datasets._samplers import add_paper_noise
+from sklearn_kbm.datasets import (
+    add_paper_noise,
+    load_robot,
+    make_inverse_dynamics,
+    paper_regions,
+)
 
 
 def _lowest(model, n=100_000, seed=0):

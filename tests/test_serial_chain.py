@@ -16,13 +16,13 @@ from numpy.testing import assert_allclose
 from sklearn_kbm import KBMInverseDynamics
 from sklearn_kbm._lagrangian import LagrangianLayout
 from sklearn_kbm.datasets import (
+    add_paper_noise,
     lagrangian_parameters,
     load_robot,
     make_inverse_dynamics,
     paper_regions,
 )
 from sklearn_kbm.datasets._robot import Robot
-from sklearn_kbm.datasets._samplers import add_paper_noise
 
 KW = dict(structure="lagrangian", basis="fourier")
 

@@ -18,8 +18,12 @@ import sklearn_kbm._wide as wide_module
 from sklearn_kbm import KBMInverseDynamics
 from sklearn_kbm._estimation.dual import dual_step, screen_candidates
 from sklearn_kbm._estimation.evidence import evidence_maximisation
-from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
-from sklearn_kbm.datasets._samplers import add_paper_noise
+from sklearn_kbm.datasets import (
+    add_paper_noise,
+    load_robot,
+    make_inverse_dynamics,
+    paper_regions,
+)
 
 
 def _design(n_joints, m, noise, seed=1):

@@ -10,6 +10,7 @@ from ._derivatives import inverse_dynamics_from_log, noise_std
 from ._logs import JointLog, read_joint_log
 from ._robot import Robot, example_robot_data_dir, list_robots, load_robot
 from ._samplers import (
+    add_paper_noise,
     make_forward_kinematics,
     make_inverse_dynamics,
     paper_regions,
@@ -22,6 +23,7 @@ from ._truth import lagrangian_parameters
 __all__ = [
     "JointLog",
     "Robot",
+    "add_paper_noise",
     "estimate_velocity_delay",
     "example_robot_data_dir",
     "figure_eight",

@@ -72,7 +72,31 @@ def sample_ranges(spec, n_joints: int, *, robot=None, what="range") -> np.ndarra
 
 def add_paper_noise(y, noise: float, rng) -> np.ndarray:
     """Gaussian noise of standard deviation ``noise * (max - min)`` of each column
-    of ``y`` (the paper's Sec. IV.A)."""
+    of ``y`` (the paper's Sec. IV.A).
+
+    Parameters
+    ----------
+    y : ndarray of shape (n_samples, n_outputs)
+        Noise-free targets.
+    noise : float
+        The relative level (0.05: 5 % of each column's range).
+    rng : numpy.random.Generator
+        The noise's source.
+
+    Returns
+    -------
+    y_noisy : ndarray of shape (n_samples, n_outputs)
+        ``y`` plus the noise (``y`` itself when ``noise`` is 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_kbm.datasets import add_paper_noise
+    >>> y = np.array([[0.0], [10.0]])
+    >>> noisy = add_paper_noise(y, 0.05, np.random.default_rng(0))
+    >>> bool(np.all(np.abs(noisy - y) < 5 * 0.5))
+    True
+    """
     if noise < 0:
         raise ValueError(f"noise must be >= 0; got {noise}.")
     if noise == 0:
