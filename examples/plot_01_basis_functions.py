@@ -13,7 +13,7 @@ the more so the larger gamma.
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sklearn_kbm._basis import univariate_basis
+from sklearn_kbm import BezierFeatures
 
 theta = np.linspace(-np.pi, np.pi, 400)
 fig, axes = plt.subplots(2, 2, figsize=(9, 5.5))
@@ -21,7 +21,8 @@ for row, gamma in enumerate((0.5, 0.9)):
     a = np.arccos(gamma)
     for col, degree in enumerate((2, 4)):
         ax = axes[row, col]
-        B = univariate_basis(theta, degree=degree, gamma=gamma)
+        # one joint: the transformer's columns are the univariate basis
+        B = BezierFeatures(degree=degree, gamma=gamma).fit_transform(theta[:, None])
         ax.axvspan(-a, a, color="0.92")
         for i in range(degree + 1):
             ax.plot(theta, B[:, i], color=f"C{i}", label=f"$\\phi_{i}$")
@@ -33,6 +34,6 @@ for row, gamma in enumerate((0.5, 0.9)):
 fig.tight_layout()
 print(
     "partition of unity:",
-    np.abs(univariate_basis(theta, degree=4, gamma=0.5).sum(1) - 1).max(),
+    np.abs(BezierFeatures(degree=4).fit_transform(theta[:, None]).sum(1) - 1).max(),
 )
 plt.show()
