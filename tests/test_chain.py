@@ -231,14 +231,16 @@ def test_warnings_for_few_samples_and_a_lonely_minimum():
     robot = load_robot("puma560", n_joints=3)
     # 3 joints: 8 searched geometric + 30 inertial + 3 armature = 41 parameters
     X, y = make_inverse_dynamics(robot, 10, random_state=0)
+    # (physical=False: the warnings are the subject, and the consistent
+    # descent on 10 samples takes seconds)
     with pytest.warns(UserWarning, match="41 parameters and is determined from 14"):
-        KBMChainDynamics(n_starts=1, random_state=0).fit(X, y)
+        KBMChainDynamics(n_starts=1, physical=False, random_state=0).fit(X, y)
     X, y0 = make_inverse_dynamics(robot, 200, random_state=0)
     y = add_paper_noise(y0, 0.05, np.random.default_rng(0))
     from sklearn.exceptions import ConvergenceWarning
 
     with pytest.warns(ConvergenceWarning, match="one of 1 starts only"):
-        KBMChainDynamics(n_starts=1, random_state=0).fit(X, y)
+        KBMChainDynamics(n_starts=1, physical=False, random_state=0).fit(X, y)
 
 
 def test_parallel_starts_find_the_same_chain():
