@@ -9,8 +9,9 @@ off the last axis). Three tools watch the torques:
 
 * :class:`~sklearn_kbm.ResidualChangeDetector` on the residuals of the model
   that does not adapt (one false alarm per hour asked) flags the grasp;
-* ``fit_payload`` on the samples since the change's start estimates the load
-  (mass and centre of mass, with standard deviations) every 100 ms;
+* ``fit_payload(refine=False)`` on the samples since the change's start
+  estimates the load (mass and centre of mass, with standard deviations)
+  every 100 ms; at the end ``fit_payload`` refines the arm with the load;
 * the evaluator of ``adaptive_predictor`` (recursive least squares with
   forgetting, one step per sample) follows the new dynamics.
 
@@ -61,16 +62,21 @@ for k, x in enumerate(Xs):
     if detector.update(measured[k] - fixed(qk, qdk, qddk)) and start is None:
         start, flagged = detector.change_start, k
     if start is not None and (k - start) % 100 == 99:
-        p = model.fit_payload(Xs[start : k + 1], measured[start : k + 1]).payload_
+        # the quick estimate (the load alone) every 100 ms
+        p = model.fit_payload(
+            Xs[start : k + 1], measured[start : k + 1], refine=False
+        ).payload_
         masses.append((t[k], p["mass"], p["mass_std"]))
 print(
     f"grasp at {t[grasp]:.3f} s; flagged at {t[flagged]:.3f} s, start {t[start]:.3f} s"
 )
+# at the end, the load and the arm refined together (the default)
 final = model.fit_payload(Xs[start:], measured[start:]).payload_
 radial = np.hypot(*final["com"][:2])
 print(
     f"payload: {final['mass']:.3f} +- {final['mass_std']:.3f} kg (true {load['mass']}), "
-    f"centre {100 * radial:.1f} cm from the last axis (true 5.0)"
+    f"centre {100 * radial:.1f} cm from the last axis (true 5.0), arm refined: "
+    f"{final['refined']}"
 )
 
 
