@@ -372,7 +372,11 @@ def test_friction_torque_and_its_std_under_noise():
     zs = []
     for seed in range(1, 5):
         y = add_paper_noise(y0, 0.05, np.random.default_rng(seed))
-        model = KBMChainDynamics(friction=True, n_starts=12, random_state=0).fit(X, y)
+        # the Laplace intervals are those of the least squares: checked on
+        # the unconstrained fit (the consistent one's descent costs 6 s a fit)
+        model = KBMChainDynamics(
+            friction=True, n_starts=12, physical=False, random_state=0
+        ).fit(X, y)
         f, f_std = model.friction_torque(V, return_std=True)
         assert f_std.shape == f.shape and np.all(f_std > 0)
         assert np.abs(f - ref).max() < 0.05 * np.abs(ref).max()
