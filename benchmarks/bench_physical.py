@@ -27,55 +27,21 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize
 
-from sklearn_kbm import KBMChainDynamics
+sys.path.insert(0, str(Path(__file__).parent))
+from _chain_checks import not_bodies, torus  # noqa: E402
+
+from sklearn_kbm import KBMChainDynamics  # noqa: E402
 from sklearn_kbm.baselines import RigidBodyRegressor
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.metrics import normalized_mean_squared_error
-
-
-def _bodies(model):
-    """Links whose pseudo-inertia (Pinocchio's, of the exported model) is
-    not positive definite; a model that has no export (an unconstrained
-    link of near-zero mass with a first moment) is judged by its public
-    link attributes: mass > 0 and principal moments about the centre of
-    mass positive and satisfying the triangle inequalities."""
-    try:
-        arm = model.to_pinocchio()
-    except ValueError:
-        ev = np.linalg.eigvalsh(model.link_inertia_)
-        ok = (model.link_mass_ > 0) & (ev[:, 0] > 0) & (ev[:, 0] + ev[:, 1] > ev[:, 2])
-        return int((~ok).sum())
-    return sum(
-        int(np.linalg.eigvalsh(inertia.toPseudoInertia().toMatrix())[0] <= 0)
-        for inertia in arm.inertias[1:]
-    )
-
-
-def _lam_min(model, Q):
-    M = model.inertia_matrix(np.atleast_2d(Q))
-    return np.linalg.eigvalsh(0.5 * (M + M.transpose(0, 2, 1)))[:, 0]
-
-
-def _torus(model, n):
-    Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (100_000, n))
-    lam = np.concatenate(
-        [_lam_min(model, Q[i : i + 10_000]) for i in range(0, len(Q), 10_000)]
-    )
-    found = [
-        optimize.minimize(
-            lambda q: _lam_min(model, q)[0], Q[i], method="Nelder-Mead"
-        ).fun
-        for i in np.argsort(lam)[:10]
-    ]
-    return float(lam.min()), float(min(found)), float(np.mean(lam <= 0))
 
 
 def _inertia_of_predictor(predict, Q):
@@ -199,13 +165,13 @@ def main():
             fit_s = time.perf_counter() - t
             key = "physical" if physical else "unconstrained"
             models[key] = model
-            low, found, share = _torus(model, n)
+            low, found, share = torus(model, seed=3)
             row[key] = {
                 "fit_s": fit_s,
                 "nmse": normalized_mean_squared_error(yt, model.predict(Xt)),
                 "cost": model.cost_,
                 "unconstrained_cost": model.unconstrained_cost_,
-                "links_not_bodies": _bodies(model),
+                "links_not_bodies": not_bodies(model),
                 "min_eig_M_torus": low,
                 "min_eig_M_minimiser": found,
                 "share_not_pd_torus": share,

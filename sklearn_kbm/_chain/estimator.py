@@ -6,7 +6,6 @@ from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
-from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -17,28 +16,15 @@ from .._warnings import warn_user
 from .adapt import ChainAdaptMixin
 from .components import ChainComponentsMixin
 from .export import ChainExportMixin
-from .fit import (
-    ChainProblem,
-    canonical_geometry,
-    free_geometry,
-    levenberg_marquardt,
-    multistart,
-    wrap_angles,
-)
-from .newton_euler import gravity_vector, split_geometry
-from .physical import ChainPhysicalMixin, link_bodies
-from .refine import consistent_geometry
+from .fit import ChainProblem, free_geometry
+from .physical import ChainPhysicalMixin
+from .search import ChainSearchMixin
 
 __all__ = ["KBMChainDynamics"]
 
-#: A start whose cost is below this share of the targets' energy is exact.
-EXACT_COST = 1e-20
-#: A consistent cost above the unconstrained one by more than this share
-#: starts the descent of the geometry under the consistent cost.
-COMPROMISE = 1e-3
-
 
 class KBMChainDynamics(
+    ChainSearchMixin,
     ChainAdaptMixin,
     ChainExportMixin,
     ChainPhysicalMixin,
@@ -372,84 +358,6 @@ class KBMChainDynamics(
         with threadpool_limits(limits=1, user_api="blas"):
             self._search(X, Y, rows, gen)
         return self
-
-    def _search(self, X, Y, rows, gen):
-        """The multistart on ``rows``, the refinement on all rows."""
-        n, m = self.n_joints_, len(X)
-        screen = self._problem(X[rows], Y[rows])
-        (theta, _, _, _), self.start_costs_ = multistart(
-            screen,
-            self.n_starts,
-            gen,
-            max_iter=self.max_iter,
-            length=self.length_scale,
-            exact=EXACT_COST,
-            n_jobs=self.n_jobs,
-        )
-        costs = self.start_costs_
-        best = costs.min()
-        if best >= EXACT_COST and (costs <= 1.001 * best).sum() < 2:
-            warn_user(
-                f"the geometry search's lowest cost ({best:.3g} of the targets' "
-                f"energy) was reached by one of {costs.size} starts only; the "
-                "global minimum may have been missed: raise n_starts (or read "
-                "start_costs_).",
-                ConvergenceWarning,
-            )
-        full = self._problem(X, Y) if len(rows) < m else screen
-        theta, coef, cost, self.n_iter_ = levenberg_marquardt(
-            full, theta, max_iter=self.max_iter
-        )
-        if self.physical:
-            theta = canonical_geometry(full, theta, max_iter=self.max_iter)
-        theta = wrap_angles(theta)
-        coef, r, _, self.rank_ = full.solve(theta)
-        self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
-        if self.physical:
-            coef, r = self._physical(full, theta)
-            # (the noise prior's own price is far smaller: 2e-4 of the cost
-            # on a 6-joint UR5 at 5 % noise, where the search's geometry cost
-            # 7.5e-3 more and the descent took it back)
-            limit = (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2
-            if float(r @ r) > limit:
-                theta, coef, r, _ = consistent_geometry(
-                    full,
-                    theta,
-                    lambda t: self._physical(full, t),
-                    max_iter=self.max_iter,
-                    floor=self.unconstrained_cost_ * full.norm2,
-                )
-                theta = wrap_angles(theta)
-        self.geometry_, self.coef_ = theta, coef
-        self.link_mass_, self.link_com_, self.link_inertia_ = link_bodies(
-            coef[: 10 * n]
-        )
-        beta, gamma, self.dh_ = split_geometry(theta, n)
-        self.gravity_vector_ = gravity_vector(beta, gamma, self.gravity_magnitude)
-        self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
-        self._set_uncertainty(full, r)
-        self._init_adaptation(full)
-
-    def _set_uncertainty(self, problem, r):
-        """The noise per joint and the Laplace covariance of all parameters."""
-        n, m = self.n_joints_, problem.n_samples
-        G = np.concatenate(
-            [
-                problem.torque_jacobian(self.geometry_, self.coef_[: 10 * n]),
-                problem.design(self.geometry_),
-            ],
-            axis=1,
-        )
-        # the identifiable directions of (geometry, linear) at the solution
-        U, s, Vt = np.linalg.svd(G, full_matrices=False)
-        keep = s > 1e-8 * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
-        dof = int(keep.sum())
-        R = r.reshape(m, n) / self.output_weights_
-        per_joint = max(m - dof / n, 1.0)
-        self.noise_std_ = np.sqrt((R**2).sum(axis=0) / per_joint)
-        # weighted residual variance: the common scale of the covariance
-        s2 = float(r @ r) / max(m * n - dof, 1)
-        self._cov_root = Vt[keep].T / s[keep] * np.sqrt(s2)
 
     # -- predict --------------------------------------------------------------
     def _torques(self, q, qd, qdd, extra):
