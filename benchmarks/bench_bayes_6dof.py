@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from sklearn_kbm import KBMInverseDynamics
-from sklearn_kbm._fit import begin_fit, fit_from_statistics, sample_statistics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics, paper_regions
+from sklearn_kbm.distributed import begin_fit, fit_from_statistics, sample_statistics
 
 
 def peak_rss_gib():
@@ -75,7 +75,7 @@ def main(n_samples=10_000, ridge=True):
     )
     Xr, Yr, plan = begin_fit(ridge, X, y, solver="normal")
     t0 = time.perf_counter()
-    stats = sample_statistics(ridge, plan, Xr, Yr, validate=False)
+    stats = sample_statistics(plan, Xr, Yr, validate=False)
     acc_s = time.perf_counter() - t0
     ne = stats.normal
     A0 = ne.A.copy()
@@ -84,7 +84,8 @@ def main(n_samples=10_000, ridge=True):
     for rel in (1e-12, 1e-10, 1e-8, 1e-6, 1e-4):
         ne.A[...] = A0
         t0 = time.perf_counter()
-        fit_from_statistics(ridge.set_params(alpha=rel * scale), stats)
+        ridge.set_params(alpha=rel * scale)  # the solve reads the new alpha
+        fit_from_statistics(stats)
         val = nmse(ridge.predict(Xv), yv)
         print(
             f"ridge alpha {rel:.0e} x max diag: validation nMSE {val:.3e} "

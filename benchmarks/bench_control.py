@@ -51,7 +51,7 @@ def median_seconds(fn, *args, n=3000, block=100):
 
 
 def rls_step(W, P, Phi, T, n):
-    from sklearn_kbm._estimation.incremental import rls_update
+    from sklearn_kbm.estimation import rls_update
 
     rls_update(W, P, Phi, T, forgetting_factor=0.999, rows_per_step=n)
 
@@ -63,9 +63,8 @@ def seven_joint_rows(report, model_path=None):
     import pinocchio as pin
 
     from sklearn_kbm import LagrangianTorqueEvaluator
-    from sklearn_kbm._lagrangian import LagrangianLayout
-    from sklearn_kbm._wide import WIDE_CANDIDATES_MAX
     from sklearn_kbm.datasets import load_robot
+    from sklearn_kbm.experiments import lagrangian_layout, wide_candidates_max
 
     n = 7
     robot = load_robot("panda")
@@ -74,7 +73,8 @@ def seven_joint_rows(report, model_path=None):
     t_rnea = median_seconds(pin.rnea, robot.model, robot.data, robot.config(q), qd, qdd)
     report("pinocchio.rnea, Panda, 7 joints", t_rnea)
     terms = ("inertia", "coriolis", "gravity", "viscous", "coulomb")
-    layout = LagrangianLayout(n, friction=terms[3:])
+    layout = lagrangian_layout(n, friction=terms[3:])
+    WIDE_CANDIDATES_MAX = wide_candidates_max()
     theta = rng.normal(size=layout.n_params)
     sparse = theta.copy()
     functions = layout.gravity[1]
@@ -118,14 +118,13 @@ def main(argv=None):
         LagrangianTorqueEvaluator,
         TorqueEvaluator,
     )
-    from sklearn_kbm._estimation.incremental import rls_init_matrix
-    from sklearn_kbm._lagrangian import LagrangianLayout
-    from sklearn_kbm._paper_map import lagrangian_to_paper
     from sklearn_kbm.datasets import (
         load_robot,
         make_forward_kinematics,
         make_inverse_dynamics,
     )
+    from sklearn_kbm.estimation import rls_init_matrix
+    from sklearn_kbm.experiments import lagrangian_layout, lagrangian_to_paper
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seven", action="store_true")
@@ -201,12 +200,12 @@ def main(argv=None):
                     print(f"{'':<52} {1 / t_ad:10.0f} updates/s (goal >= 1,000)")
         else:
             terms = ("inertia", "coriolis", "gravity")
-            layout = LagrangianLayout(n)
+            layout = lagrangian_layout(n)
             theta = np.random.default_rng(0).normal(size=layout.n_params)
             lagrangian = lagrangian_to_paper(theta, layout, terms)
             dense = np.random.default_rng(0).normal(size=lagrangian.shape)
             fr = ("viscous", "coulomb")
-            layout_f = LagrangianLayout(n, friction=fr)
+            layout_f = lagrangian_layout(n, friction=fr)
             theta_f = np.random.default_rng(1).normal(size=layout_f.n_params)
             for label, ev in (
                 (

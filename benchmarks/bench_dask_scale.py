@@ -29,9 +29,13 @@ import psutil
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from sklearn_kbm import KBMInverseDynamics
-from sklearn_kbm._fit import begin_fit, chunk_samples, sample_statistics
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
-from sklearn_kbm.distributed import _merge, fit_dask
+from sklearn_kbm.distributed import (
+    begin_fit,
+    chunk_samples,
+    fit_dask,
+    sample_statistics,
+)
 
 LOG_SAMPLES = 3_600_000  # one hour at 1 kHz
 PAPER = dict(structure="paper")
@@ -126,9 +130,9 @@ def chunk_cost(model, plan, X, y):
     the same cost) and one plain add in place."""
     with threadpool_limits(limits=1):
         t0 = time.perf_counter()
-        s = sample_statistics(model, plan, X, y)
+        s = sample_statistics(plan, X, y)
         t1 = time.perf_counter()
-        out = _merge([s, s])
+        out = s.merge(s)  # as a node of fit_dask's tree
         t2 = time.perf_counter()
         out.normal.A += s.normal.A
         return t1 - t0, t2 - t1, time.perf_counter() - t2
@@ -213,7 +217,7 @@ def six_dof():
     X, y = make_inverse_dynamics(load_robot("puma560", n_joints=6), 500, random_state=0)
     model, _ = prepared("lagrangian", X, y)
     p = model.n_params_  # 23,189
-    m = chunk_samples(model)  # one design block of sample_statistics
+    m = chunk_samples(6, p)  # one design block of sample_statistics (6 rows each)
     gram = 8 * p * p
     need = 2 * gram + 3 * 8 * 6 * m * p  # A, its merge copy, design and its map
     avail = psutil.virtual_memory().available

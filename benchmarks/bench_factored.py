@@ -28,34 +28,21 @@ from pathlib import Path
 import numpy as np
 
 
-def _problem(X, y, n):
-    from sklearn_kbm._chain.fit import ChainProblem
-
-    q, qd, qdd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
-    span = y.max(0) - y.min(0)
-    extra = np.zeros((len(X), n, n))
-    extra[:, np.arange(n), np.arange(n)] = qdd  # armature, as the default fit
-    return ChainProblem(q, qd, qdd, y, span.max() / span, extra, g=9.81, rcond=1e-10)
-
-
 def run_robot(name, n_samples, n_starts):
     import pinocchio as pin
     from threadpoolctl import threadpool_limits
 
     from sklearn_kbm import KBMChainDynamics
-    from sklearn_kbm._chain.fit import _start
     from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
+    from sklearn_kbm.experiments import chain_problem, chain_start_cost
 
     robot = load_robot(name)
     n = robot.n_joints
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
-    problem = _problem(X, y, n)
+    problem = chain_problem(X, y, n)
     t0 = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
-        costs = [
-            _start(problem, seed, 100, 0.05, 1e-3)[2] / problem.norm2
-            for seed in range(n_starts)
-        ]
+        costs = [chain_start_cost(problem, seed) for seed in range(n_starts)]
     search_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     model = KBMChainDynamics(random_state=0).fit(X, y)

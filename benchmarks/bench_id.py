@@ -9,7 +9,7 @@ import numpy as np
 from _timing import best_of
 
 from sklearn_kbm import InverseDynamicsFeatures, KBMInverseDynamics
-from sklearn_kbm._lagrangian import LagrangianLayout
+from sklearn_kbm.experiments import lagrangian_layout
 
 
 def main():
@@ -30,7 +30,7 @@ def main():
             if n < 5
             else float("nan")
         )
-        pl = LagrangianLayout(n).n_params
+        pl = lagrangian_layout(n).n_params
         ml = int(1.3 * pl / n) + 1
         lag = KBMInverseDynamics(structure="lagrangian")
         t_lag = best_of(lag.fit, X[:ml], y[:ml], repeat=1)

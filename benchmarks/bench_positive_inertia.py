@@ -229,8 +229,8 @@ def _told_the_support(robot, X, y):
     (``datasets.lagrangian_parameters``): the best this basis does from these
     samples without the kinematics (``bench_support_bound.py``)."""
     from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm._estimation.evidence import evidence_maximisation
     from sklearn_kbm.datasets import lagrangian_parameters
+    from sklearn_kbm.estimation import evidence_maximisation
 
     model = KBMInverseDynamics(
         structure="lagrangian",

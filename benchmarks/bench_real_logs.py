@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 # ``--velocity-delay``'s argument type, kbm-bench's: seconds, or "auto"
-from sklearn_kbm.experiments._cli import _velocity_delay as velocity_delay_arg
+from sklearn_kbm.experiments import velocity_delay as velocity_delay_arg
 
 
 def _time_split(X, y):

@@ -41,41 +41,26 @@ import numpy as np
 
 
 def regions(robot):
-    from sklearn_kbm.experiments._seven import seven_regions
+    from sklearn_kbm.experiments import seven_regions
 
     return seven_regions(robot)
-
-
-def _timed(module, name, spent):
-    """Wrap ``module.name`` to add its wall time to ``spent[name]``."""
-    fn = getattr(module, name)
-
-    def wrapper(*args, **kw):
-        t0 = time.perf_counter()
-        try:
-            return fn(*args, **kw)
-        finally:
-            spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
-
-    setattr(module, name, wrapper)
 
 
 def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
     import warnings
 
-    import sklearn_kbm._wide as wide
+    from sklearn_kbm.experiments import wide_fit_settings
 
     warnings.simplefilter("ignore")
-    if rounds is not None:  # else the package's default
-        wide.WIDE_ROUNDS = rounds
-    if group_share is not None:
-        wide.WIDE_GROUP_SHARE = group_share
     spent = {}
-    for fn in ("_screen", "_posterior"):
-        _timed(wide, fn, spent)
+    # rounds, group_share: None is the package's default
+    settings = wide_fit_settings(
+        rounds=rounds, group_share=group_share, stage_seconds=spent
+    )
+    wide = settings.__enter__()  # for the whole of this (child) process
     from sklearn_kbm import KBMInverseDynamics
     from sklearn_kbm.datasets import add_paper_noise, load_robot, make_inverse_dynamics
-    from sklearn_kbm.experiments._methods import make_method
+    from sklearn_kbm.experiments import make_method
 
     robot = load_robot(name)
     train, test = regions(robot)
@@ -115,10 +100,10 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
         row["n_params"] = int(model.n_params_)
         row["candidates"] = int(model._posterior[0].active.size)
         row["n_iter"] = int(model.n_iter_)
-        row["rounds"] = wide.WIDE_ROUNDS
-        row["group_share"] = wide.WIDE_GROUP_SHARE
-        row["screening_s"] = round(spent.get("_screen", 0.0), 1)
-        row["posterior_s"] = round(spent.get("_posterior", 0.0), 1)
+        row["rounds"] = wide["rounds"]
+        row["group_share"] = wide["group_share"]
+        row["screening_s"] = round(spent.get("screen", 0.0), 1)
+        row["posterior_s"] = round(spent.get("posterior", 0.0), 1)
     if method == "kbm-factored":
         costs = model.start_costs_
         row["starts_run"] = int(costs.size)

@@ -39,29 +39,19 @@ import numpy as np
 OUT = Path(__file__).parent / "results" / "support_bound.json"
 
 
-def _structure(n):
-    from sklearn_kbm._lagrangian import LagrangianLayout
-    from sklearn_kbm._structures import LagrangianStructure
-
-    return LagrangianStructure(
-        LagrangianLayout(n),
-        terms=("inertia", "coriolis", "gravity"),
-        basis="fourier",
-        gamma=np.full(n, 0.5),
-        center=np.zeros(n),
-        output_weights=np.ones(n),
-    )
-
-
 def run(name, sizes, noise=0.05, seed=0):
-    from sklearn_kbm._estimation.evidence import evidence_maximisation
     from sklearn_kbm.datasets import (
         add_paper_noise,
         lagrangian_parameters,
         load_robot,
         make_inverse_dynamics,
     )
-    from sklearn_kbm.experiments._seven import seven_regions
+    from sklearn_kbm.estimation import evidence_maximisation
+    from sklearn_kbm.experiments import (
+        lagrangian_design,
+        lagrangian_layout,
+        seven_regions,
+    )
 
     robot = load_robot(name)
     n = robot.n_joints
@@ -70,14 +60,13 @@ def run(name, sizes, noise=0.05, seed=0):
     theta = lagrangian_parameters(robot)
     truth_s = time.perf_counter() - t0
     support = np.flatnonzero(np.abs(theta) > 1e-10 * np.abs(theta).max())
-    st = _structure(n)
-    groups = st.column_layout.groups("block+joints+order")
+    groups = lagrangian_layout(n).columns.groups("block+joints+order")
     tests = []
     for k, r in enumerate((train, test)):
         Xt, yt = make_inverse_dynamics(
             robot, 1000, q_range=r, random_state=seed + 7 + k
         )
-        tests.append((Xt, yt, st.design_columns(Xt, support)))
+        tests.append((Xt, yt, lagrangian_design(Xt, n, support)))
     exact = max(
         float(np.abs(P @ theta[support] - yt.ravel()).max() / np.abs(yt).max())
         for _, yt, P in tests
@@ -88,7 +77,7 @@ def run(name, sizes, noise=0.05, seed=0):
         y = add_paper_noise(y0, noise, np.random.default_rng(seed + m + 1))
         sigma = noise * (y0.max(0) - y0.min(0))
         t0 = time.perf_counter()
-        P = st.design_columns(X, support)
+        P = lagrangian_design(X, n, support)
         w = np.tile(1.0 / sigma, m)  # rows weighted by 1 / noise sigma
         A = (P * w[:, None] ** 2).T @ P
         b = (P * w[:, None] ** 2).T @ y.ravel()
@@ -136,8 +125,8 @@ def inertia_rows(rows="puma560:500,puma560:2000,ur5:500,panda:500,panda:2000"):
     from bench_positive_inertia import _data
 
     from sklearn_kbm import KBMInverseDynamics
-    from sklearn_kbm._estimation.evidence import evidence_maximisation
     from sklearn_kbm.datasets import lagrangian_parameters, load_robot
+    from sklearn_kbm.estimation import evidence_maximisation
 
     out = []
     for spec in rows.split(","):

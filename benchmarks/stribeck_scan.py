@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from bench_real_logs import _physics, _split_baxter, _split_staubli
 
-from sklearn_kbm._semiparametric import last_groups
+from sklearn_kbm.experiments import last_groups
 
 CANDIDATES = (None, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
 

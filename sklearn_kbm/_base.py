@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+from functools import partial
 from numbers import Integral, Real
 
 import numpy as np
@@ -19,20 +20,10 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._columns import GROUPINGS
-from ._estimation.incremental import (
-    RLS_MAX_PARAMS,
-    nlms_update,
-    rls_init_matrix,
-    rls_update,
-)
-from ._fit import (
-    FIT_MAX_BYTES,
-    begin_fit,
-    chunk_samples,
-    fit_from_statistics,
-    sample_statistics,
-)
+from ._estimation.modes import make_mode
+from ._fit import FitContext, begin_fit, fit_from_statistics, sample_statistics
 from ._noise import fit_joint_noise
+from ._partial_fit import IncrementalMixin
 
 #: Design rows evaluated at once for predictive standard deviations (at most
 #: ``STD_CHUNK_BYTES`` of design).
@@ -42,11 +33,6 @@ STD_CHUNK_BYTES = 64 * 2**20
 #: Posteriors over at most this fraction of the columns get their standard
 #: deviations from the design of those columns only.
 SPARSE_STD_FRACTION = 0.25
-
-#: ``rls_init="auto"``: ``P = RLS_AUTO_SCALE / s * I`` with ``s`` the mean
-#: squared feature value of the first batch; RLS then equals ridge with an
-#: ``alpha`` of ``1e-6`` times the per-sample scale (a negligible bias).
-RLS_AUTO_SCALE = 1e6
 
 #: ``predict`` of at most this many samples runs the model's control-rate
 #: evaluator (built once per set of coefficients, in Fourier coordinates;
@@ -70,7 +56,7 @@ _MODE_ATTRIBUTES = (
 __all__ = ["KBMRegressorBase"]
 
 
-class KBMRegressorBase(RegressorMixin, BaseEstimator):
+class KBMRegressorBase(IncrementalMixin, RegressorMixin, BaseEstimator):
     """Shared machinery of the KBM regressors (not public).
 
     A subclass provides its structure object (``_structure``, see
@@ -117,9 +103,9 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             The fitted estimator.
         """
         X, Y, plan = begin_fit(self, X, y, whole=True)
-        stats = sample_statistics(self, plan, X, Y, validate=False)
+        stats = sample_statistics(plan, X, Y, validate=False)
         warm, noise = {}, self._weights_from_noise()
-        fit_from_statistics(self, stats, data=(X, Y), warm=warm, final=not noise)
+        fit_from_statistics(stats, data=(X, Y), warm=warm, final=not noise)
         del stats
         if noise:
             fit_joint_noise(self, X, Y, plan, warm)
@@ -152,10 +138,10 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         for X, y in batches:
             if stats is None:
                 X, y, plan = begin_fit(self, X, y, solver="normal")
-            stats = sample_statistics(self, plan, X, y, out=stats)
+            stats = sample_statistics(plan, X, y, out=stats)
         if stats is None:
             raise ValueError("fit_batches got no (X, y) blocks.")
-        return fit_from_statistics(self, stats)
+        return fit_from_statistics(stats)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def partial_fit(self, X, y):
@@ -335,45 +321,54 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             T = T * scale[:, None]
         return Phi, T
 
-    def _check_alpha(self):
-        a = self.alpha
-        if not isinstance(a, str) and np.ndim(a) > 0:
-            a = np.asarray(a, dtype=float)
-            if a.ndim != 1 or a.size == 0 or np.any(~np.isfinite(a)) or np.any(a < 0):
-                raise ValueError(
-                    f"alpha as candidates must be a non-empty 1-D array of "
-                    f"non-negative finite values; got {self.alpha!r}."
-                )
-        return a
-
-    @property
-    def _plain_least_squares(self):
-        """Ridge mode with ``alpha=0``."""
-        a = self.alpha
+    def _begin_fit(self, X, y, *, y_range, whole):
+        """Validate the first samples of a fit, set the model up and return
+        its fit context (:class:`~._fit.FitContext`), for :mod:`._fit`."""
+        self._validate_params()
+        X, Y = self._validate_Xy(X, y, reset=True)
+        if y_range is None:
+            y_range = (np.min(Y, axis=0), np.max(Y, axis=0))
+        self._setup(X, Y, y_range=y_range)
+        mode = make_mode(self)
+        mode.check(self._structure.column_layout, self.n_params_)
+        self._check_fit(mode, whole=whole)
         return (
-            self.estimation == "ridge"
-            and not isinstance(a, str)
-            and np.ndim(a) == 0
-            and float(a) == 0.0
+            X,
+            Y,
+            FitContext(
+                name=type(self).__name__,
+                structure=self._structure,
+                mode_of=partial(make_mode, self),
+                n_params=self.n_params_,
+                basis=self.basis,
+                solver=self.solver,
+                validate=partial(self._validate_Xy, reset=False),
+                rows=self._weighted_rows,
+                store=self._store_fit,
+            ),
         )
+
+    def _check_fit(self, mode, *, whole):
+        """Hook: cross-parameter checks of a fit in ``mode`` (``whole``: all
+        the samples at hand)."""
+        if not whole and self._weights_from_noise():
+            raise ValueError(
+                "output_weights='noise' refits the model with the noise of each "
+                "joint, which needs all the samples at hand; use fit, or pass the "
+                "output_weights_ of a fit with output_weights='noise' (on a subset "
+                "of the samples) as output_weights."
+            )
+
+    def _store_fit(self, W, info, m, final):
+        """The fit path's store callback: coefficients and fitted attributes,
+        then (``final``) the model's last step."""
+        self._store_batch(W, info, m)
+        return self._finish_batch() if final else self
 
     def _weights_from_noise(self):
         """Whether the row weights are re-estimated from the fit's noise per
         output (:mod:`._noise`)."""
         return False
-
-    def _check_mode_parameters(self):
-        """Cross-parameter checks of the estimation mode (in ``fit``)."""
-        if self.estimation == "bayesian":
-            self._column_layout().groups(self.prior_groups)  # raises if nonsense
-
-    def _check_max_terms(self, rows, m):
-        if self.max_terms is not None and self.max_terms > rows:
-            raise ValueError(
-                f"max_terms={self.max_terms} exceeds the {rows} equations of "
-                f"the data ({m} samples x {self._structure.rows_per_sample} rows "
-                f"each): a sparse model cannot have more terms than equations."
-            )
 
     def _store_batch(self, W, info, m):
         self._set_W(W)
@@ -396,11 +391,13 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
         posterior = getattr(self, "_posterior", None)
         if not posterior:
             raise ValueError(
-                f"return_std=True needs a model fitted with estimation='bayesian'; "
-                f"this {type(self).__name__} has estimation={self.estimation!r}"
+                f"return_std=True needs a model fitted with estimation='bayesian' "
+                f"and not refined by partial_fit since (which drops the "
+                f"posterior); this {type(self).__name__} has "
+                f"estimation={self.estimation!r}"
                 + (
-                    " and was refined by partial_fit since, which drops the posterior."
-                    if self.estimation == "bayesian"
+                    ", refined by partial_fit."  # a Bayesian fit's precisions
+                    if getattr(self, "lambda_", None) is not None
                     else "."
                 )
             )
@@ -431,79 +428,3 @@ class KBMRegressorBase(RegressorMixin, BaseEstimator):
             )
             parts.append(structure.rows_to_outputs(var))
         return np.sqrt(self._outputs(np.concatenate(parts)))
-
-    def _incremental_update(self, X, Y):
-        """NLMS or RLS steps over the samples in order, a chunk of design rows
-        at a time (memory independent of the batch size)."""
-        structure = self._structure
-        W = self._get_W().copy()
-        method = self.incremental
-        if method == "auto":
-            method = "rls" if self.n_params_ <= RLS_MAX_PARAMS else "nlms"
-        step = chunk_samples(self)
-        chunks = [slice(a, a + step) for a in range(0, X.shape[0], step)]
-        if method == "nlms":
-            # one normalised step per equation (row): invariant to row weights;
-            # in Fourier coordinates, where the features are orthogonal over
-            # the circle and the steps converge (in Bezier ones they crawl)
-            W = structure.to_fourier(W)
-            for sl in chunks:
-                Phi, T = self._weighted_rows(X[sl], Y[sl], basis="fourier")
-                nlms_update(
-                    W, Phi, T, learning_rate=self.learning_rate, epsilon=self.epsilon
-                )
-            W = structure.from_fourier(W)
-        else:  # rls
-            P = getattr(self, "_P", None)
-            if P is None:
-                self._check_rls_size()
-            for sl in chunks:
-                Phi, T = self._weighted_rows(X[sl], Y[sl])
-                if P is None:
-                    init = self._rls_init_value(X, Y, chunks, Phi)
-                    P = rls_init_matrix(self.n_params_, init)
-                W, P = rls_update(
-                    W,
-                    P,
-                    Phi,
-                    T,
-                    forgetting_factor=self.forgetting_factor,
-                    rows_per_step=structure.rows_per_sample,
-                )
-            self._P = P
-        self._set_W(W)
-        self.n_samples_seen_ += X.shape[0]
-        return self
-
-    def _check_rls_size(self):
-        """Refuse, before allocating, an RLS ``P`` beyond the limit of a fit's
-        arrays."""
-        p = self.n_params_
-        if 8.0 * p * p > FIT_MAX_BYTES:
-            raise ValueError(
-                f"incremental='rls' keeps a {p} x {p} matrix "
-                f"({8.0 * p * p / 2**30:.1f} GiB), more than the limit of "
-                f"{FIT_MAX_BYTES / 2**30:.0f} GiB; use incremental='nlms' (or "
-                f"'auto', which takes NLMS beyond {RLS_MAX_PARAMS} parameters)."
-            )
-
-    def _rls_init_value(self, X, Y, chunks, first):
-        """RLS's initial ``P = value * I`` (``first``: the design rows of the
-        first chunk)."""
-        p = self.n_params_
-        init = self.rls_init
-        if not isinstance(init, str):
-            return init
-        # "auto": scale-aware, from the mean squared feature value of the batch
-        # (a second pass over the design only for a batch of several chunks)
-        parts = (
-            [first]
-            if len(chunks) == 1
-            else (self._weighted_rows(X[sl], Y[sl])[0] for sl in chunks)
-        )
-        total, rows = 0.0, 0
-        for Phi in parts:
-            total += float(np.sum(Phi * Phi))
-            rows += Phi.shape[0]
-        s = total / max(rows, 1) / p
-        return RLS_AUTO_SCALE / s if s > 0 else RLS_AUTO_SCALE

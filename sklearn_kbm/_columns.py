@@ -25,7 +25,7 @@ import numpy as np
 
 from ._basis import joint_factors
 
-__all__ = ["ColumnLayout", "Segment", "GROUPINGS"]
+__all__ = ["ColumnLayout", "Segment", "GROUPINGS", "paper_segments"]
 
 #: The named ways of grouping columns for the Bayesian prior.
 GROUPINGS = ("block+joints+order", "block+joints", "block", "joints", "single")
@@ -386,3 +386,23 @@ def fourier_to_bezier(degree: int, gamma: float) -> np.ndarray:
     B, _ = joint_factors(theta, degree=degree, gamma=gamma, basis="bezier")
     T, *_ = np.linalg.lstsq(F[:, 0], B[:, 0], rcond=None)
     return T
+
+
+def paper_segments(terms, n):
+    """Column segments of ``B_(M,C,h)`` (the paper's inverse-dynamics
+    features), in the order of ``InverseDynamicsFeatures.transform``."""
+    distal = tuple(range(1, n))
+    segments = []
+    for t in terms:
+        if t == "inertia":
+            segments += [Segment(f"qdd{j}", distal, 4) for j in range(n)]
+        elif t == "coriolis":
+            j, k = np.triu_indices(n)
+            segments += [Segment(f"qd{a}*qd{c}", distal, 4) for a, c in zip(j, k)]
+        elif t == "gravity":
+            segments.append(Segment("h", tuple(range(n)), 2))
+        elif t == "viscous":
+            segments.append(Segment("viscous", (), n_mult=n))
+        else:  # "coulomb", "stribeck"
+            segments.append(Segment(t, (), n_mult=2 * n))
+    return segments

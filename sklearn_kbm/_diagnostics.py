@@ -11,19 +11,20 @@ __all__ = ["Diagnostics"]
 
 
 class Diagnostics:
-    """The fit diagnostics of a set-up estimator.
+    """The fit diagnostics of a set-up model.
 
     Parameters
     ----------
-    estimator : KBMForwardKinematics or KBMInverseDynamics
-        Set up for a fit (its structure and parameter count known).
+    ctx : FitContext
+        The model's fit context (:mod:`._fit`): its structure, estimation
+        mode and parameter count.
     """
 
-    def __init__(self, estimator):
-        self.name = type(estimator).__name__
-        self.estimation = estimator.estimation
-        self.structure = estimator._structure
-        self.n_params = estimator.n_params_
+    def __init__(self, ctx):
+        self.name = ctx.name
+        self.minimum_norm = ctx.mode.minimum_norm
+        self.structure = ctx.structure
+        self.n_params = ctx.n_params
 
     def minimum_samples(self) -> int:
         """Fewest samples that give as many equations as parameters."""
@@ -32,7 +33,7 @@ class Diagnostics:
     def warn_if_underdetermined(self, m):
         """Warn when ``m`` samples give fewer equations than parameters (ridge)."""
         p = self.n_params
-        if self.estimation == "ridge" and m * self.structure.rows_per_sample < p:
+        if self.minimum_norm and m * self.structure.rows_per_sample < p:
             warn_user(
                 f"{self.name} has {p} parameters and got {m} samples; "
                 f"at least {self.minimum_samples()} samples are needed for a "

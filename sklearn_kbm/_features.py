@@ -21,13 +21,14 @@ from ._basis import (
     n_basis_functions,
     tensor_basis,
 )
-from ._columns import ColumnLayout, Segment
+from ._columns import ColumnLayout, Segment, paper_segments
 from ._friction import (
     check_transmission,
     coulomb_columns,
     motor_velocities,
     stribeck_factor,
 )
+from ._joint_arrays import check_terms, split_joint_columns
 
 __all__ = ["BezierFeatures", "InverseDynamicsFeatures"]
 
@@ -209,53 +210,6 @@ def _check_degree(degree):
         raise ValueError(f"degree must be 2 or 4; got {degree}.")
 
 
-_ID_TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb", "stribeck")
-
-
-def split_joint_columns(X, n_joints=None, *, what="X"):
-    """Split ``X = [q, qd, qdd]`` into its three blocks, checking the column count."""
-    c = X.shape[1]
-    if c % 3 or c == 0 or (n_joints is not None and c != 3 * n_joints):
-        expected = "3*n_joints" if n_joints is None else f"3*n_joints = {3 * n_joints}"
-        raise ValueError(
-            f"{what} has {c} columns; inverse dynamics needs {expected} columns "
-            f"[q, qd, qdd]."
-        )
-    n = c // 3
-    return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
-
-
-def check_terms(terms, allowed=_ID_TERMS):
-    if isinstance(terms, str):
-        terms = (terms,)
-    terms = tuple(terms)
-    bad = [t for t in terms if t not in allowed]
-    if bad or not terms or len(set(terms)) != len(terms):
-        raise ValueError(
-            f"terms must be a non-empty subset of {allowed} without repeats; got {terms!r}."
-        )
-    return tuple(t for t in allowed if t in terms)  # canonical order
-
-
-def _paper_segments(terms, n):
-    """Column segments of ``B_(M,C,h)``, in the order of :meth:`transform`."""
-    distal = tuple(range(1, n))
-    segments = []
-    for t in terms:
-        if t == "inertia":
-            segments += [Segment(f"qdd{j}", distal, 4) for j in range(n)]
-        elif t == "coriolis":
-            j, k = np.triu_indices(n)
-            segments += [Segment(f"qd{a}*qd{c}", distal, 4) for a, c in zip(j, k)]
-        elif t == "gravity":
-            segments.append(Segment("h", tuple(range(n)), 2))
-        elif t == "viscous":
-            segments.append(Segment("viscous", (), n_mult=n))
-        else:  # "coulomb", "stribeck"
-            segments.append(Segment(t, (), n_mult=2 * n))
-    return segments
-
-
 class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimator):
     r"""The paper's coefficient matrix ``B_(M,C,h)(theta, theta_d, theta_dd)``.
 
@@ -420,7 +374,7 @@ class InverseDynamicsFeatures(_ColumnLayoutMixin, TransformerMixin, BaseEstimato
             col += sizes[t]
         check_n_columns(col, 0, f"InverseDynamicsFeatures of {n} joints")
         self.n_output_features_ = col
-        self._segments = _paper_segments(self.terms_, n)
+        self._segments = paper_segments(self.terms_, n)
         return self
 
     def transform(self, X):

@@ -4,42 +4,39 @@ A fit is a sum over samples. Whatever gathers the samples (``fit`` on an
 array, ``fit_batches`` on an iterable of blocks, ``fit_dask`` on a cluster),
 it runs the same three functions:
 
-1. :func:`begin_fit` - validate the first samples, set the model up (its
-   structure object, the row weights from a statistic of the targets), check
-   the estimation mode and choose a :class:`FitPlan` (solve basis, solver);
+1. :func:`begin_fit` - the estimator validates the first samples and sets
+   itself up (its structure object, the row weights from a statistic of the
+   targets, its estimation mode object) and hands back a :class:`FitContext`;
+   the fit chooses a :class:`FitPlan` (solve basis, solver);
 2. :func:`sample_statistics` - the :class:`FitStatistics` of some samples:
    their normal equations (merged over chunks, blocks or workers), or the
    weighted design itself where the mode solves from it;
 3. :func:`fit_from_statistics` - the estimation mode on the statistics, the
    coefficients mapped to the model's basis and stored.
 
-What differs between the models (design rows, layout, coefficient shapes)
-lives in their structure object (:mod:`._structures`); how parameters are
-estimated from a design or its statistics lives in :mod:`._estimation`.
+The fit path knows a model only through its context: the structure object
+(:mod:`._structures`: design rows, layout, coefficient shapes), the mode
+object (:mod:`._estimation.modes`) and three callbacks (validate, rows,
+store). It calls one private method of the estimator, ``_begin_fit``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
 from ._diagnostics import Diagnostics
-from ._estimation._linalg import symmetrize_upper
-from ._estimation.evidence import evidence_per_output
-from ._estimation.least_squares import (
-    NormalEquations,
-    orthonormal_maps,
-    ridge_from_normal_equations,
-    solve_least_squares,
-)
-from ._estimation.matching_pursuit import pursuit_per_output
+from ._estimation.least_squares import NormalEquations
+from ._estimation.modes import EstimationMode
 from ._warnings import warn_user
 from ._wide import fit_wide_bayesian, screening_samples, wide_bytes
 
 __all__ = [
     "LSTSQ_MAX_BYTES",
+    "FitContext",
     "FitPlan",
     "FitStatistics",
     "FIT_MAX_BYTES",
@@ -72,11 +69,61 @@ CHUNK_MIN_ROWS = 2048
 
 
 @dataclass
+class FitContext:
+    """What the fit path knows of a model, from its ``_begin_fit``.
+
+    Attributes
+    ----------
+    name : str
+        The estimator's class name (for messages).
+    structure : object
+        Its structure object (design rows, column layout, coefficients).
+    mode_of : callable
+        ``mode_of() -> EstimationMode``: its estimation mode, from its
+        current parameters (a solve after ``set_params(alpha=...)`` on the
+        same statistics takes the new ones); :attr:`mode` calls it.
+    n_params : int
+        Parameters per output column of the solve.
+    basis : {"bezier", "fourier"}
+        The model's basis (the coefficients are stored in it).
+    solver : {"auto", "lstsq", "normal"}
+        The solver the estimator asks for.
+    validate : callable
+        ``validate(X, y) -> (X, Y)``: later samples against the fitted input
+        description.
+    rows : callable
+        ``rows(X, Y, *, basis=None, columns=None) -> (Phi, T)``: the weighted
+        design rows and targets of validated samples.
+    store : callable
+        ``store(W, info, n_samples, final) -> estimator``: the coefficients
+        (in the model's basis) and the mode's fitted attributes; ``final``:
+        this is the model the fit returns (its last step runs).
+    """
+
+    name: str
+    structure: object
+    mode_of: Callable[[], EstimationMode]
+    n_params: int
+    basis: str
+    solver: str
+    validate: Callable
+    rows: Callable
+    store: Callable
+
+    @property
+    def mode(self) -> EstimationMode:
+        """The estimation mode of the estimator's current parameters."""
+        return self.mode_of()
+
+
+@dataclass
 class FitPlan:
     """What a fit decides once, from its first samples.
 
     Attributes
     ----------
+    ctx : FitContext
+        The model's fit context.
     basis : {"bezier", "fourier"}
         Basis of the solve (the coefficients are mapped to the model's).
     solver : {"lstsq", "normal", "dual"}
@@ -87,6 +134,7 @@ class FitPlan:
         Per-joint orthonormal maps of plain least squares on normal equations.
     """
 
+    ctx: FitContext
     basis: str
     solver: str
     maps: dict | None = None
@@ -168,36 +216,22 @@ def begin_fit(estimator, X, y, *, y_range=None, whole=False, solver=None):
     Y : ndarray
         Their validated targets.
     plan : FitPlan
-        The fit's plan.
+        The fit's plan (its ``ctx`` the model's fit context).
     """
-    estimator._validate_params()
-    if not whole and estimator._weights_from_noise():
-        raise ValueError(
-            "output_weights='noise' refits the model with the noise of each "
-            "joint, which needs all the samples at hand; use fit, or pass the "
-            "output_weights_ of a fit with output_weights='noise' (on a subset "
-            "of the samples) as output_weights."
-        )
-    X, Y = estimator._validate_Xy(X, y, reset=True)
-    if y_range is None:
-        y_range = (np.min(Y, axis=0), np.max(Y, axis=0))
-    estimator._setup(X, Y, y_range=y_range)
-    estimator._check_mode_parameters()
+    X, Y, ctx = estimator._begin_fit(X, y, y_range=y_range, whole=whole)
     n_samples = X.shape[0] if whole else None
-    plan = make_plan(estimator, X, n_samples=n_samples, solver=solver)
-    check_fit_size(estimator, plan, n_samples)
+    plan = make_plan(ctx, X, n_samples=n_samples, solver=solver)
+    check_fit_size(plan, n_samples)
     return X, Y, plan
 
 
-def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
+def sample_statistics(plan, X, y, *, out=None, validate=True):
     """The fit statistics of some samples (added into ``out`` if given).
 
     Parameters
     ----------
-    estimator : KBMForwardKinematics or KBMInverseDynamics
-        Set up by :func:`begin_fit`.
     plan : FitPlan
-        The fit's plan.
+        The fit's plan, from :func:`begin_fit`.
     X : array-like of shape (n_samples, n_features)
         Samples.
     y : array-like of shape (n_samples,) or (n_samples, n_outputs)
@@ -212,61 +246,61 @@ def sample_statistics(estimator, plan, X, y, *, out=None, validate=True):
     stats : FitStatistics
         The statistics (``out`` itself where given).
     """
+    ctx = plan.ctx
     if validate:
-        X, y = estimator._validate_Xy(X, y, reset=False)
-    Z = estimator._structure.excitation_inputs(X)
+        X, y = ctx.validate(X, y)
+    Z = ctx.structure.excitation_inputs(X)
     lo, hi = Z.min(axis=0), Z.max(axis=0)
     if plan.solver in ("dual", "lstsq") and out is not None:
         raise ValueError("statistics that keep the design cannot be merged.")
     if plan.solver == "dual":  # the design of the screening samples is kept
-        idx = screening_samples(X.shape[0], estimator._structure.rows_per_sample)
-        Phi, T = estimator._weighted_rows(X[idx], y[idx], basis=plan.basis)
+        idx = screening_samples(X.shape[0], ctx.structure.rows_per_sample)
+        Phi, T = ctx.rows(X[idx], y[idx], basis=plan.basis)
         return FitStatistics(plan, X.shape[0], lo, hi, None, (Phi, T))
     if plan.solver == "lstsq":  # the design is kept
-        Phi, T = estimator._weighted_rows(X, y, basis=plan.basis)
+        Phi, T = ctx.rows(X, y, basis=plan.basis)
         normal = None
-        if estimator.estimation == "bayesian":
-            normal = NormalEquations(estimator.n_params_, T.shape[1]).add(Phi, T)
+        if ctx.mode.keeps_normal_with_design:
+            normal = NormalEquations(ctx.n_params, T.shape[1]).add(Phi, T)
         return FitStatistics(plan, X.shape[0], lo, hi, normal, (Phi, T))
     stats = out
     if stats is None:
-        normal = NormalEquations(estimator.n_params_, estimator._structure.n_columns)
+        normal = NormalEquations(ctx.n_params, ctx.structure.n_columns)
         stats = FitStatistics(plan, 0, lo, hi, normal)
-    for Phi, T in _solve_rows(estimator, plan, X, y):
+    for Phi, T in _solve_rows(plan, X, y):
         stats.normal.add(Phi, T)
     stats.n_samples += X.shape[0]
     stats.x_min, stats.x_max = np.minimum(stats.x_min, lo), np.maximum(stats.x_max, hi)
     return stats
 
 
-def _solve_rows(estimator, plan, X, Y):
+def _solve_rows(plan, X, Y):
     """The weighted design rows and targets of validated samples in the
     coordinates of the solve, a chunk of samples at a time."""
-    layout = estimator._structure.column_layout if plan.maps else None
-    step = chunk_samples(estimator)
+    ctx = plan.ctx
+    layout = ctx.structure.column_layout if plan.maps else None
+    step = chunk_samples(ctx.structure.rows_per_sample, ctx.n_params)
     for a in range(0, X.shape[0], step):
         sl = slice(a, a + step)
-        Phi, T = estimator._weighted_rows(X[sl], Y[sl], basis=plan.basis)
+        Phi, T = ctx.rows(X[sl], Y[sl], basis=plan.basis)
         if plan.maps:
             Phi = layout.map_design(Phi, plan.maps)
         yield Phi, T
 
 
-def _normal_residual(estimator, plan, X, Y, W):
+def _normal_residual(plan, X, Y, W):
     """``Phi^T (T - Phi W)`` over the samples, in the coordinates of the solve."""
     G = np.zeros_like(W)
-    for Phi, T in _solve_rows(estimator, plan, X, Y):
+    for Phi, T in _solve_rows(plan, X, Y):
         G += Phi.T @ (T - Phi @ W)
     return G
 
 
-def fit_from_statistics(estimator, stats, *, data=None, warm=None, final=True):
+def fit_from_statistics(stats, *, data=None, warm=None, final=True):
     """Estimate the parameters from the statistics and store them.
 
     Parameters
     ----------
-    estimator : KBMForwardKinematics or KBMInverseDynamics
-        Set up by :func:`begin_fit`.
     stats : FitStatistics
         Of all the samples.
     data : (X, Y) or None
@@ -281,93 +315,49 @@ def fit_from_statistics(estimator, stats, *, data=None, warm=None, final=True):
         from them: a refit of the same samples with other row weights
         (``output_weights="noise"``).
     final : bool, default=True
-        Whether this is the model the fit returns: its ``_finish_batch``
-        step (the positive-definite inertia of the dynamics) runs. False for
-        the fits of ``output_weights="noise"``, whose weights move again.
+        Whether this is the model the fit returns: its last step (the
+        positive-definite inertia of the dynamics) runs. False for the fits
+        of ``output_weights="noise"``, whose weights move again.
 
     Returns
     -------
     estimator : KBMForwardKinematics or KBMInverseDynamics
         Fitted.
     """
-    diag = Diagnostics(estimator)
+    plan = stats.plan
+    ctx, m = plan.ctx, stats.n_samples
+    diag = Diagnostics(ctx)
     diag.warn_if_unexcited(stats.x_min, stats.x_max)
-    m, plan = stats.n_samples, stats.plan
     diag.warn_if_underdetermined(m)
-    structure = estimator._structure
     if plan.solver == "dual":
         if data is None:
             raise ValueError(
-                f"the Bayesian fit of {estimator.n_params_} parameters runs in "
+                f"the Bayesian fit of {ctx.n_params} parameters runs in "
                 "sample space and needs all the samples at hand; use fit."
             )
-        W, info, converged = fit_wide_bayesian(estimator, stats, *data, warm=warm)
-        _warn_unconverged(estimator, converged)
-    elif stats.normal is None:  # ridge on the design
-        report = {}
-        W, alpha = solve_least_squares(
-            *stats.design, estimator._check_alpha(), report=report
-        )
-        diag.warn_if_rank_deficient(m, plan.basis, **report)
-        info = {"alpha_": alpha, "n_iter_": 1}
-    elif estimator.estimation == "ridge":
+        W, info, converged = fit_wide_bayesian(ctx, stats, *data, warm=warm)
+    else:
         residual = None
-        if data is not None:
+        if data is not None and stats.normal is not None:
 
             def residual(W):
-                return _normal_residual(estimator, plan, *data, W)
+                return _normal_residual(plan, *data, W)
 
-        W, alpha, rank, null = ridge_from_normal_equations(
-            stats.normal,
-            estimator._check_alpha(),
-            layout=structure.column_layout,
-            maps=plan.maps,
-            residual=residual,
+        W, info, converged = ctx.mode.solve(
+            ctx, stats, diag=diag, residual=residual, warm=warm
         )
-        if alpha == 0.0:
-            diag.warn_if_rank_deficient(m, plan.basis, rank, null)
-        info = {"alpha_": alpha, "n_iter_": 1}
-    else:
-        A = symmetrize_upper(stats.normal.A)
-        if estimator.estimation == "bayesian":
-            W, info, converged = evidence_per_output(
-                A,
-                stats.normal,
-                structure.column_layout.groups(estimator.prior_groups),
-                max_iter=estimator.max_iter,
-                tol=estimator.tol,
-                design=stats.design,
-                starts=None if warm is None else warm.get("starts"),
-            )
-            if warm is not None:
-                warm["starts"] = list(
-                    zip(np.atleast_1d(info["alpha_"]), np.atleast_2d(info["lambda_"]))
-                )
-            _warn_unconverged(estimator, converged)
-        else:
-            estimator._check_max_terms(stats.normal.n_rows, m)
-            W, info = pursuit_per_output(
-                A,
-                stats.normal,
-                max_terms=estimator.max_terms,
-                criterion=estimator.criterion,
-            )
-    if plan.basis != estimator.basis:
-        W = structure.from_fourier(W)
-    estimator._store_batch(W, info, m)
-    return estimator._finish_batch() if final else estimator
-
-
-def _warn_unconverged(estimator, converged):
     if not converged:
         warn_user(
             f"the evidence maximisation did not converge in max_iter="
-            f"{estimator.max_iter} iterations; increase max_iter.",
+            f"{ctx.mode.max_iter} iterations; increase max_iter.",
             ConvergenceWarning,
         )
+    if plan.basis != ctx.basis:
+        W = ctx.structure.from_fourier(W)
+    return ctx.store(W, info, m, final)
 
 
-def make_plan(estimator, X, *, n_samples=None, solver=None):
+def make_plan(ctx, X, *, n_samples=None, solver=None):
     """The solve basis and solver of a fit whose first samples are ``X``.
 
     The Bayesian and sparse modes work in Fourier coordinates (their
@@ -383,32 +373,17 @@ def make_plan(estimator, X, *, n_samples=None, solver=None):
     in a basis orthonormal over the first samples' angles
     (:func:`~._estimation.least_squares.orthonormal_maps`).
     """
-    structure = estimator._structure
-    p, rows_per_sample = estimator.n_params_, structure.rows_per_sample
-    rows = None if n_samples is None else n_samples * rows_per_sample
-    basis = "fourier"
-    if estimator.estimation == "ridge" and (
-        not estimator._plain_least_squares or (rows is not None and rows < p)
-    ):
-        basis = estimator.basis
-    solver = solver or estimator.solver
-    if estimator.estimation == "sparse":  # the pursuit runs on normal equations
-        solver = "normal"
-    elif (
-        estimator.estimation == "bayesian"
-        and solver == "auto"
-        and rows is not None
-        and p > wide_params()
-        and structure.wide_bayesian
-    ):
-        solver = "dual"
-    elif solver == "auto":
-        small = rows is not None and rows * p * 8 <= LSTSQ_MAX_BYTES
-        solver = "lstsq" if small else "normal"
-    maps = None
-    if solver == "normal" and estimator._plain_least_squares and basis == "fourier":
-        maps = orthonormal_maps(structure.column_layout, *structure.joint_angles(X))
-    return FitPlan(basis, solver, maps)
+    structure, mode = ctx.structure, ctx.mode
+    p = ctx.n_params
+    rows = None if n_samples is None else n_samples * structure.rows_per_sample
+    basis = mode.solve_basis(ctx.basis, rows, p)
+    known = rows is not None
+    solver = mode.solver(
+        solver or ctx.solver,
+        small=known and rows * p * 8 <= LSTSQ_MAX_BYTES,
+        wide=known and p > wide_params() and structure.wide_bayesian,
+    )
+    return FitPlan(ctx, basis, solver, mode.maps(ctx, basis, solver, X))
 
 
 def wide_params() -> int:
@@ -418,30 +393,42 @@ def wide_params() -> int:
     return int(np.sqrt(FIT_MAX_BYTES / 8.0))
 
 
-def chunk_samples(estimator) -> int:
-    """Samples per chunk of the normal-equations accumulation of a set-up
-    estimator (``CHUNK_BYTES`` of design, at least ``CHUNK_MIN_ROWS`` rows)."""
-    rps = estimator._structure.rows_per_sample
-    rows = max(CHUNK_BYTES // (8 * estimator.n_params_), CHUNK_MIN_ROWS)
-    return max(rows // rps, 1)
+def chunk_samples(rows_per_sample: int, n_params: int) -> int:
+    """Samples per chunk of the normal-equations accumulation of a model with
+    ``rows_per_sample`` design rows per sample and ``n_params`` columns:
+    ``CHUNK_BYTES`` of design, at least ``CHUNK_MIN_ROWS`` rows.
+
+    Parameters
+    ----------
+    rows_per_sample : int
+        Design rows per sample (the joints, for the Lagrangian structure).
+    n_params : int
+        Design columns.
+
+    Returns
+    -------
+    n : int
+        Samples per chunk (at least 1).
+    """
+    rows = max(CHUNK_BYTES // (8 * n_params), CHUNK_MIN_ROWS)
+    return max(rows // rows_per_sample, 1)
 
 
-def check_fit_size(estimator, plan, n_samples=None):
+def check_fit_size(plan, n_samples=None):
     """Refuse, before allocating, a fit whose arrays exceed ``FIT_MAX_BYTES``,
     saying how large they are and what fits instead.
 
     Parameters
     ----------
-    estimator : KBMForwardKinematics or KBMInverseDynamics
-        Set up (its parameter count known).
     plan : FitPlan
-        The fit's plan (its solver).
+        The fit's plan (its solver, its model's context).
     n_samples : int or None
         Number of samples, where known (the design kept whole).
     """
-    p = estimator.n_params_
-    rps = estimator._structure.rows_per_sample
-    name = type(estimator).__name__
+    ctx, mode = plan.ctx, plan.ctx.mode
+    p = ctx.n_params
+    rps = ctx.structure.rows_per_sample
+    name = ctx.name
     limit = FIT_MAX_BYTES / 2**30
     # samples whose design (three copies) fits in the limit
     m_max = int(FIT_MAX_BYTES // (3 * 8 * p * rps))
@@ -461,29 +448,19 @@ def check_fit_size(estimator, plan, n_samples=None):
         need = wide_bytes(p, rps, n_samples)
         if need > FIT_MAX_BYTES:
             raise ValueError(
-                f"{name} with estimation='bayesian' and {p} parameters screens "
+                f"{name} with {mode.describe(ctx.solver)} and {p} parameters screens "
                 f"its columns in sample space with {need / 2**30:.1f} GiB, more "
                 f"than the limit of {limit:.0f} GiB; use fewer joints."
             )
         return
-    if plan.solver == "normal" or estimator.estimation != "ridge":
+    if mode.needs_normal_equations(plan.solver):
         need = 8.0 * p * p
         if need > FIT_MAX_BYTES:
-            how = (
-                f"estimation={estimator.estimation!r}"
-                if estimator.estimation != "ridge"
-                else "estimation='ridge' on normal equations"
-                + (
-                    f" (solver={estimator.solver!r})"
-                    if estimator.solver == "normal"
-                    else " (chosen for this fit)"
-                )
-            )
+            how = mode.describe(ctx.solver)
             dual = (
                 "fit (not fit_batches or fit_dask) with solver='auto', which runs "
                 "it in sample space, or "
-                if estimator.estimation == "bayesian"
-                and estimator._structure.wide_bayesian
+                if mode.sample_space and ctx.structure.wide_bayesian
                 else ""
             )
             raise ValueError(

@@ -9,22 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ForwardDynamicsMixin"]
+__all__ = ["ForwardDynamicsMixin", "RolloutMixin"]
 
 
-class ForwardDynamicsMixin:
-    """``forward_dynamics``, ``kinetic_energy``, ``potential_energy`` and
-    ``simulate`` of a fitted torque model.
-
-    A model provides ``predict`` (torques of rows ``[q, qd, qdd]``),
-    ``inertia_matrix(q)``, ``_check_q(q, what)`` (validated 2-D angles),
-    ``_require(term)`` (refuses a term the model lacks) and
-    ``_potential(q)``: :class:`~sklearn_kbm.KBMInverseDynamics` and
-    :class:`~sklearn_kbm.KBMChainDynamics` do."""
-
-    def _potential(self, q):
-        """The learned potential at validated angles ``q`` (a model's hook)."""
-        return self._structure.potential(q, self.coef_)
+class RolloutMixin:
+    """``simulate``: a rollout of ``forward_dynamics`` (RK4 or semi-implicit
+    Euler), for any model that has ``forward_dynamics(q, qd, tau)`` and
+    ``_check_q(q, what)`` (validated 2-D angles): the learned models and the
+    datasets' robots."""
 
     def _states(self, *arrays, names):
         """Validated 2-D arrays of the same shape, and whether the input was
@@ -37,6 +29,85 @@ class ForwardDynamicsMixin:
                 f"{[a.shape for a in out]}."
             )
         return out, single
+
+    def simulate(self, q0, qd0, tau_fn, dt, steps, *, method="rk4"):
+        """Roll the learned forward dynamics out from ``(q0, qd0)``.
+
+        Parameters
+        ----------
+        q0 : array-like of shape (n_joints,)
+            Initial joint angles (radians).
+        qd0 : array-like of shape (n_joints,)
+            Initial joint velocities (radians per second).
+        tau_fn : callable
+            ``tau_fn(t, q, qd)`` -> the applied torques (shape (n_joints,))
+            at time ``t``; ``None`` for no torque.
+        dt : float
+            Time step (seconds).
+        steps : int
+            Number of steps.
+        method : {"rk4", "euler"}, default="rk4"
+            Classical Runge-Kutta of order 4, or semi-implicit Euler
+            (``qd += dt qdd``, then ``q += dt qd``).
+
+        Returns
+        -------
+        t : ndarray of shape (steps + 1,)
+            Times (seconds).
+        Q : ndarray of shape (steps + 1, n_joints)
+            Joint angles along the rollout.
+        Qd : ndarray of shape (steps + 1, n_joints)
+            Joint velocities along the rollout.
+        """
+        if method not in ("rk4", "euler"):
+            raise ValueError(f"method must be 'rk4' or 'euler'; got {method!r}.")
+        dt, steps = float(dt), int(steps)
+        if not dt > 0 or steps < 0:
+            raise ValueError(f"dt must be > 0 and steps >= 0; got {dt}, {steps}.")
+        (q, qd), _ = self._states(q0, qd0, names=("q0", "qd0"))
+        q, qd = q[0].copy(), qd[0].copy()
+        n = q.size
+        zero = np.zeros(n)
+
+        def accel(t, q, qd):
+            tau = zero if tau_fn is None else np.asarray(tau_fn(t, q, qd), float)
+            return self.forward_dynamics(q, qd, tau)
+
+        t = np.arange(steps + 1) * dt
+        Q, Qd = np.empty((steps + 1, n)), np.empty((steps + 1, n))
+        Q[0], Qd[0] = q, qd
+        for k in range(steps):
+            tk = t[k]
+            if method == "euler":
+                qd = qd + dt * accel(tk, q, qd)
+                q = q + dt * qd
+            else:
+                a1 = accel(tk, q, qd)
+                q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
+                a2 = accel(tk + 0.5 * dt, q2, v2)
+                q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
+                a3 = accel(tk + 0.5 * dt, q3, v3)
+                q4, v4 = q + dt * v3, qd + dt * a3
+                a4 = accel(tk + dt, q4, v4)
+                q = q + dt / 6 * (qd + 2 * v2 + 2 * v3 + v4)
+                qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            Q[k + 1], Qd[k + 1] = q, qd
+        return t, Q, Qd
+
+
+class ForwardDynamicsMixin(RolloutMixin):
+    """``forward_dynamics``, ``kinetic_energy``, ``potential_energy`` and
+    ``simulate`` of a fitted torque model.
+
+    A model provides ``predict`` (torques of rows ``[q, qd, qdd]``),
+    ``inertia_matrix(q)``, ``_check_q(q, what)`` (validated 2-D angles),
+    ``_require(term)`` (refuses a term the model lacks) and
+    ``_potential(q)``: :class:`~sklearn_kbm.KBMInverseDynamics` and
+    :class:`~sklearn_kbm.KBMChainDynamics` do."""
+
+    def _potential(self, q):
+        """The learned potential at validated angles ``q`` (a model's hook)."""
+        return self._structure.potential(q, self.coef_)
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint accelerations ``qdd = M(q)^-1 (tau - b(q, qd))`` of the model.
@@ -119,67 +190,3 @@ class ForwardDynamicsMixin:
         self._require("gravity")
         V = self._potential(q)
         return float(V[0]) if single else V
-
-    def simulate(self, q0, qd0, tau_fn, dt, steps, *, method="rk4"):
-        """Roll the learned forward dynamics out from ``(q0, qd0)``.
-
-        Parameters
-        ----------
-        q0 : array-like of shape (n_joints,)
-            Initial joint angles (radians).
-        qd0 : array-like of shape (n_joints,)
-            Initial joint velocities (radians per second).
-        tau_fn : callable
-            ``tau_fn(t, q, qd)`` -> the applied torques (shape (n_joints,))
-            at time ``t``; ``None`` for no torque.
-        dt : float
-            Time step (seconds).
-        steps : int
-            Number of steps.
-        method : {"rk4", "euler"}, default="rk4"
-            Classical Runge-Kutta of order 4, or semi-implicit Euler
-            (``qd += dt qdd``, then ``q += dt qd``).
-
-        Returns
-        -------
-        t : ndarray of shape (steps + 1,)
-            Times (seconds).
-        Q : ndarray of shape (steps + 1, n_joints)
-            Joint angles along the rollout.
-        Qd : ndarray of shape (steps + 1, n_joints)
-            Joint velocities along the rollout.
-        """
-        if method not in ("rk4", "euler"):
-            raise ValueError(f"method must be 'rk4' or 'euler'; got {method!r}.")
-        dt, steps = float(dt), int(steps)
-        if not dt > 0 or steps < 0:
-            raise ValueError(f"dt must be > 0 and steps >= 0; got {dt}, {steps}.")
-        (q, qd), _ = self._states(q0, qd0, names=("q0", "qd0"))
-        q, qd = q[0].copy(), qd[0].copy()
-        n = q.size
-        zero = np.zeros(n)
-
-        def accel(t, q, qd):
-            tau = zero if tau_fn is None else np.asarray(tau_fn(t, q, qd), float)
-            return self.forward_dynamics(q, qd, tau)
-
-        t = np.arange(steps + 1) * dt
-        Q, Qd = np.empty((steps + 1, n)), np.empty((steps + 1, n))
-        Q[0], Qd[0] = q, qd
-        for k in range(steps):
-            tk = t[k]
-            if method == "euler":
-                qd = qd + dt * accel(tk, q, qd)
-                q = q + dt * qd
-            else:
-                a1 = accel(tk, q, qd)
-                q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
-                a2 = accel(tk + 0.5 * dt, q2, v2)
-                q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
-                a3 = accel(tk + 0.5 * dt, q3, v3)
-                q4, v4 = q + dt * v3, qd + dt * a3
-                a4 = accel(tk + dt, q4, v4)
-                q = q + dt / 6 * (qd + 2 * v2 + 2 * v3 + v4)
-                qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-            Q[k + 1], Qd[k + 1] = q, qd
-        return t, Q, Qd

@@ -159,8 +159,8 @@ def fit_joint_noise(estimator, X, Y, plan, warm):
             Z = estimator._structure.excitation_inputs(X)
             stats = FitStatistics(plan, X.shape[0], Z.min(axis=0), Z.max(axis=0))
         else:
-            stats = sample_statistics(estimator, plan, X, Y, validate=False)
-        fit_from_statistics(estimator, stats, data=(X, Y), warm=warm, final=False)
+            stats = sample_statistics(plan, X, Y, validate=False)
+        fit_from_statistics(stats, data=(X, Y), warm=warm, final=False)
         rounds += 1
     estimator.n_noise_rounds_ = rounds
     return estimator

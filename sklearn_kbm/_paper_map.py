@@ -48,6 +48,7 @@ def lagrangian_to_paper(theta, layout, terms) -> np.ndarray:
     theta : ndarray of shape (p,) or (p, r)
         Fourier coefficients of the Lagrangian layout (``r`` models at once).
     layout : LagrangianLayout
+        The columns of ``theta`` (``lagrangian_layout`` of the experiments).
     terms : tuple of str
         The terms of the paper's columns (canonical order), as fitted.
 

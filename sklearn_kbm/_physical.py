@@ -47,7 +47,7 @@ class PositiveInertiaMixin:
         mode, credible = self.positive_inertia, None
         if mode == "auto":
             mode = "off"
-            if self.estimation == "bayesian":
+            if getattr(self, "_posterior", None):  # a Bayesian fit
                 big = self.n_joints_ > AUTO_ENFORCE_MAX_JOINTS
                 mode = "check" if big else "enforce"
                 credible = AUTO_CREDIBLE

@@ -34,6 +34,7 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._dynamics import KBMInverseDynamics
+from ._semiparametric_components import SumComponentsMixin
 from ._warnings import warn_user
 
 __all__ = ["MIN_VALIDATION_ROWS", "SemiParametricRegressor"]
@@ -42,7 +43,7 @@ __all__ = ["MIN_VALIDATION_ROWS", "SemiParametricRegressor"]
 MIN_VALIDATION_ROWS = 10
 
 
-class SemiParametricRegressor(RegressorMixin, BaseEstimator):
+class SemiParametricRegressor(SumComponentsMixin, RegressorMixin, BaseEstimator):
     """Physics model plus a KBM model of its residual torques.
 
     ``tau(x) = physics(x) + residual(x)``: ``physics`` is fitted to the
@@ -296,7 +297,21 @@ def last_groups(groups, fraction, *, keep=0):
     """The last groups, in order of first appearance, that hold ``fraction``
     of the rows (at least one; at most all but ``keep``).
 
-    Returns the held labels in order of appearance and the number of groups.
+    Parameters
+    ----------
+    groups : array-like of shape (n_samples,)
+        Trajectory label of each row.
+    fraction : float
+        Share of the rows to hold out.
+    keep : int, default=0
+        Groups that always stay in the training part.
+
+    Returns
+    -------
+    held : ndarray
+        The held-out labels, in order of first appearance.
+    n_groups : int
+        Number of groups.
     """
     groups = np.asarray(groups)
     labels, first, counts = np.unique(groups, return_index=True, return_counts=True)

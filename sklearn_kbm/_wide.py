@@ -34,8 +34,9 @@ import numpy as np
 
 from ._estimation._linalg import symmetrize_upper
 from ._estimation.dual import screen_candidates
-from ._estimation.evidence import evidence_maximisation, mode_info
+from ._estimation.evidence import evidence_maximisation
 from ._estimation.least_squares import NormalEquations
+from ._estimation.per_output import mode_info
 
 __all__ = [
     "SCREEN_ROWS",
@@ -93,13 +94,14 @@ def wide_bytes(n_params: int, rows_per_sample: int, n_samples: int) -> float:
     return 8.0 * (r * n_params + 2 * r * r + k * k) + chunk
 
 
-def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
+def fit_wide_bayesian(ctx, stats, X, Y, warm=None):
     """The two-stage evidence fit of a wide design.
 
     Parameters
     ----------
-    estimator : KBMForwardKinematics or KBMInverseDynamics
-        Set up by :func:`~._fit.begin_fit` (plan ``"dual"``).
+    ctx : FitContext
+        The model's fit context, from :func:`~._fit.begin_fit` (plan
+        ``"dual"``).
     stats : FitStatistics
         With the weighted design and targets of the screening samples (its
         ``design``, released here).
@@ -120,21 +122,21 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
     converged : bool
         Whether the second stage converged for every output.
     """
-    structure = estimator._structure
-    groups = structure.column_layout.groups(estimator.prior_groups)
+    structure = ctx.structure
+    groups = structure.column_layout.groups(ctx.mode.prior_groups)
     if warm is not None and "candidates" in warm:
-        fits = _posterior(estimator, X, Y, groups, warm["starts"], warm["candidates"])
+        fits = _posterior(ctx, X, Y, groups, warm["starts"], warm["candidates"])
         return _finish(fits, groups, warm, warm["candidates"])
     Phi_s, T_s = stats.design
     stats.design = None
     k = T_s.shape[1]
     cap = max(WIDE_CANDIDATES_MAX // k, 1)
     single = Phi_s.astype(np.float32)  # one copy for every output
-    screens = [_screen(estimator, Phi_s, T_s[:, j], groups, single) for j in range(k)]
+    screens = [_screen(ctx, Phi_s, T_s[:, j], groups, single) for j in range(k)]
     cands = [_candidates(r, groups, cap) for r in screens]
     starts = [(r.noise_precision, r.group_precision) for r in screens]
     del Phi_s, T_s, single
-    fits = _posterior(estimator, X, Y, groups, starts, cands)
+    fits = _posterior(ctx, X, Y, groups, starts, cands)
     rps = structure.rows_per_sample
     first = screening_samples(X.shape[0], rps)
     for rnd in range(1, WIDE_ROUNDS):
@@ -145,11 +147,11 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
         idx = np.setdiff1d(idx, first)
         if idx.size == 0:
             break
-        Phi_s, T_s = estimator._weighted_rows(X[idx], Y[idx], basis="fourier")
+        Phi_s, T_s = ctx.rows(X[idx], Y[idx], basis="fourier")
         single = Phi_s.astype(np.float32)
         for j in range(k):
             t = T_s[:, j] - Phi_s @ fits[j].coef
-            res = _screen(estimator, Phi_s, t, groups, single)
+            res = _screen(ctx, Phi_s, t, groups, single)
             new = _candidates(res, groups, cap)
             cands[j] = np.union1d(cands[j], new)
             # the posterior's precisions, and the residual screening's for
@@ -160,7 +162,7 @@ def fit_wide_bayesian(estimator, stats, X, Y, warm=None):
                 np.where(np.isfinite(lam), lam, res.group_precision),
             )
         del Phi_s, T_s, single
-        fits = _posterior(estimator, X, Y, groups, starts, cands)
+        fits = _posterior(ctx, X, Y, groups, starts, cands)
     return _finish(fits, groups, warm, cands)
 
 
@@ -181,7 +183,7 @@ def _finish(fits, groups, warm, cands):
     return mode_info(fits, groups)
 
 
-def _screen(estimator, Phi, t, groups, single):
+def _screen(ctx, Phi, t, groups, single):
     """The sample-space evidence iterations of one output on a screening
     design (precisions and mean only), reading its single-precision copy
     ``single`` where the noise allows (they only choose the candidates and the
@@ -192,15 +194,15 @@ def _screen(estimator, Phi, t, groups, single):
         float(t @ t),
         t.size,
         groups,
-        max_iter=min(SCREEN_MAX_ITER, estimator.max_iter),
-        tol=estimator.tol,
+        max_iter=min(SCREEN_MAX_ITER, ctx.mode.max_iter),
+        tol=ctx.mode.tol,
         design=(Phi, t),
         keep_posterior=False,
         single=single,
     )
 
 
-def _posterior(estimator, X, Y, groups, starts, cands):
+def _posterior(ctx, X, Y, groups, starts, cands):
     """The second stage: the candidates' normal equations over all samples, a
     chunk at a time, and the evidence iterations on them from the starting
     precisions ``starts`` (noise, groups) of each output; the results widened
@@ -209,15 +211,13 @@ def _posterior(estimator, X, Y, groups, starts, cands):
     k = len(cands)
     union = np.unique(np.concatenate(cands))
     normal = NormalEquations(union.size, k)
-    p, rps = estimator.n_params_, estimator._structure.rows_per_sample
+    p, rps = ctx.n_params, ctx.structure.rows_per_sample
     # the regressor of the candidate columns alone, weighted (its rows and
     # per-joint factors: about three times its size)
     step = max(WIDE_CHUNK_BYTES // (3 * 8 * union.size * rps), 1)
     for a in range(0, X.shape[0], step):
         sl = slice(a, a + step)
-        normal.add(
-            *estimator._weighted_rows(X[sl], Y[sl], basis="fourier", columns=union)
-        )
+        normal.add(*ctx.rows(X[sl], Y[sl], basis="fourier", columns=union))
     A = symmetrize_upper(normal.A)
     fits = []
     for j in range(k):
@@ -228,8 +228,8 @@ def _posterior(estimator, X, Y, groups, starts, cands):
             normal.yy[j],
             normal.n_rows,
             groups[union],
-            max_iter=estimator.max_iter,
-            tol=estimator.tol,
+            max_iter=ctx.mode.max_iter,
+            tol=ctx.mode.tol,
             beta_init=beta0,
             lambda_init=np.where(np.isfinite(lam0), lam0, 1.0)[
                 : int(groups[union].max()) + 1

@@ -16,9 +16,21 @@ scheduler.
 
 from __future__ import annotations
 
-from ._fit import begin_fit, fit_from_statistics, sample_statistics
+from ._fit import begin_fit, chunk_samples, fit_from_statistics, sample_statistics
 
-__all__ = ["fit_dask"]
+#: The building blocks of :func:`fit_dask` (and of ``fit`` and
+#: ``fit_batches``), for other ways of gathering samples: ``begin_fit`` sets
+#: an estimator up from its first samples and returns the fit's plan,
+#: ``sample_statistics(plan, X, y)`` gives the mergeable statistics of any
+#: samples (``stats.merge(other)``), ``fit_from_statistics(stats)`` solves
+#: and stores; ``chunk_samples`` is the samples per design block.
+__all__ = [
+    "begin_fit",
+    "chunk_samples",
+    "fit_dask",
+    "fit_from_statistics",
+    "sample_statistics",
+]
 
 
 def _merge(parts):
@@ -105,10 +117,13 @@ def fit_dask(estimator, X, y, *, split_every: int = 8):
     X0, y0, y_lo, y_hi = dask.compute(Xb[0], yb[0], y.min(axis=0), y.max(axis=0))
     _, _, plan = begin_fit(estimator, X0, y0, y_range=(y_lo, y_hi), solver="normal")
     stats = dask.delayed(sample_statistics)
-    level = [stats(estimator, plan, a, b) for a, b in zip(Xb, yb)]
+    level = [stats(plan, a, b) for a, b in zip(Xb, yb)]
     merge = dask.delayed(_merge)
     k = max(int(split_every), 2)
     while len(level) > 1:
         level = [merge(level[i : i + k]) for i in range(0, len(level), k)]
     (total,) = dask.compute(level[0])
-    return fit_from_statistics(estimator, total)
+    # the workers' statistics carry copies of the plan: the client's own
+    # plan stores the solution into this estimator
+    total.plan = plan
+    return fit_from_statistics(total)

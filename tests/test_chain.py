@@ -177,7 +177,7 @@ def test_errors_say_what_is_expected():
     )
     with pytest.raises(ValueError, match="the model has 2 joints"):
         model.inertia_matrix(np.zeros((3, 3)))
-    with pytest.raises(ValueError, match="Qd has shape \\(3, 3\\)"):
+    with pytest.raises(ValueError, match="qd has shape \\(3, 3\\)"):
         model.coriolis(np.zeros((3, 2)), np.zeros((3, 3)))
 
 

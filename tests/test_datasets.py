@@ -17,7 +17,7 @@ from sklearn_kbm.datasets import (
     paper_regions,
     sample_ranges,
 )
-from sklearn_kbm.datasets._robot import _ERD_ARMS
+from sklearn_kbm.datasets._load_robot import _ERD_ARMS
 from sklearn_kbm.datasets._trajectory import figure_eight_point
 
 REF = np.load(Path(__file__).parent / "data" / "puma560_rtb_reference.npz")

@@ -20,6 +20,7 @@ MODULES = [
     "sklearn_kbm.metrics",
     "sklearn_kbm.io",
     "sklearn_kbm.distributed",
+    "sklearn_kbm.estimation",
     "sklearn_kbm.evaluators",
     "sklearn_kbm.experiments",
 ]

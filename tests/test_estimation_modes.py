@@ -291,9 +291,9 @@ def test_bayesian_on_sparse_candidates(noisy_puma, monkeypatch):
     """Beyond BAYES_DENSE_MAX columns the Bayesian mode estimates the columns
     of the sparse path only; forced on the 4-joint model it stays exact
     noise-free and below the noise in extrapolation."""
-    import sklearn_kbm._estimation.evidence as evidence
+    import sklearn_kbm._estimation.per_output as per_output
 
-    monkeypatch.setattr(evidence, "BAYES_DENSE_MAX", 100)
+    monkeypatch.setattr(per_output, "BAYES_DENSE_MAX", 100)
     robot, X, y, _, (Xe, ye), sigma = noisy_puma
     model = KBMInverseDynamics(structure="lagrangian", estimation="bayesian").fit(X, y)
     assert len(model._posterior[0].active) < model.n_params_

@@ -14,6 +14,7 @@ import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
 from .._forward import ForwardDynamicsMixin
+from .fit import ChainProblem
 from .newton_euler import chain_frames, chain_torques
 
 __all__ = ["ChainComponentsMixin"]
@@ -63,12 +64,12 @@ class ChainComponentsMixin(ForwardDynamicsMixin):
             )
         return Q, single
 
-    def inertia_matrix(self, Q) -> np.ndarray:
+    def inertia_matrix(self, q) -> np.ndarray:
         """The learned inertia matrix ``M(q)``, armature included.
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (rad).
 
         Returns
@@ -76,7 +77,7 @@ class ChainComponentsMixin(ForwardDynamicsMixin):
         M : ndarray of shape (n_samples, n_joints, n_joints) or (n_joints, n_joints)
             Symmetric; ``M(q) qdd`` is the torque of the accelerations.
         """
-        Q, single = self._angles(Q)
+        Q, single = self._angles(q)
         m, n = Q.shape
         eye = np.eye(n)
         Qr = np.repeat(Q, n, axis=0)
@@ -89,51 +90,91 @@ class ChainComponentsMixin(ForwardDynamicsMixin):
             M = M + (J if R is None else R.T @ J @ R)[None]
         return M[0] if single else M
 
-    def gravity(self, Q) -> np.ndarray:
+    def gravity(self, q, return_std=False):
         """The learned gravity torques ``g(q)`` (no friction).
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (rad).
+        return_std : bool, default=False
+            Also return their standard deviations from the parameters'
+            uncertainty (Laplace, as in :meth:`predict`, without the noise).
 
         Returns
         -------
         g : ndarray of shape (n_samples, n_joints) or (n_joints,)
-            The torques that hold the arm still at ``Q`` (N m).
+            The torques that hold the arm still at ``q`` (N m).
+        g_std : ndarray of the same shape
+            Only if ``return_std``.
         """
-        Q, single = self._angles(Q)
+        Q, single = self._angles(q)
         z = np.zeros_like(Q)
         tau = self._rigid(Q, z, z)
-        return tau[0] if single else tau
+        return self._with_std(tau, Q, z, single, return_std, gravity=True)
 
-    def coriolis(self, Q, Qd) -> np.ndarray:
+    def coriolis(self, q, qd, return_std=False):
         """The learned velocity-product torques ``C(q, qd) qd`` (no friction).
 
         Parameters
         ----------
-        Q, Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q, qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (rad) and velocities (rad/s).
+        return_std : bool, default=False
+            Also return their standard deviations (as :meth:`gravity`).
 
         Returns
         -------
         c : ndarray of shape (n_samples, n_joints) or (n_joints,)
             Centripetal and Coriolis torques (N m).
+        c_std : ndarray of the same shape
+            Only if ``return_std``.
         """
-        Q, single = self._angles(Q)
-        Qd, _ = self._angles(Qd, "Qd")
+        Q, single = self._angles(q)
+        Qd, _ = self._angles(qd, "qd")
         tau = self._rigid(Q, Qd, np.zeros_like(Q), gravity=False)
-        return tau[0] if single else tau
+        return self._with_std(tau, Q, Qd, single, return_std, gravity=False)
 
-    def friction_torque(self, Qd, return_std=False):
-        """The learned friction torques at velocities ``Qd``.
+    def _with_std(self, tau, Q, Qd, single, return_std, *, gravity):
+        """``tau`` (the rigid-body torques at ``qdd = 0``), and with
+        ``return_std`` their standard deviations: the rows of the model
+        linearised in every parameter (geometry and inertial), with the
+        friction and armature columns zero, through the Laplace covariance."""
+        if not return_std:
+            return tau[0] if single else tau
+        z = np.zeros_like(Q)
+        w = self.output_weights_
+        problem = ChainProblem(
+            Q,
+            Qd,
+            z,
+            np.zeros_like(tau),
+            w,
+            np.zeros_like(self._extra(Qd, z)),
+            g=self.gravity_magnitude if gravity else 0.0,
+            rcond=self.rcond,
+        )
+        G = np.concatenate(
+            [
+                problem.torque_jacobian(
+                    self.geometry_, self.coef_[: 10 * self.n_joints_]
+                ),
+                problem.design(self.geometry_),
+            ],
+            axis=1,
+        )
+        std = np.sqrt(((G @ self._cov_root) ** 2).sum(axis=1)).reshape(tau.shape) / w
+        return (tau[0], std[0]) if single else (tau, std)
+
+    def friction_torque(self, qd, return_std=False):
+        """The learned friction torques at velocities ``qd``.
 
         The name matches :meth:`sklearn_kbm.KBMInverseDynamics.friction_torque`
         and :meth:`sklearn_kbm.datasets.Robot.friction_torque`.
 
         Parameters
         ----------
-        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+        qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint velocities (rad/s).
         return_std : bool, default=False
             Also return their standard deviations from the parameters'
@@ -162,7 +203,7 @@ class ChainComponentsMixin(ForwardDynamicsMixin):
         if not self.friction:
             check_is_fitted(self)
             raise ValueError("the model was fitted with friction=False.")
-        Qd, single = self._angles(Qd, what="qd")
+        Qd, single = self._angles(qd, what="qd")
         E = self._extra(Qd, np.zeros_like(Qd))
         if self.armature:  # the armature columns (of qdd = 0) hold no friction
             E = E[:, :, self.n_joints_ :]

@@ -22,6 +22,26 @@ def nlms_update(W, Phi, Y, *, learning_rate: float, epsilon: float, rows_per_ste
 
     For each step of ``rows_per_step`` rows ``phi`` (one sample):
     ``W += mu * phi^T e / (epsilon + |phi|^2)``, ``e = y - phi W``.
+
+    Parameters
+    ----------
+    W : ndarray of shape (p, k)
+        Coefficients, updated in place.
+    Phi : ndarray of shape (n_rows, p)
+        Design rows, in time order.
+    Y : ndarray of shape (n_rows, k)
+        Their targets.
+    learning_rate : float
+        The step ``mu`` in (0, 2).
+    epsilon : float
+        Regulariser of the normalisation (>= 0).
+    rows_per_step : int, default=1
+        Rows of one sample (one step).
+
+    Returns
+    -------
+    W : ndarray of shape (p, k)
+        The updated coefficients (the array passed in).
     """
     r = rows_per_step
     for start in range(0, Phi.shape[0], r):
@@ -41,6 +61,29 @@ def rls_update(W, P, Phi, Y, *, forgetting_factor: float, rows_per_step=1):
     (``rows_per_step`` rows), with ``S = lambda I + phi P phi^T = R^T R``:
     ``K = P phi^T S^-1``, ``W += K (y - phi W)``,
     ``P = (P - (P phi^T R^-1)(P phi^T R^-1)^T) / lambda``.
+
+    Parameters
+    ----------
+    W : ndarray of shape (p, k)
+        Coefficients, updated in place.
+    P : ndarray of shape (p, p)
+        The inverse information matrix (upper triangle), updated in place
+        where Fortran-ordered.
+    Phi : ndarray of shape (n_rows, p)
+        Design rows, in time order.
+    Y : ndarray of shape (n_rows, k)
+        Their targets.
+    forgetting_factor : float
+        ``lambda`` in (0, 1]: 1 weighs every sample alike.
+    rows_per_step : int, default=1
+        Rows of one sample (one step).
+
+    Returns
+    -------
+    W : ndarray of shape (p, k)
+        The updated coefficients.
+    P : ndarray of shape (p, p)
+        The updated inverse information matrix (upper triangle).
     """
     lam = float(forgetting_factor)
     r = rows_per_step
@@ -95,7 +138,21 @@ def _rls_steps(W, P, Phi, Y, lam, r):
 
 
 def rls_init_matrix(p: int, value: float) -> np.ndarray:
-    """``value * I`` of size ``p``, Fortran-ordered for :func:`rls_update`."""
+    """``value * I`` of size ``p``, Fortran-ordered for :func:`rls_update`.
+
+    Parameters
+    ----------
+    p : int
+        Parameters.
+    value : float
+        The prior's scale: RLS from ``P = value * I`` equals ridge with
+        ``alpha = 1 / value``.
+
+    Returns
+    -------
+    P : ndarray of shape (p, p)
+        Fortran-ordered.
+    """
     P = np.zeros((p, p), order="F")
     P.flat[:: p + 1] = value
     return P

@@ -11,11 +11,12 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._friction import check_transmission, stribeck_factor
+from ._rigid_body_components import RigidBodyComponentsMixin
 
 __all__ = ["RigidBodyRegressor"]
 
 
-class RigidBodyRegressor(RegressorMixin, BaseEstimator):
+class RigidBodyRegressor(RigidBodyComponentsMixin, RegressorMixin, BaseEstimator):
     """Least-squares identification with Pinocchio's joint-torque regressor.
 
     Knows the kinematics (the robot's model) and learns only the 10 inertial
@@ -139,6 +140,12 @@ class RigidBodyRegressor(RegressorMixin, BaseEstimator):
             for u in cols:
                 blocks.append(R.T[None] * u[:, None, :])
         return np.concatenate(blocks, axis=2)
+
+    def _n_friction_columns(self, n):
+        """The friction columns at the end of :meth:`_regressor`."""
+        if not self.friction:
+            return 0
+        return n * (5 if self.stribeck_velocity is not None else 3)
 
     def _transmission(self, n):
         """``R`` (identity without a transmission)."""

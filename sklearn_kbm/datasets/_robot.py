@@ -1,118 +1,18 @@
-"""Robot: a serial revolute arm on Pinocchio, with vectorised dynamics and kinematics.
-
-(Over 500 lines: the Robot class and its two loaders, the PUMA 560 from its
-Robotics Toolbox parameters and the URDF arms of example-robot-data, share the
-checks of a serial revolute chain; splitting them would scatter those.)
-"""
+"""Robot: a serial revolute arm on Pinocchio, with vectorised dynamics and
+kinematics (its loaders, :func:`load_robot`, are in :mod:`._load_robot`)."""
 
 from __future__ import annotations
 
-import os
 import warnings
-from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Robot", "load_robot", "list_robots", "example_robot_data_dir"]
+from .._forward import RolloutMixin
 
-# name -> (URDF path under example-robot-data's robots/, joints that are not
-# part of the arm (grippers), end frame)
-_ERD_ARMS = {
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", (), "tool0"),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", (), "tool0"),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", (), "tool0"),
-    "panda": (
-        "panda_description/urdf/panda.urdf",
-        ("panda_finger_joint1", "panda_finger_joint2"),
-        "panda_hand_tcp",
-    ),
-    "z1": ("z1_description/urdf/z1.urdf", ("jointGripper",), "gripperStator"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", (), "link_eef"),
-    "so101": ("so_arm_description/urdf/so101.urdf", ("gripper",), "gripper_frame_link"),
-    "kinova": (
-        "kinova_description/robots/kinova.urdf",
-        (),
-        "j2s6s200_end_effector",
-    ),
-    "talos_left_arm": (
-        "talos_data/robots/talos_left_arm.urdf",
-        ("gripper_left_joint",),
-        "arm_left_7_link",
-    ),
-    # the left arm of the two-armed Baxter: head, grippers and right arm locked
-    "baxter_left_arm": (
-        "baxter_description/urdf/baxter.urdf",
-        (
-            "head_pan",
-            "l_gripper_l_finger_joint",
-            "l_gripper_r_finger_joint",
-            *(f"right_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")),
-            "r_gripper_l_finger_joint",
-            "r_gripper_r_finger_joint",
-        ),
-        "left_gripper",
-    ),
-    "double_pendulum": (
-        "double_pendulum_description/urdf/double_pendulum.urdf",
-        (),
-        "link2",
-    ),
-}
-
-_REVOLUTE = ("JointModelR", "JointModelRevoluteUnaligned")
+__all__ = ["Robot"]
 
 
-def list_robots() -> list[str]:
-    """Names accepted by :func:`load_robot`.
-
-    Returns
-    -------
-    names : list of str
-        ``"puma560"`` first, then the serial arms of example-robot-data in
-        alphabetical order.
-    """
-    return ["puma560", *sorted(_ERD_ARMS)]
-
-
-def example_robot_data_dir() -> Path:
-    """Folder of the URDFs of the installed example-robot-data.
-
-    The folder ``.../cmeel.prefix/share/example-robot-data/robots`` (or
-    ``.../share/example-robot-data/robots``) next to the installed Pinocchio;
-    the environment variable ``EXAMPLE_ROBOT_DATA_MODEL_DIR``, when set to an
-    existing folder, takes precedence. Its 6.x releases ship URDFs only.
-
-    Returns
-    -------
-    path : pathlib.Path
-        The ``robots`` folder.
-
-    Raises
-    ------
-    FileNotFoundError
-        If no such folder exists.
-    """
-    import pinocchio
-
-    candidates = []
-    for base in {Path(pinocchio.__file__).resolve().parents[i] for i in (3, 4, 5)}:
-        candidates.append(
-            base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        )
-        candidates.append(base / "share" / "example-robot-data" / "robots")
-    env = os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR")
-    if env:
-        candidates.insert(0, Path(env))
-    for c in candidates:
-        if c.is_dir():
-            return c
-    raise FileNotFoundError(
-        "example-robot-data's robots/ folder was not found; install it with "
-        "`pip install example-robot-data` or set EXAMPLE_ROBOT_DATA_MODEL_DIR."
-    )
-
-
-class Robot:
+class Robot(RolloutMixin):
     """A serial revolute arm: a ``pinocchio.Model`` plus drive friction.
 
     Use :func:`load_robot` to build one. All methods take many samples at once
@@ -237,15 +137,19 @@ class Robot:
             )
         return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
 
-    def _check_Q(self, Q):
+    def _check_Q(self, Q, what="q"):
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        if Q.shape[1] != self.n_joints:
+        if Q.ndim != 2 or Q.shape[1] != self.n_joints:
             raise ValueError(
-                f"Q has {Q.shape[1]} columns; {self.name} has {self.n_joints} joints."
+                f"{what} has shape {np.shape(Q)}; {self.name} has {self.n_joints} "
+                f"joints: give ({self.n_joints},) or (n_samples, {self.n_joints})."
             )
         return Q
 
-    def friction_torque(self, Qd) -> np.ndarray:
+    def _check_q(self, q, what="q"):  # the name the rollout reads
+        return self._check_Q(q, what)
+
+    def friction_torque(self, qd, return_std=False) -> np.ndarray:
         """Joint-side friction torques ``viscous * qd + coulomb(sign(qd))``.
 
         The same name as the learned models'
@@ -254,8 +158,11 @@ class Robot:
 
         Parameters
         ----------
-        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+        qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint velocities (radians per second), one row per sample.
+        return_std : bool, default=False
+            Also return zeros as their standard deviations (as
+            :meth:`gravity`).
 
         Returns
         -------
@@ -263,19 +170,22 @@ class Robot:
             Friction torques (N m): ``coulomb[:, 0]`` where ``qd > 0``,
             ``coulomb[:, 1]`` where ``qd < 0`` and none at rest, plus the
             viscous part.
+        tau_std : ndarray of the same shape
+            Zeros; only if ``return_std``.
         """
-        Qd = self._check_Q(Qd)
+        Qd = self._check_Q(qd, "qd")
         coul = np.where(
             Qd > 0, self.coulomb[:, 0], np.where(Qd < 0, self.coulomb[:, 1], 0.0)
         )
-        return self.viscous * Qd + coul
+        f = self.viscous * Qd + coul
+        return (f, np.zeros_like(f)) if return_std else f
 
-    def friction(self, Qd) -> np.ndarray:
+    def friction(self, qd) -> np.ndarray:
         """Deprecated name of :meth:`friction_torque` (removed in 0.3).
 
         Parameters
         ----------
-        Qd : array-like of shape (n_samples, n_joints) or (n_joints,)
+        qd : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint velocities (radians per second), one row per sample.
 
         Returns
@@ -289,7 +199,7 @@ class Robot:
             FutureWarning,
             stacklevel=2,
         )
-        return self.friction_torque(Qd)
+        return self.friction_torque(qd)
 
     # ------------------------------------------------------------ dynamics
     def inverse_dynamics(self, X) -> np.ndarray:
@@ -314,12 +224,12 @@ class Robot:
             tau[s] = pin.rnea(self.model, self.data, self.config(Q[s]), Qd[s], Qdd[s])
         return tau + self.friction_torque(Qd)
 
-    def inertia_matrix(self, Q) -> np.ndarray:
+    def inertia_matrix(self, q) -> np.ndarray:
         """Joint-space inertia matrices ``M(q)`` (CRBA, armature included).
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
 
         Returns
@@ -328,59 +238,145 @@ class Robot:
             The symmetric inertia matrix of each sample (kg m^2).
         """
         pin = self._pin
-        Q = self._check_Q(Q)
+        Q = self._check_Q(q)
         out = np.empty((Q.shape[0], self.n_joints, self.n_joints))
         for s in range(Q.shape[0]):
             M = pin.crba(self.model, self.data, self.config(Q[s]))
             out[s] = np.triu(M) + np.triu(M, 1).T
         return out
 
-    def gravity(self, Q) -> np.ndarray:
+    def gravity(self, q, return_std=False) -> np.ndarray:
         """Generalised gravity torques ``h(q)``.
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
+        return_std : bool, default=False
+            Also return their standard deviations: zeros (the robot is the
+            truth; the argument is there so that code written for the learned
+            models' components runs on it).
 
         Returns
         -------
         tau : ndarray of shape (n_samples, n_joints)
             Gravity torques (N m).
+        tau_std : ndarray of the same shape
+            Zeros; only if ``return_std``.
         """
         pin = self._pin
-        Q = self._check_Q(Q)
-        return np.array(
+        Q = self._check_Q(q)
+        h = np.array(
             [
                 pin.computeGeneralizedGravity(self.model, self.data, self.config(q))
                 for q in Q
             ]
         ).reshape(Q.shape)
+        return (h, np.zeros_like(h)) if return_std else h
 
-    def coriolis(self, Q, Qd) -> np.ndarray:
+    def coriolis(self, q, qd, return_std=False) -> np.ndarray:
         """Centripetal and Coriolis torques ``C(q, qd) qd``.
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
-        Qd : array-like of the shape of ``Q``
+        qd : array-like of the shape of ``q``
             Joint velocities (radians per second).
+        return_std : bool, default=False
+            Also return zeros as their standard deviations (as
+            :meth:`gravity`).
 
         Returns
         -------
         tau : ndarray of shape (n_samples, n_joints)
             Centripetal and Coriolis torques (N m).
+        tau_std : ndarray of the same shape
+            Zeros; only if ``return_std``.
         """
         pin = self._pin
-        Q, Qd = self._check_Q(Q), self._check_Q(Qd)
+        Q, Qd = self._check_Q(q), self._check_Q(qd, "qd")
         nle = np.array(
             [
                 pin.nonLinearEffects(self.model, self.data, self.config(q), v)
                 for q, v in zip(Q, Qd)
             ]
         ).reshape(Q.shape)
-        return nle - self.gravity(Q)
+        c = nle - self.gravity(Q)
+        return (c, np.zeros_like(c)) if return_std else c
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """Joint accelerations under applied torques (Pinocchio's ABA, the
+        armature and the friction torques included).
+
+        Parameters
+        ----------
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (radians); 1-D for one sample.
+        qd : array-like of the shape of ``q``
+            Joint velocities (radians per second).
+        tau : array-like of the shape of ``q``
+            Applied joint torques (N m).
+
+        Returns
+        -------
+        qdd : ndarray of the shape of ``q``
+            Joint accelerations (radians per second squared): the ``qdd`` for
+            which :meth:`inverse_dynamics` gives ``tau``.
+        """
+        pin = self._pin
+        (Q, Qd, T), single = self._states(q, qd, tau, names=("q", "qd", "tau"))
+        T = T - self.friction_torque(Qd)
+        qdd = np.array(
+            [
+                pin.aba(self.model, self.data, self.config(a), v, t)
+                for a, v, t in zip(Q, Qd, T)
+            ]
+        ).reshape(Q.shape)
+        return qdd[0] if single else qdd
+
+    def kinetic_energy(self, q, qd) -> np.ndarray:
+        """Kinetic energy ``qd^T M(q) qd / 2`` (the armature's included).
+
+        Parameters
+        ----------
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (radians).
+        qd : array-like of the shape of ``q``
+            Joint velocities (radians per second).
+
+        Returns
+        -------
+        T : ndarray of shape (n_samples,) or float
+            Kinetic energy (J).
+        """
+        (Q, Qd), single = self._states(q, qd, names=("q", "qd"))
+        T = 0.5 * np.einsum("mi,mij,mj->m", Qd, self.inertia_matrix(Q), Qd)
+        return float(T[0]) if single else T
+
+    def potential_energy(self, q) -> np.ndarray:
+        """Gravitational potential energy of the links (Pinocchio's, zero at
+        the base's height).
+
+        Parameters
+        ----------
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
+            Joint angles (radians).
+
+        Returns
+        -------
+        V : ndarray of shape (n_samples,) or float
+            Potential energy (J); its gradient is :meth:`gravity`.
+        """
+        pin = self._pin
+        (Q,), single = self._states(q, names=("q",))
+        V = np.array(
+            [
+                pin.computePotentialEnergy(self.model, self.data, self.config(a))
+                for a in Q
+            ]
+        )
+        return float(V[0]) if single else V
 
     # ------------------------------------------------------------ kinematics
     def frame_id(self, frame=None) -> int:
@@ -410,12 +406,12 @@ class Robot:
         body = [i for i in ids if self.model.frames[i].type == self._pin.FrameType.BODY]
         return (body or ids)[0]
 
-    def forward_kinematics(self, Q, frame=None, *, rotation=False):
+    def forward_kinematics(self, q, frame=None, *, rotation=False):
         """World position (and rotation) of ``frame`` (default the end frame).
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
         frame : str, optional
             Frame name; default ``end_frame``.
@@ -431,7 +427,7 @@ class Robot:
             ``rotation=True``.
         """
         pin = self._pin
-        Q = self._check_Q(Q)
+        Q = self._check_Q(q)
         fid = self.frame_id(frame)
         P = np.empty((Q.shape[0], 3))
         R = np.empty((Q.shape[0], 3, 3))
@@ -441,12 +437,12 @@ class Robot:
             P[s], R[s] = M.translation, M.rotation
         return (P, R) if rotation else P
 
-    def frame_jacobian(self, Q, frame=None) -> np.ndarray:
+    def frame_jacobian(self, q, frame=None) -> np.ndarray:
         """Jacobian of ``frame`` in the world-aligned frame.
 
         Parameters
         ----------
-        Q : array-like of shape (n_samples, n_joints) or (n_joints,)
+        q : array-like of shape (n_samples, n_joints) or (n_joints,)
             Joint angles (radians), one row per sample.
         frame : str, optional
             Frame name; default ``end_frame``.
@@ -459,7 +455,7 @@ class Robot:
             then the three angular-velocity rows.
         """
         pin = self._pin
-        Q = self._check_Q(Q)
+        Q = self._check_Q(q)
         fid = self.frame_id(frame)
         out = np.empty((Q.shape[0], 6, self.n_joints))
         for s, q in enumerate(Q):
@@ -467,196 +463,3 @@ class Robot:
                 self.model, self.data, self.config(q), fid, pin.LOCAL_WORLD_ALIGNED
             )
         return out
-
-
-def _check_serial_revolute(model, where):
-    for i in range(1, model.njoints):
-        short = model.joints[i].shortname()
-        if not short.startswith(_REVOLUTE):
-            raise ValueError(
-                f"{where}: joint {model.names[i]!r} is {short}; only serial chains of "
-                f"revolute joints are supported (drop or lock the others)."
-            )
-        if model.parents[i] != i - 1:
-            raise ValueError(
-                f"{where}: joint {model.names[i]!r} hangs from joint "
-                f"{model.names[model.parents[i]]!r}, not from the previous one: "
-                f"the model is not a serial chain."
-            )
-
-
-def load_robot(
-    name_or_urdf: str,
-    *,
-    n_joints: int | None = None,
-    payload: dict | None = None,
-    armature: bool = False,
-    friction: bool = False,
-) -> Robot:
-    """Load a serial revolute arm as a :class:`Robot`.
-
-    Parameters
-    ----------
-    name_or_urdf : str
-        ``"puma560"`` (the Robotics Toolbox model of the paper), a name from
-        :func:`list_robots` (example-robot-data arms, gripper joints dropped),
-        or the path of a URDF of a serial revolute chain.
-    n_joints : int, optional
-        Keep the first ``n_joints`` joints; the others are locked at zero and
-        become a rigid part of the last kept link.
-    payload : dict, optional
-        ``dict(mass=..., com=[x, y, z], inertia=3x3 (optional, about the com))``
-        rigidly attached to the last kept link, in that link's frame (for the
-        PUMA its DH frame). The paper's tool: ``dict(mass=2.5, com=[0.2, 0, 0])``.
-    armature : bool, default=False
-        Add rotor inertia ``G^2 Jm`` (PUMA) or the URDF's armature.
-    friction : bool, default=False
-        Add joint-side viscous and Coulomb friction: the toolbox's
-        ``G^2 B qd + |G| Tc`` for the PUMA, the URDF's damping and friction
-        otherwise.
-
-    Returns
-    -------
-    robot : Robot
-        The arm on Pinocchio: inverse dynamics, inertia matrix, gravity,
-        Coriolis, forward kinematics and Jacobians of its ``n_joints`` joints.
-
-    Examples
-    --------
-    >>> from sklearn_kbm.datasets import load_robot
-    >>> puma = load_robot("puma560", n_joints=4)
-    >>> puma.n_joints, puma.joint_names
-    (4, ['joint1', 'joint2', 'joint3', 'joint4'])
-    """
-    import pinocchio as pin
-
-    locked_names = ()
-    if name_or_urdf == "puma560":
-        from ._puma import build_puma560_model
-
-        full, (G, Jm, B, Tc) = build_puma560_model()
-        name, end_frame = "puma560", "link6"
-        arm = G**2 * Jm
-        visc = G**2 * B
-        coul = np.abs(G)[:, None] * Tc
-    else:
-        if name_or_urdf in _ERD_ARMS:
-            rel, locked_names, end_frame = _ERD_ARMS[name_or_urdf]
-            path = example_robot_data_dir() / rel
-            name = name_or_urdf
-        elif str(name_or_urdf).endswith(".urdf"):
-            path, name, end_frame = Path(name_or_urdf), Path(name_or_urdf).stem, None
-            if not path.is_file():
-                raise FileNotFoundError(f"The URDF file {str(path)!r} does not exist.")
-        else:
-            raise ValueError(
-                f"Unknown robot {name_or_urdf!r}: expected one of {list_robots()} "
-                f"or the path of an existing .urdf file."
-            )
-        full = _build_from_urdf(pin, path)
-        arm = np.array(full.armature, dtype=float)
-        visc = np.array(full.damping, dtype=float)
-        fr = np.array(full.friction, dtype=float)
-        coul = np.c_[fr, -fr]
-    # drop the named gripper joints (and any prismatic joint after the arm)
-    lock = [full.getJointId(j) for j in locked_names if full.existJointName(j)]
-    keep = [i for i in range(1, full.njoints) if i not in lock]
-    # a non-revolute joint is allowed only at the end of the chain (a gripper)
-    for pos, i in enumerate(keep):
-        if not full.joints[i].shortname().startswith(_REVOLUTE):
-            if any(
-                full.joints[k].shortname().startswith(_REVOLUTE) for k in keep[pos:]
-            ):
-                raise ValueError(
-                    f"{name}: joint {full.names[i]!r} ({full.joints[i].shortname()}) "
-                    f"lies inside the chain; only revolute joints are supported."
-                )
-            lock.append(i)
-    keep = [i for i in keep if i not in lock]
-    n_avail = len(keep)
-    if n_joints is not None:
-        if not (1 <= int(n_joints) <= n_avail):
-            raise ValueError(
-                f"n_joints={n_joints} is out of range: {name} has {n_avail} "
-                f"revolute joints (1 <= n_joints <= {n_avail})."
-            )
-        lock += keep[int(n_joints) :]
-        keep = keep[: int(n_joints)]
-    # velocity indices of the kept joints, for the drive parameters
-    vidx = [full.joints[i].idx_v for i in keep]
-    arm, visc, coul = arm[vidx], visc[vidx], coul[vidx]
-    if lock:
-        q_ref = pin.neutral(full)
-        model = pin.buildReducedModel(full, sorted(set(lock)), q_ref)
-    else:
-        model = full
-    _check_serial_revolute(model, name)
-    if end_frame is None:
-        end_frame = model.frames[len(model.frames) - 1].name
-    model.armature[:] = arm if armature else 0.0
-    if payload is not None:
-        _attach_payload(pin, model, payload)
-    return Robot(
-        model,
-        name=name,
-        end_frame=end_frame,
-        viscous=visc if friction else None,
-        coulomb=coul if friction else None,
-    )
-
-
-def _build_from_urdf(pin, path):
-    """``pin.buildModelFromUrdf`` with urdfdom's C++ messages kept off stderr:
-    on failure they become part of the Python error."""
-    import os
-    import sys
-    import tempfile
-
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile(mode="w+b") as err:
-        os.dup2(err.fileno(), 2)
-        try:
-            return pin.buildModelFromUrdf(str(path))
-        except Exception as exc:
-            os.dup2(saved, 2)
-            err.seek(0)
-            detail = err.read().decode(errors="replace").strip()
-            raise ValueError(
-                f"Could not read the URDF file {str(path)!r}: {exc}"
-                + (f" (parser: {detail})" if detail else "")
-            ) from None
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-
-
-def last_link_frame(model) -> int:
-    """Index of the BODY frame of the last joint's own link."""
-    import pinocchio as pin
-
-    last = model.njoints - 1
-    for fid, f in enumerate(model.frames):
-        if f.parentJoint == last and f.type == pin.FrameType.BODY:
-            return fid
-    raise ValueError("the model has no BODY frame on its last joint")
-
-
-def _attach_payload(pin, model, payload):
-    try:
-        mass = float(payload["mass"])
-        com = np.asarray(payload.get("com", np.zeros(3)), dtype=float).reshape(3)
-        inertia = np.asarray(payload.get("inertia", np.zeros((3, 3))), dtype=float)
-        inertia = inertia.reshape(3, 3)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(
-            f"payload must be dict(mass=float, com=[x, y, z], inertia=3x3 optional); "
-            f"got {payload!r}."
-        ) from exc
-    if mass < 0 or not np.isfinite(mass):
-        raise ValueError(f"payload mass must be finite and >= 0; got {mass}.")
-    fid = last_link_frame(model)
-    frame = model.frames[fid]
-    body = pin.Inertia(mass, com, inertia)
-    jid = frame.parentJoint
-    model.inertias[jid] = model.inertias[jid] + frame.placement.act(body)

@@ -1,7 +1,18 @@
 """The paper's experiments as functions, and the ``kbm-bench`` command line."""
 
+from .._semiparametric import last_groups
 from ._cli import main, summary_table
+from ._cli_args import velocity_delay
 from ._control import closed_loop
+from ._hooks import (
+    chain_problem,
+    chain_start_cost,
+    lagrangian_design,
+    lagrangian_layout,
+    lagrangian_to_paper,
+    wide_candidates_max,
+    wide_fit_settings,
+)
 from ._logs import (
     LOG_METHODS,
     log_kbm_params,
@@ -11,6 +22,7 @@ from ._logs import (
     split_log,
 )
 from ._methods import DEFAULT_METHODS, METHODS, make_method
+from ._seven import seven_regions
 from ._suite import Config, run_suite
 
 __all__ = [
@@ -18,7 +30,13 @@ __all__ = [
     "LOG_METHODS",
     "METHODS",
     "Config",
+    "chain_problem",
+    "chain_start_cost",
     "closed_loop",
+    "lagrangian_design",
+    "lagrangian_layout",
+    "lagrangian_to_paper",
+    "last_groups",
     "log_kbm_params",
     "log_method",
     "log_table",
@@ -26,6 +44,10 @@ __all__ = [
     "make_method",
     "run_log",
     "run_suite",
+    "seven_regions",
     "split_log",
     "summary_table",
+    "velocity_delay",
+    "wide_candidates_max",
+    "wide_fit_settings",
 ]

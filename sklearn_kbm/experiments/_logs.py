@@ -17,9 +17,9 @@ import time
 import warnings
 
 import numpy as np
-from sklearn.base import clone
 
 from .._semiparametric import last_groups
+from ._registry import REGISTRY, Setting, build_method, method_names
 
 __all__ = [
     "DEFAULT_LOG_METHODS",
@@ -40,21 +40,12 @@ __all__ = [
 #: with friction: rigid-body identification that learns the kinematics too)
 #: and ``factored-semi-gate`` that model plus a gated KBM model of its
 #: residual (no URDF needed).
-LOG_METHODS = (
-    "rigid-body",
-    "kbm",
-    "kbm-noise",
-    "kbm-factored",
-    "factored-semi-gate",
-    "semi",
-    "semi-noise",
-    "semi-gate",
-    "gpr",
-    "lwpr",
+LOG_METHODS = ("rigid-body",) + tuple(
+    m for m in method_names("log") if m != "rigid-body"
 )
 
 #: The methods that need the arm's kinematics (``--urdf``).
-NEEDS_KINEMATICS = ("rigid-body", "semi", "semi-noise", "semi-gate")
+NEEDS_KINEMATICS = tuple(m for m in LOG_METHODS if REGISTRY[m].needs_kinematics)
 
 #: What runs unless ``--methods`` says otherwise (without ``--urdf``, the
 #: ones that do not need the kinematics).
@@ -144,69 +135,15 @@ def log_method(
     estimator : estimator
         The unfitted regressor.
     """
-    from sklearn_kbm import (
-        KBMChainDynamics,
-        KBMInverseDynamics,
-        SemiParametricRegressor,
+    setting = Setting(
+        n_joints=n_joints,
+        noise=0.05,
+        friction=True,
+        physics=physics,
+        kbm_params=dict(kbm_params or {}),
+        random_state=random_state,
     )
-    from sklearn_kbm.baselines import LWPRRegressor, make_gpr
-
-    if name not in LOG_METHODS:
-        raise ValueError(f"unknown method {name!r}; expected one of {LOG_METHODS}")
-    if name in NEEDS_KINEMATICS and physics is None:
-        raise ValueError(
-            f"{name!r} needs the arm's kinematics: pass physics (kbm-bench: --urdf)."
-        )
-    if name in ("kbm", "kbm-noise"):
-        return KBMInverseDynamics(
-            structure="lagrangian",
-            estimation="bayesian",
-            basis="fourier",
-            friction=True,
-            output_weights="noise" if name == "kbm-noise" else "auto",
-        ).set_params(**(kbm_params or {}))
-    if name in ("kbm-factored", "factored-semi-gate"):
-        # the KBM models' friction
-        params = kbm_params or {}
-        chain = KBMChainDynamics(
-            friction=True,
-            coulomb_velocity=params.get("coulomb_velocity", 0.0),
-            stribeck_velocity=params.get("stribeck_velocity"),
-            transmission=params.get("transmission"),
-            random_state=random_state,
-        )
-        if name == "kbm-factored":
-            return chain
-        return SemiParametricRegressor(
-            chain,
-            residual=log_method("kbm", n_joints, kbm_params=kbm_params).set_params(
-                positive_inertia="off"
-            ),
-            gate="validation",
-        )
-    if name == "gpr":
-        return make_gpr(
-            3 * n_joints,
-            n_restarts_optimizer=1,
-            per_output=True,
-            random_state=random_state,
-        )
-    if name == "lwpr":
-        return LWPRRegressor(init_d=0.1, n_epochs=3, random_state=random_state)
-    if name == "rigid-body":
-        return clone(physics)
-    residual = None  # the semi-parametric model's default residual model
-    if name == "semi-noise" or kbm_params:
-        residual = log_method(
-            "kbm-noise" if name == "semi-noise" else "kbm",
-            n_joints,
-            kbm_params=kbm_params,
-        ).set_params(positive_inertia="off")
-    return SemiParametricRegressor(
-        clone(physics),
-        residual=residual,
-        gate="validation" if name == "semi-gate" else None,
-    )
+    return build_method(name, setting, where="log")
 
 
 def split_log(X, y, groups, *, test_fraction: float = 0.3, names=None) -> dict:

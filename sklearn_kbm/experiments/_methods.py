@@ -8,6 +8,8 @@ from collections import Counter
 
 import numpy as np
 
+from ._registry import REGISTRY, Setting, build_method, method_names
+
 __all__ = [
     "DEFAULT_METHODS",
     "METHODS",
@@ -17,29 +19,15 @@ __all__ = [
     "nmse",
 ]
 
-#: Every method ``kbm-bench`` knows. ``kbm-<structure>-<estimation>`` are the
-#: KBM models (Fourier basis; ``chain``: the Lagrangian structure with
+#: Every method of the simulated tables (one registry for them and the logs,
+#: :mod:`._registry`). ``kbm-<structure>-<estimation>`` are the KBM models
+#: (Fourier basis; ``chain``: the Lagrangian structure with
 #: ``serial_chain=True``); ``gpr`` is one ARD GPR per joint (the
 #: inverse-dynamics literature's set-up), ``gpr-shared`` scikit-learn's
 #: multi-output GPR whose joints share one kernel and noise level;
 #: ``kbm-factored`` the chain kept as a product of joint factors
 #: (:class:`~sklearn_kbm.KBMChainDynamics`).
-METHODS = (
-    "kbm-paper-ridge",
-    "kbm-paper-bayesian",
-    "kbm-paper-sparse",
-    "kbm-lagrangian-ridge",
-    "kbm-lagrangian-bayesian",
-    "kbm-lagrangian-sparse",
-    "kbm-chain-ridge",
-    "kbm-chain-bayesian",
-    "kbm-chain-sparse",
-    "kbm-factored",
-    "gpr",
-    "gpr-shared",
-    "lwpr",
-    "rigid-body",
-)
+METHODS = method_names("simulation")
 
 #: What runs unless ``--methods`` says otherwise (the shared GPR is the
 #: handicapped variant: available, not run by default; the serial chain's
@@ -53,7 +41,7 @@ DEFAULT_METHODS = tuple(
 
 def has_std(name: str) -> bool:
     """Whether ``name`` predicts a standard deviation (``return_std=True``)."""
-    return name.startswith("gpr") or name.endswith(("-bayesian", "-factored"))
+    return REGISTRY[name].has_std
 
 
 def make_method(
@@ -107,37 +95,16 @@ def make_method(
     ValueError
         If ``name`` is not a known method.
     """
-    from sklearn_kbm import KBMChainDynamics, KBMInverseDynamics
-    from sklearn_kbm.baselines import LWPRRegressor, RigidBodyRegressor, make_gpr
-
-    if name == "kbm-factored":
-        return KBMChainDynamics(random_state=random_state)
-    if name.startswith("kbm-"):
-        _, structure, estimation = name.split("-")
-        kw = {"alpha": "auto" if noise > 0 else 0.0} if estimation == "ridge" else {}
-        if structure == "chain":  # the Lagrangian model of a serial chain
-            structure, kw["serial_chain"] = "lagrangian", True
-        return KBMInverseDynamics(
-            structure=structure,
-            basis="fourier",
-            estimation=estimation,
-            positive_inertia=positive_inertia,
-            **kw,
-        )
-    if name in ("gpr", "gpr-shared"):
-        return make_gpr(
-            3 * robot.n_joints,
-            n_restarts_optimizer=0 if quick else 1,
-            per_output=name == "gpr",
-            random_state=random_state,
-        )
-    if name == "lwpr":
-        return LWPRRegressor(
-            init_d=lwpr_init_d, n_epochs=2 if quick else 3, random_state=random_state
-        )
-    if name == "rigid-body":
-        return RigidBodyRegressor(robot=robot)
-    raise ValueError(f"unknown method {name!r}; expected one of {METHODS}")
+    setting = Setting(
+        n_joints=robot.n_joints,
+        robot=robot,
+        noise=noise,
+        quick=quick,
+        random_state=random_state,
+        lwpr_init_d=lwpr_init_d,
+        positive_inertia=positive_inertia,
+    )
+    return build_method(name, setting, where="simulation")
 
 
 def nmse(pred, y):

@@ -45,7 +45,18 @@ SEVEN_DEFAULT = ("kbm-lagrangian-bayesian", "kbm-factored", "gpr", "rigid-body")
 
 def seven_regions(robot):
     """``(train, test)`` angle ranges: +-45 deg around the centre of every
-    joint's range, and the region of twice that half-width."""
+    joint's range, and the region of twice that half-width.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (its joint limits ``lower``, ``upper``).
+
+    Returns
+    -------
+    train, test : ndarray of shape (n_joints, 2)
+        The angle ranges (radians).
+    """
     from sklearn_kbm.datasets import paper_regions
 
     n = robot.n_joints

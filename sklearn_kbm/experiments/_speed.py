@@ -46,9 +46,8 @@ def speed(robot, cfg, progress):
         warnings.simplefilter("ignore")
         out["gpr_fit_seconds"] = _best(gpr.fit, 1, X[:gpr_n], y[:gpr_n])
     out["gpr_fit_n"] = gpr_n
-    for structure in ("paper", "lagrangian"):
+    for structure, m in {"paper": 2000, "lagrangian": 400}.items():
         model = KBMInverseDynamics(structure=structure, basis="fourier")
-        m = 2000 if structure == "paper" else 400
         t_fit = _best(model.fit, 1, X[:m], y[:m])
         t_pred = _best(model.predict, 50, X[:1])
         ev = model.fast_predictor()

@@ -329,9 +329,8 @@ def fig5_adaptation(ctx):
     base = {}
     n = robot.n_joints
     p_paper = n * (n + 3) // 2 * 5 ** (n - 1) + 3**n
-    for structure in ("paper", "lagrangian"):
-        # noise-free batch models: 1.3 x the paper's minimum, 400 for the Lagrangian
-        m = int(1.3 * p_paper) if structure == "paper" else 400
+    # noise-free batch models: 1.3 x the paper's minimum, 400 for the Lagrangian
+    for structure, m in {"paper": int(1.3 * p_paper), "lagrangian": 400}.items():
         X, y = make_inverse_dynamics(robot, m, random_state=cfg.seed + 30)
         base[structure] = KBMInverseDynamics(structure=structure, basis="fourier").fit(
             X, y
