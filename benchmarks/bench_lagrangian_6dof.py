@@ -8,7 +8,7 @@ seconds and peak resident memory.
 
 Run: ``python benchmarks/bench_lagrangian_6dof.py [n_samples] [--basis default|fourier]
 [--serial-chain]`` (``--serial-chain``: the Fourier basis with the 9,947
-columns of a serial chain, ``serial_chain=True``).
+columns of a serial chain, ``serial_chain_columns=True``).
 """
 
 import argparse
@@ -32,7 +32,7 @@ def main(n_samples=5000, basis="default", serial_chain=False):
     rss0 = peak_rss_gib()
     if serial_chain:
         model = KBMInverseDynamics(
-            structure="lagrangian", basis="fourier", serial_chain=True
+            structure="lagrangian", basis="fourier", serial_chain_columns=True
         )
     elif basis == "default":
         model = KBMInverseDynamics(structure="lagrangian")

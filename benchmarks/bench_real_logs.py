@@ -243,7 +243,7 @@ def main(argv=None):
     ap.add_argument(
         "--serial-chain",
         action="store_true",
-        help="KBM models with serial_chain=True (a serial chain's columns)",
+        help="KBM models with serial_chain_columns=True (a serial chain's columns)",
     )
     ap.add_argument(
         "--position-delay",

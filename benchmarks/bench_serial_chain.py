@@ -1,4 +1,4 @@
-"""``serial_chain=True`` against the full Lagrangian layout at 5 % noise.
+"""``serial_chain_columns=True`` against the full Lagrangian layout at 5 % noise.
 
 The same samples for both (the paper's set-up: training on +-45 deg, 5 %
 noise, noise-free tests of 1000 samples on +-45 deg and +-90 deg), the
@@ -57,7 +57,7 @@ def main(argv=None):
                     structure="lagrangian",
                     basis="fourier",
                     estimation="bayesian",
-                    serial_chain=chain,
+                    serial_chain_columns=chain,
                     positive_inertia="off",
                 )
                 t0 = time.perf_counter()

@@ -7,7 +7,7 @@ the paper (sigma = 5 % of each joint's torque range). Methods:
 
 - ``kbm``: ``KBMInverseDynamics(structure="lagrangian", estimation="bayesian",
   basis="fourier")``, the two-stage sample-space fit of 134,022 parameters;
-- ``kbm-chain``: the same with ``serial_chain=True``, 49,374 parameters (the
+- ``kbm-chain``: the same with ``serial_chain_columns=True``, 49,374 parameters (the
   columns a serial chain's inertia matrix can have);
 - ``gpr``: one ARD GPR per joint (the project's ``make_gpr``, one optimiser
   restart), at the same samples, up to ``--gpr-cap`` samples (its fit time
@@ -73,7 +73,7 @@ def _run(name, method, n, noise, seed, save, rounds, group_share, queue):
             structure="lagrangian",
             estimation="bayesian",
             basis="fourier",
-            serial_chain=method == "kbm-chain",
+            serial_chain_columns=method == "kbm-chain",
         )
     else:
         model = make_method(method, robot, noise=noise)

@@ -344,7 +344,7 @@ class ColumnSubset:
     def _fourier_only(W, basis):
         if basis != "fourier":
             raise ValueError(
-                "a model on a subset of the columns (serial_chain=True) is "
+                "a model on a subset of the columns (serial_chain_columns=True) is "
                 f"solved in the Fourier basis; got basis={basis!r}."
             )
         return W

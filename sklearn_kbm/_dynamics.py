@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from numbers import Integral, Real
 
 import numpy as np
@@ -12,7 +13,7 @@ from ._basis import check_center, check_gamma
 from ._components import DynamicsComponentsMixin
 from ._control_rate import ControlRateMixin
 from ._features import _CENTER, _GAMMA
-from ._forward import ForwardDynamicsMixin
+from ._forward_dynamics import ForwardDynamicsMixin
 from ._friction import check_transmission
 from ._joint_arrays import check_terms, split_joint_columns
 from ._physical import PositiveInertiaMixin
@@ -86,7 +87,7 @@ class KBMInverseDynamics(
         which joint-side friction cannot represent. Needs ``friction``. The
         rotors' inertia ``R^T J R`` is a constant part of ``M``, which the
         model learns anyway. Diagonal, it spans the same model as None.
-    serial_chain : bool, default=False
+    serial_chain_columns : bool, default=False
         With ``structure="lagrangian"``: use what every serial chain of
         revolute joints has, that ``M_ab`` (``a <= b``) holds at most the
         first harmonic of each joint ``a+1 .. b`` (the second only of the
@@ -208,6 +209,10 @@ class KBMInverseDynamics(
         forms.
         :meth:`certify_inertia` proves the result.
 
+    serial_chain : bool or "deprecated", default="deprecated"
+        The former name of ``serial_chain_columns`` (a FutureWarning where
+        given; removed in 0.4).
+
     Attributes
     ----------
     coef_ : ndarray
@@ -301,7 +306,8 @@ class KBMInverseDynamics(
         "coulomb_velocity": [Interval(Real, 0, None, closed="left")],
         "stribeck_velocity": [Interval(Real, 0, None, closed="neither"), None],
         "transmission": ["array-like", None],
-        "serial_chain": ["boolean"],
+        "serial_chain_columns": ["boolean"],
+        "serial_chain": ["boolean", StrOptions({"deprecated"})],
         "gamma": _GAMMA,
         "center": _CENTER,
         "basis": [StrOptions({"bezier", "fourier"})],
@@ -319,7 +325,7 @@ class KBMInverseDynamics(
         coulomb_velocity=0.0,
         stribeck_velocity=None,
         transmission=None,
-        serial_chain=False,
+        serial_chain_columns=False,
         gamma=0.5,
         center=0.0,
         basis="bezier",
@@ -339,6 +345,7 @@ class KBMInverseDynamics(
         rls_init="auto",
         n_joints=None,
         positive_inertia="auto",
+        serial_chain="deprecated",
     ):
         self.structure = structure
         self.terms = terms
@@ -346,6 +353,7 @@ class KBMInverseDynamics(
         self.coulomb_velocity = coulomb_velocity
         self.stribeck_velocity = stribeck_velocity
         self.transmission = transmission
+        self.serial_chain_columns = serial_chain_columns
         self.serial_chain = serial_chain
         self.gamma = gamma
         self.center = center
@@ -372,7 +380,11 @@ class KBMInverseDynamics(
         state.setdefault("positive_inertia", "off")
         state.setdefault("transmission", None)
         state.setdefault("stribeck_velocity", None)
-        state.setdefault("serial_chain", False)
+        # files before 0.3 name the column selection serial_chain
+        old = state.get("serial_chain", False)
+        if old != "deprecated":
+            state.setdefault("serial_chain_columns", bool(old))
+            state["serial_chain"] = "deprecated"
         if "coef_" in state:
             state.setdefault("coulomb_velocity_", 0.0)
             state.setdefault("transmission_", None)
@@ -404,6 +416,21 @@ class KBMInverseDynamics(
         if self._posterior:  # the noise precision of a Bayesian fit
             self.noise_std_ = 1.0 / (self.output_weights_ * np.sqrt(self.alpha_))
         return self
+
+    def _serial_chain_columns(self):
+        """``serial_chain_columns``, or the deprecated ``serial_chain`` where
+        given (with a FutureWarning)."""
+        if self.serial_chain == "deprecated":
+            return bool(self.serial_chain_columns)
+        warnings.warn(
+            "serial_chain is renamed serial_chain_columns (it selects the "
+            "columns a serial chain's inertia matrix can have; the model of a "
+            "serial chain itself is KBMChainDynamics); serial_chain will be "
+            "removed in 0.4.",
+            FutureWarning,
+            stacklevel=4,
+        )
+        return bool(self.serial_chain)
 
     def _check_columns(self, X, *, reset):
         split_joint_columns(X, self.n_joints if reset else self.n_joints_)
@@ -442,11 +469,10 @@ class KBMInverseDynamics(
                 "friction=True, 'viscous' or 'coulomb'; got friction=False."
             )
         cls = DYNAMICS_STRUCTURES[self.structure]
-        if self.serial_chain and (
-            not cls.serial_chain_columns or self.basis != "fourier"
-        ):
+        chain_columns = self._serial_chain_columns()
+        if chain_columns and (not cls.serial_chain_columns or self.basis != "fourier"):
             raise ValueError(
-                "serial_chain keeps the Fourier columns of a serial chain's "
+                "serial_chain_columns keeps the Fourier columns of a serial chain's "
                 "inertia matrix and needs structure='lagrangian' and "
                 f"basis='fourier'; got structure={self.structure!r}, "
                 f"basis={self.basis!r}."
@@ -468,7 +494,7 @@ class KBMInverseDynamics(
             coulomb_velocity=self.coulomb_velocity_,
             transmission=self.transmission_,
             stribeck_velocity=self.stribeck_velocity_,
-            serial_chain=self.serial_chain,
+            serial_chain=chain_columns,
         )
         for key, value in fitted.items():
             setattr(self, key, value)

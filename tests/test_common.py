@@ -32,7 +32,7 @@ ESTIMATORS = [
         structure="lagrangian",
         basis="fourier",
         estimation="bayesian",
-        serial_chain=True,
+        serial_chain_columns=True,
     ),
     KBMInverseDynamics(estimation="sparse"),
     KBMChainDynamics(n_starts=2, random_state=0),

@@ -181,7 +181,7 @@ def test_kbm_bench_seven_joint_table(tmp_path, monkeypatch, capsys):
 
 def test_seven_joint_table_of_the_serial_chain():
     """``kbm-chain-bayesian`` (asked for by name) is the Lagrangian model with
-    ``serial_chain=True``: noise-free on 3 joints from 60 samples (180
+    ``serial_chain_columns=True``: noise-free on 3 joints from 60 samples (180
     torques for 84 of its parameters) it is exact in both regions."""
     from sklearn_kbm.datasets import load_robot
     from sklearn_kbm.experiments import make_method
@@ -189,7 +189,7 @@ def test_seven_joint_table_of_the_serial_chain():
 
     robot = load_robot("puma560", n_joints=3)
     model = make_method("kbm-chain-bayesian", robot, noise=0.0)
-    assert model.serial_chain and model.structure == "lagrangian"
+    assert model.serial_chain_columns and model.structure == "lagrangian"
     assert "kbm-chain-bayesian" not in DEFAULT_METHODS
     (row,) = run_seven(
         robot,

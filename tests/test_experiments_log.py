@@ -165,7 +165,7 @@ def test_log_kbm_params_reach_every_kbm_model():
     R = np.diag([2.0, 3.0, 4.0])
     params = log_kbm_params(transmission=R, coulomb_velocity=0.03)
     assert set(params) == {"transmission", "coulomb_velocity"}
-    assert log_kbm_params(serial_chain=True) == {"serial_chain": True}
+    assert log_kbm_params(serial_chain=True) == {"serial_chain_columns": True}
     physics = RigidBodyRegressor(robot=load_robot("puma560", n_joints=3))
     kbm = log_method("kbm-noise", 3, kbm_params=params)
     semi = log_method("semi-noise", 3, physics=physics, kbm_params=params)

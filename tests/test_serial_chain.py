@@ -1,4 +1,4 @@
-"""``serial_chain=True``: the inertia matrix of a serial chain of revolute
+"""``serial_chain_columns=True``: the inertia matrix of a serial chain of revolute
 joints has at most the first harmonic of the joints between the two it
 couples. The support against the exact parameters of Pinocchio arms (real
 and with random axes), the fits against Pinocchio with fewer samples than the
@@ -116,7 +116,7 @@ def test_exact_from_fewer_samples_than_the_full_model_needs():
     Xt, yt = _data(robot, 500, 1)
     scale = np.abs(yt).max()
     for estimation in ("ridge", "bayesian", "sparse"):
-        model = KBMInverseDynamics(**KW, estimation=estimation, serial_chain=True)
+        model = KBMInverseDynamics(**KW, estimation=estimation, serial_chain_columns=True)
         model.fit(X, y)
         assert model.n_params_ == 410 and model.coef_.shape == (666,)
         assert_allclose(model.predict(Xt), yt, atol=1e-9 * scale)
@@ -138,7 +138,7 @@ def test_least_squares_on_a_narrow_range_in_the_orthonormal_basis():
     train, test = paper_regions(4)
     X, y = _data(robot, 400, 2, q_range=train)
     Xt, yt = _data(robot, 300, 3, q_range=test)
-    model = KBMInverseDynamics(**KW, solver="normal", serial_chain=True).fit(X, y)
+    model = KBMInverseDynamics(**KW, solver="normal", serial_chain_columns=True).fit(X, y)
     assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
 
 
@@ -150,7 +150,7 @@ def test_evaluators_pickles_and_partial_fit():
     y = y0 + 0.01 * np.random.default_rng(7).normal(size=y0.shape)
     Xt, _ = _data(robot, 50, 8)
     model = KBMInverseDynamics(
-        **KW, estimation="bayesian", friction=True, serial_chain=True
+        **KW, estimation="bayesian", friction=True, serial_chain_columns=True
     ).fit(X, y)
     ref = model.predict(Xt)
     for form in ("paper", "lagrangian"):
@@ -159,14 +159,14 @@ def test_evaluators_pickles_and_partial_fit():
     assert np.array_equal(mean, ref) and np.all(std > 0)
     # RLS from a wide start (P0 = 1e8 I): least squares on the support
     online = KBMInverseDynamics(
-        **KW, serial_chain=True, incremental="rls", rls_init=1e8
+        **KW, serial_chain_columns=True, incremental="rls", rls_init=1e8
     )
     for a in range(0, 300, 100):
         online.partial_fit(X[a : a + 100], y0[a : a + 100])
     assert online.n_params_ == 410 and np.count_nonzero(online.coef_) == 410
     Xt, yt = _data(robot, 50, 8)
     assert_allclose(online.predict(Xt), yt, atol=1e-9 * np.abs(yt).max())
-    with pytest.raises(ValueError, match="serial_chain model keeps a subset"):
+    with pytest.raises(ValueError, match="serial_chain_columns model keeps a subset"):
         model.adaptive_predictor()
 
 
@@ -178,7 +178,7 @@ def test_positive_inertia_projection_keeps_the_support():
     X, y0 = _data(robot, 60, 9, q_range=train)
     y = add_paper_noise(y0, 0.05, np.random.default_rng(10))
     model = KBMInverseDynamics(
-        **KW, estimation="bayesian", serial_chain=True, positive_inertia="enforce"
+        **KW, estimation="bayesian", serial_chain_columns=True, positive_inertia="enforce"
     ).fit(X, y)
     assert model.inertia_certificate_.status != "not positive definite"
     off = np.setdiff1d(np.arange(112), model.layout_.support)
@@ -197,4 +197,16 @@ def test_positive_inertia_projection_keeps_the_support():
 def test_serial_chain_says_what_it_needs(params, match):
     X, y = _data(load_robot("puma560", n_joints=2), 50, 0)
     with pytest.raises(ValueError, match=match):
-        KBMInverseDynamics(serial_chain=True, **params).fit(X, y)
+        KBMInverseDynamics(serial_chain_columns=True, **params).fit(X, y)
+
+
+def test_the_old_name_serial_chain_still_works_with_a_future_warning():
+    """``serial_chain=True`` (the name before 0.3) fits the same model as
+    ``serial_chain_columns=True``, with a FutureWarning naming the new one."""
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 80, random_state=0)
+    new = KBMInverseDynamics(**KW, serial_chain_columns=True).fit(X, y)
+    with pytest.warns(FutureWarning, match="renamed serial_chain_columns"):
+        old = KBMInverseDynamics(**KW, serial_chain=True).fit(X, y)
+    np.testing.assert_array_equal(old.coef_, new.coef_)
+    assert old.n_params_ == new.n_params_ < KBMInverseDynamics(**KW).fit(X, y).n_params_

@@ -183,13 +183,13 @@ def _robot_data(n_joints, m, noise, seed):
 
 @pytest.mark.parametrize(
     "chain",
-    [{}, dict(basis="fourier", serial_chain=True, positive_inertia="off")],
+    [{}, dict(basis="fourier", serial_chain_columns=True, positive_inertia="off")],
     ids=["full", "serial_chain"],
 )
 def test_two_stage_fit_matches_the_dense_fit(wide, monkeypatch, chain):
     """Screening on all the samples, then the posterior: the dense fit's
     predictions and standard deviations, 3 joints, 5 % noise; also on the
-    84 columns of a serial chain (``serial_chain=True``)."""
+    84 columns of a serial chain (``serial_chain_columns=True``)."""
     _, X, y, Xt, _ = _robot_data(3, 300, 0.05, 3)
     kw = dict(structure="lagrangian", estimation="bayesian", tol=1e-9, max_iter=1000)
     kw.update(chain)

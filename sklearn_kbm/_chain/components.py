@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from .._forward import ForwardDynamicsMixin
+from .._forward_dynamics import ForwardDynamicsMixin
 from .fit import ChainProblem
 from .newton_euler import chain_frames, chain_torques
 
@@ -24,7 +24,7 @@ class ChainComponentsMixin(ForwardDynamicsMixin):
     """``inertia_matrix``, ``gravity``, ``coriolis`` and ``friction_torque``
     of a fitted :class:`~sklearn_kbm.KBMChainDynamics`, and the shared
     ``forward_dynamics``, ``kinetic_energy``, ``potential_energy`` and
-    ``simulate`` (:class:`~sklearn_kbm._forward.ForwardDynamicsMixin`)."""
+    ``simulate`` (:class:`~sklearn_kbm._forward_dynamics.ForwardDynamicsMixin`)."""
 
     def _check_q(self, q, what="q"):
         return self._angles(q, what)[0]

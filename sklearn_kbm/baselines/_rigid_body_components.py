@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from .._forward import ForwardDynamicsMixin
+from .._forward_dynamics import ForwardDynamicsMixin
 
 __all__ = ["RigidBodyComponentsMixin"]
 

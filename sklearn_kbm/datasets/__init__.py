@@ -7,8 +7,8 @@ Importing this module does not import Pinocchio; :func:`load_robot` does.
 
 from ._delays import estimate_velocity_delay
 from ._derivatives import inverse_dynamics_from_log, noise_std
+from ._joint_log import JointLog, read_joint_log
 from ._load_robot import example_robot_data_dir, list_robots, load_robot
-from ._logs import JointLog, read_joint_log
 from ._robot import Robot
 from ._samplers import (
     add_paper_noise,

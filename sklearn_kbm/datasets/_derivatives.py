@@ -18,7 +18,7 @@ import numpy as np
 
 from ._delays import MAX_DELAY_SECONDS, align, estimate_velocity_delay
 from ._grid import IRREGULAR_DT, WINDOW_SECONDS, _uniform, _window  # noqa: F401
-from ._logs import JointLog
+from ._joint_log import JointLog
 
 __all__ = ["inverse_dynamics_from_log", "noise_std"]
 

@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 
-from .._forward import RolloutMixin
+from .._forward_dynamics import RolloutMixin
 
 __all__ = ["Robot"]
 

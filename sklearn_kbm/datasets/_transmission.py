@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._logs import JointLog
+from ._joint_log import JointLog
 
 __all__ = ["joint_side_log"]
 

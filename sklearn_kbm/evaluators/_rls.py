@@ -113,8 +113,8 @@ class RLSTorqueEvaluator(TorqueEvaluator):
         if structure.support is not None:
             raise ValueError(
                 "adaptive_predictor runs RLS on every column of the Lagrangian "
-                "layout; a serial_chain model keeps a subset of them. Adapt it by "
-                "partial_fit, or fit it with serial_chain=False."
+                "layout; a serial_chain_columns model keeps a subset of them. Adapt it by "
+                "partial_fit, or fit it with serial_chain_columns=False."
             )
         p = structure.n_params
         if p > incremental.RLS_MAX_PARAMS:

@@ -13,7 +13,7 @@ from ._hooks import (
     wide_candidates_max,
     wide_fit_settings,
 )
-from ._logs import (
+from ._log_runs import (
     LOG_METHODS,
     log_kbm_params,
     log_method,

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ._cli_args import jsonable, load_spec, velocity_delay
 from ._cli_log import main_log
-from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS
+from ._log_runs import DEFAULT_LOG_METHODS, LOG_METHODS
 from ._methods import DEFAULT_METHODS, METHODS
 from ._seven import SEVEN_DEFAULT, SEVEN_METHODS, run_seven, seven_table
 from ._suite import Config, run_suite
@@ -219,7 +219,7 @@ def _parser():
         "--serial-chain",
         action="store_true",
         help="KBM models keep only the columns a serial chain's inertia matrix "
-        "can have (serial_chain=True; 49,374 of 134,022 parameters at 7 joints)",
+        "can have (serial_chain_columns=True; 49,374 of 134,022 parameters at 7 joints)",
     )
     logs.add_argument(
         "--window",

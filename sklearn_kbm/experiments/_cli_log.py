@@ -8,7 +8,12 @@ from pathlib import Path
 import numpy as np
 
 from ._cli_args import jsonable, load_spec
-from ._logs import DEFAULT_LOG_METHODS, LOG_METHODS, NEEDS_KINEMATICS, log_kbm_params
+from ._log_runs import (
+    DEFAULT_LOG_METHODS,
+    LOG_METHODS,
+    NEEDS_KINEMATICS,
+    log_kbm_params,
+)
 
 __all__ = ["LOG_SIZES", "main_log"]
 
@@ -43,7 +48,7 @@ def main_log(args, parser) -> int:
     """``kbm-bench --log``: read, filter, split, run the methods, write the rows."""
     from sklearn_kbm.datasets import inverse_dynamics_from_log, read_joint_log
 
-    from ._logs import log_table, run_log, split_log
+    from ._log_runs import log_table, run_log, split_log
 
     mode = "tiny" if args.tiny else "quick" if args.quick else "full"
     sizes, caps = LOG_SIZES[mode]

@@ -22,7 +22,7 @@ __all__ = [
 #: Every method of the simulated tables (one registry for them and the logs,
 #: :mod:`._registry`). ``kbm-<structure>-<estimation>`` are the KBM models
 #: (Fourier basis; ``chain``: the Lagrangian structure with
-#: ``serial_chain=True``); ``gpr`` is one ARD GPR per joint (the
+#: ``serial_chain_columns=True``); ``gpr`` is one ARD GPR per joint (the
 #: inverse-dynamics literature's set-up), ``gpr-shared`` scikit-learn's
 #: multi-output GPR whose joints share one kernel and noise level;
 #: ``kbm-factored`` the chain kept as a product of joint factors

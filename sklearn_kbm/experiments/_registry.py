@@ -126,7 +126,7 @@ def _kbm_grid(structure, serial_chain, mode):
 
         return KBMInverseDynamics(
             structure=structure,
-            serial_chain=serial_chain,
+            serial_chain_columns=serial_chain,
             basis="fourier",
             estimation=mode,
             positive_inertia=s.positive_inertia,
@@ -137,7 +137,7 @@ def _kbm_grid(structure, serial_chain, mode):
 
 
 # kbm-<structure>-<mode>; "chain": the Lagrangian structure with the columns
-# of a serial chain's inertia matrix (serial_chain=True)
+# of a serial chain's inertia matrix (serial_chain_columns=True)
 for _label, _structure, _serial in (
     ("paper", "paper", False),
     ("lagrangian", "lagrangian", False),

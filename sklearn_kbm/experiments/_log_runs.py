@@ -100,7 +100,7 @@ def log_kbm_params(
     if stribeck_velocity:
         params["stribeck_velocity"] = stribeck_velocity
     if serial_chain:
-        params["serial_chain"] = True
+        params["serial_chain_columns"] = True
     return params
 
 
