@@ -1,9 +1,12 @@
 """The conventions of joint arrays shared by the inverse-dynamics models: the
-columns ``[q, qd, qdd]`` of ``X`` and the names of the torque terms."""
+columns ``[q, qd, qdd]`` of ``X``, the names of the torque terms, and the one
+rule for the weights of each joint's torque rows."""
 
 from __future__ import annotations
 
-__all__ = ["ID_TERMS", "check_terms", "split_joint_columns"]
+import numpy as np
+
+__all__ = ["ID_TERMS", "check_terms", "range_weights", "split_joint_columns"]
 
 ID_TERMS = ("inertia", "coriolis", "gravity", "viscous", "coulomb", "stribeck")
 
@@ -33,3 +36,28 @@ def check_terms(terms, allowed=ID_TERMS):
             f"terms must be a non-empty subset of {allowed} without repeats; got {terms!r}."
         )
     return tuple(t for t in allowed if t in terms)  # canonical order
+
+
+def range_weights(y_min, y_max) -> np.ndarray:
+    """The weight of each joint's torque rows from the torques' range: ``1 /
+    (max - min)``, scaled so that the joint of the largest range keeps weight
+    1; a joint whose torque never changes (range 0) keeps weight 1 too.
+
+    Every torque model weighs its rows by this rule (``output_weights="auto"``
+    of the KBM models, the factored chain, the rigid-body identification), so
+    that each joint counts by its relative error, not by its torque's size.
+
+    Parameters
+    ----------
+    y_min, y_max : array-like of shape (n_joints,)
+        Column-wise minimum and maximum of the torques.
+
+    Returns
+    -------
+    w : ndarray of shape (n_joints,)
+        Positive weights, the largest range's 1.
+    """
+    span = np.asarray(y_max, dtype=float) - np.asarray(y_min, dtype=float)
+    ok = span > 0
+    ref = span[ok].max() if ok.any() else 1.0
+    return np.where(ok, ref / np.where(ok, span, 1.0), 1.0)

@@ -200,3 +200,25 @@ def test_chain_coriolis_std_scales_with_the_velocity_squared(noisy_chain):
     assert_allclose(c3, 9.0 * c, rtol=1e-10, atol=1e-12)
     assert_allclose(c3_std, 9.0 * c_std, rtol=1e-10)
     assert np.all(c_std > 0)
+
+
+def test_one_rule_for_row_weights():
+    """The factored chain, the rigid-body identification and the Lagrangian
+    KBM model weigh each joint's rows by ``max span / span`` (closed form);
+    a joint whose torque never changes keeps weight 1."""
+    from sklearn_kbm._joint_arrays import range_weights
+
+    robot = load_robot("puma560", n_joints=3)
+    X, y = make_inverse_dynamics(robot, 120, random_state=0)
+    span = y.max(0) - y.min(0)
+    models = [
+        KBMChainDynamics(physical=False, n_starts=2, random_state=0),
+        RigidBodyRegressor(robot=robot),
+        KBMInverseDynamics(structure="lagrangian"),
+    ]
+    for model in models:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model.fit(X, y)
+        assert_allclose(model.output_weights_, span.max() / span, rtol=1e-15)
+    assert_allclose(range_weights([0.0, 1.0, 2.0], [4.0, 1.0, 3.0]), [1.0, 1.0, 4.0])

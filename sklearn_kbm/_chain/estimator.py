@@ -12,6 +12,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 from .._friction import check_transmission, coulomb_columns, stribeck_factor
+from .._joint_arrays import range_weights
 from .._warnings import warn_user
 from .adapt import ChainAdaptMixin
 from .components import ChainComponentsMixin
@@ -342,10 +343,7 @@ class KBMChainDynamics(
                 f"{n_params} parameters and is determined from "
                 f"{-(-n_params // n)} samples ({n} torques each) on."
             )
-        span = Y.max(axis=0) - Y.min(axis=0)
-        self.output_weights_ = (
-            span.max() / span if np.all(span > 0) else np.ones(n, dtype=float)
-        )
+        self.output_weights_ = range_weights(Y.min(axis=0), Y.max(axis=0))
         rng = check_random_state(self.random_state)
         gen = np.random.default_rng(rng.randint(2**31))
         m = len(X)

@@ -7,6 +7,7 @@ import numpy as np
 
 from .._basis import check_n_columns, tensor_basis
 from .._columns import ColumnLayout
+from .._joint_arrays import range_weights
 from .._lagrangian import LagrangianLayout, inertia_from_params, lagrangian_regressor
 from .._paper_map import lagrangian_to_paper
 from .base import EVALUATOR_PREDICT_MIN_JOINTS, _DynamicsStructure, in_chunks
@@ -106,10 +107,7 @@ class LagrangianStructure(_DynamicsStructure):
         if w is None:
             return np.ones(n)
         if isinstance(w, str):  # "auto", "noise"
-            span = np.reshape(y_max, (n,)) - np.reshape(y_min, (n,))
-            ok = span > 0
-            ref = span[ok].max() if ok.any() else 1.0
-            return np.where(ok, ref / np.where(ok, span, 1.0), 1.0)
+            return range_weights(np.reshape(y_min, (n,)), np.reshape(y_max, (n,)))
         w = np.asarray(w, dtype=float)
         if w.shape != (n,) or np.any(~np.isfinite(w)) or np.any(w <= 0):
             raise ValueError(

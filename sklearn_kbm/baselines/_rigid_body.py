@@ -11,6 +11,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._friction import check_transmission, stribeck_factor
+from .._joint_arrays import range_weights
 from ._rigid_body_components import RigidBodyComponentsMixin
 
 __all__ = ["RigidBodyRegressor"]
@@ -187,9 +188,8 @@ class RigidBodyRegressor(RigidBodyComponentsMixin, RegressorMixin, BaseEstimator
             raise ValueError(
                 f"y has {Y.shape[1]} columns; {self.robot.name} has {n} joints."
             )
-        span = Y.max(axis=0) - Y.min(axis=0)
-        if self.output_weights == "auto" and np.all(span > 0):
-            self.output_weights_ = span.max() / span
+        if self.output_weights == "auto":
+            self.output_weights_ = range_weights(Y.min(axis=0), Y.max(axis=0))
         else:
             self.output_weights_ = np.ones(n)
         R = self._regressor(X) * self.output_weights_[None, :, None]
