@@ -120,13 +120,20 @@ def _write_config(
     )
 
 
-def _robot(urdf_path):
+def _robot(urdf_path, joints=None):
     """A Pinocchio ``RobotWrapper`` of the URDF's kinematics and inertias (no
     meshes: FIGAROH's identification needs only ``model``, ``data``, ``q0``
-    and ``v0``)."""
+    and ``v0``); the joints not in ``joints`` (e.g. a gripper's fingers)
+    locked at zero, their bodies fixed to their parents."""
     import pinocchio as pin
 
     model = pin.buildModelFromUrdf(str(urdf_path))
+    if joints is not None:
+        locked = [
+            i for i in range(1, model.njoints) if model.names[i] not in set(joints)
+        ]
+        if locked:
+            model = pin.buildReducedModel(model, locked, pin.neutral(model))
     return pin.RobotWrapper(model)
 
 
@@ -330,7 +337,9 @@ def tx40_figaroh(
             save_results=False,
             wls=wls,
         )
-        test = _tx40_ident(log_dir, slice(cut, None), coupling=coupling, wls=wls, tmp=tmp)
+        test = _tx40_ident(
+            log_dir, slice(cut, None), coupling=coupling, wls=wls, tmp=tmp
+        )
         test.process_data()
     d = test.processed_data
     pred = predict_base(train, d["positions"], d["velocities"], d["accelerations"])
@@ -397,7 +406,8 @@ def figaroh_log_row(
     urdf_path : str or path-like
         The arm's URDF (its revolute joints, no free-flyer).
     joints : sequence of str or None, default=None
-        The joints of the columns; None: every joint of the URDF.
+        The joints of the columns, in the URDF's order; the others (a
+        gripper's fingers) are locked at zero. None: every joint of the URDF.
     friction, armature, offset : bool, default=True
         FIGAROH's extra columns per joint.
     wls : bool, default=True
@@ -416,10 +426,9 @@ def figaroh_log_row(
     """
     from figaroh.identification.base_identification import BaseIdentification
 
-    robot = _robot(urdf_path)
+    robot = _robot(urdf_path, joints)
     model = robot.model
-    if joints is None:
-        joints = [model.names[i] for i in range(1, model.njoints)]
+    joints = [model.names[i] for i in range(1, model.njoints)]
     n = len(joints)
     X_train, X_test = np.asarray(X_train, float), np.asarray(X_test, float)
     y_train = np.asarray(y_train, float).reshape(len(X_train), n)
@@ -460,8 +469,11 @@ def figaroh_log_row(
             m = X.shape[0]
             out = []
             for k, (width, idx) in enumerate(
-                ((model.nq, c["act_idxq"]), (model.nv, c["act_idxv"]),
-                 (model.nv, c["act_idxv"]))
+                (
+                    (model.nq, c["act_idxq"]),
+                    (model.nv, c["act_idxv"]),
+                    (model.nv, c["act_idxv"]),
+                )
             ):
                 a = np.zeros((m, width))
                 a[:, idx] = X[:, k * n : (k + 1) * n]
@@ -482,6 +494,7 @@ def figaroh_log_row(
             for key in ("Iam6", "fvm6", "fsm6"):
                 ident.standard_parameter[key] = float(c[key])
             ident.dynamic_regressor = coupling_columns(ident.dynamic_regressor, qd, qdd)
-        ident.solve(decimate=False, zero_tolerance=zero_tolerance, plotting=False,
-                    wls=wls)
+        ident.solve(
+            decimate=False, zero_tolerance=zero_tolerance, plotting=False, wls=wls
+        )
     return predict_base(ident, *full(X_test))
