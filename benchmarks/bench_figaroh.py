@@ -172,6 +172,81 @@ def staubli_rows(log_dir, *, gpr_cap=2000, seed=0, methods=None):
     return rows
 
 
+def conversion_rows(log_dir, *, seed=0):
+    """Part 4 (``--conversion-check``): where the two conversions differ.
+
+    The identification with friction at the motors (no Stribeck) and
+    FIGAROH's (``figaroh_log_row``, with the coupling) on FIGAROH's conversion
+    scored on its decimated test rows (the test torque low-passed at 250 Hz as
+    the training torque is), and on the package's conversion of
+    ``bench_real_logs.py --staubli`` (``joint_side_log``, Savitzky-Golay 201
+    at 5 kHz, every 10th sample, 2000 random training rows of the first 70 %):
+    scored on its own test rows and on FIGAROH's 5 kHz ones.
+    """
+    from scipy import signal
+
+    from sklearn_kbm.baselines import RigidBodyRegressor
+    from sklearn_kbm.datasets import (
+        inverse_dynamics_from_log,
+        joint_side_log,
+        load_robot,
+    )
+
+    fig = tx40_figaroh(log_dir, coupling=True)
+    Xtr, ytr = fig["train_decimated"]
+    Xte, yte = fig["test"]
+    dec = lambda a: signal.decimate(a, q=10, axis=0, zero_phase=True)  # noqa: E731
+    Xte_d, yte_d = dec(Xte), dec(yte)
+    # the package's conversion (bench_real_logs.py's _split_staubli)
+    qm = np.loadtxt(Path(log_dir) / "pos_read_data.csv", delimiter=",", skiprows=1)
+    taum = np.loadtxt(Path(log_dir) / "curr_data.csv", delimiter=",", skiprows=1)
+    t = np.arange(qm.shape[0]) / 5000.0
+    offset = (0.0, -np.pi / 2, np.pi / 2, 0.0, 0.0, 0.0)
+    log = joint_side_log(t, qm, taum, tx40_transmission(), offset=offset)
+    X, y, _, _ = inverse_dynamics_from_log(log, window=201, every=10)
+    cut = int(0.7 * X.shape[0])
+    pick = np.sort(np.random.default_rng(seed).choice(cut, 2000, replace=False))
+    own = dict(train=(X[:cut][pick], y[:cut][pick]), test=(X[cut:], y[cut:]))
+    urdf = str(Path(log_dir) / "tx40_mdh_modified.urdf")
+    robot = load_robot(urdf)
+
+    def rigid(Xa, ya):
+        return RigidBodyRegressor(
+            robot=robot, friction=True, armature=True, transmission=tx40_transmission()
+        ).fit(Xa, ya)
+
+    cases = [
+        ("figaroh", "figaroh 5 kHz", "rigid-body (motors)", Xtr, ytr, Xte, yte),
+        ("figaroh", "figaroh decimated", "rigid-body (motors)", Xtr, ytr, Xte_d, yte_d),
+        ("package", "package", "rigid-body (motors)", *own["train"], *own["test"]),
+        ("package", "figaroh 5 kHz", "rigid-body (motors)", *own["train"], Xte, yte),
+        ("figaroh", "figaroh decimated", "figaroh_log_row", Xtr, ytr, Xte_d, yte_d),
+        ("package", "package", "figaroh_log_row", *own["train"], *own["test"]),
+    ]
+    rows = []
+    for train_conv, test_conv, method, Xa, ya, Xb, yb in cases:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if method == "figaroh_log_row":
+                pred = figaroh_log_row(Xa, ya, Xb, urdf, coupling="tx40")
+            else:
+                pred = rigid(Xa, ya).predict(Xb)
+        row = dict(
+            log="staubli",
+            method=f"{method} [train {train_conv} / test {test_conv}]",
+            part="conversion check",
+            n_train=int(Xa.shape[0]),
+            n_test=int(Xb.shape[0]),
+            fit_s=round(time.perf_counter() - t0, 1),
+            test_torque_std=np.std(yb, axis=0).round(3).tolist(),
+            **_summary(nmse(pred, yb)),
+        )
+        rows.append(row)
+        _print(row)
+    return rows
+
+
 def panda_rows(path, *, n=2000, seed=0, window=21):
     """Part 3: FIGAROH on the Panda log's rows of ``bench_real_logs.py``."""
     from sklearn_kbm.datasets import (
@@ -213,6 +288,16 @@ def main(argv=None):
     ap.add_argument(
         "--methods", default=None, help="comma-separated prefixes of part 2's rows"
     )
+    ap.add_argument(
+        "--conversion-check",
+        action="store_true",
+        help="part 4: the TX40 identification on both conversions",
+    )
+    ap.add_argument(
+        "--skip-models",
+        action="store_true",
+        help="TX40: only FIGAROH's example (parts 1, 4), not part 2's models",
+    )
     ap.add_argument("--out", default="benchmarks/results/figaroh.json")
     args = ap.parse_args(argv)
     from importlib.metadata import version
@@ -228,13 +313,22 @@ def main(argv=None):
     if args.staubli:
         methods = args.methods.split(",") if args.methods else None
         rows += staubli_rows(
-            args.staubli, gpr_cap=args.gpr_cap, seed=args.seed, methods=methods
+            args.staubli,
+            gpr_cap=args.gpr_cap,
+            seed=args.seed,
+            methods=["none"] if args.skip_models else methods,
         )
+        if args.conversion_check:
+            rows += conversion_rows(args.staubli, seed=args.seed)
     if args.panda:
         rows += panda_rows(args.panda, seed=args.seed)
     for row in rows:
         row.update(meta)
     out = Path(args.out)
+    # rows of an earlier run that this one did not redo are kept
+    new = {(r["log"], r["method"]) for r in rows}
+    old = json.loads(out.read_text()) if out.exists() else []
+    rows = [r for r in old if (r["log"], r["method"]) not in new] + rows
     out.write_text(json.dumps(rows, indent=1))
     print(f"written {out}")
 
