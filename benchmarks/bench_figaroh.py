@@ -19,7 +19,8 @@ the benchmarks only). Three parts:
    wrist's transmission), with and without the Stribeck levels at 30 rad/s
    (the package's best on this log, ``stribeck_scan.py``);
    ``KBMChainDynamics`` (no URDF; the same friction at the motors);
-   GPR per joint (``make_gpr``, one restart, at most ``--gpr-cap`` samples);
+   GPR per joint (``make_gpr``, one restart, at most ``--gpr-cap`` = 1000
+   samples: at 2000 its fit took 51 min on this log, ``real_logs.json``);
    and ``figaroh_log_row`` (FIGAROH's regression on those rows, with the
    coupling terms). Scores: nMSE per joint, mean over all joints, mean over
    joints 1-4 and 6 (joint 5's test torque nearly cancels in this
@@ -71,7 +72,12 @@ def _summary(per):
     return out
 
 
+_SINK = []  # callables called with each finished row (main's save)
+
+
 def _print(row):
+    for save in _SINK:
+        save(row)
     per = " ".join(f"{v:.3g}" for v in row["nmse_per_joint"])
     extra = (
         f"  1-4,6: {row['nmse_joints_12346']:.3g}" if "nmse_joints_12346" in row else ""
@@ -283,7 +289,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--staubli", help="the folder of the TX40 CSVs and URDF")
     ap.add_argument("--panda", help="panda_gaz2019.npz")
-    ap.add_argument("--gpr-cap", type=int, default=2000)
+    ap.add_argument(
+        "--gpr-cap",
+        type=int,
+        default=1000,
+        help="GPR per joint: at most this many training samples (random)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
         "--methods", default=None, help="comma-separated prefixes of part 2's rows"
@@ -309,6 +320,19 @@ def main(argv=None):
         pin=version("pin"),
         commit=os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip(),
     )
+    out = Path(args.out)
+    # rows of an earlier run that this one redoes are replaced (by log and
+    # method), the others kept; each row is written when it is done
+    results = json.loads(out.read_text()) if out.exists() else []
+
+    def save(row):
+        row.update(meta, uptime=os.popen("uptime").read().strip())
+        key = (row["log"], row["method"])
+        results[:] = [r for r in results if (r["log"], r["method"]) != key]
+        results.append(row)
+        out.write_text(json.dumps(results, indent=1))
+
+    _SINK.append(save)
     rows = []
     if args.staubli:
         methods = args.methods.split(",") if args.methods else None
@@ -322,15 +346,7 @@ def main(argv=None):
             rows += conversion_rows(args.staubli, seed=args.seed)
     if args.panda:
         rows += panda_rows(args.panda, seed=args.seed)
-    for row in rows:
-        row.update(meta)
-    out = Path(args.out)
-    # rows of an earlier run that this one did not redo are kept
-    new = {(r["log"], r["method"]) for r in rows}
-    old = json.loads(out.read_text()) if out.exists() else []
-    rows = [r for r in old if (r["log"], r["method"]) not in new] + rows
-    out.write_text(json.dumps(rows, indent=1))
-    print(f"written {out}")
+    print(f"{len(rows)} rows written to {out}")
 
 
 if __name__ == "__main__":
