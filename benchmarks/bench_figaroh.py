@@ -32,7 +32,8 @@ the benchmarks only). Three parts:
    21, the first 70 % trains: 2000 samples drawn with seed 0 as
    ``run_log`` draws them; the last 30 % tests).
 
-Run (about 10 min on 2 cores)::
+Run (37 min on 2 cores under load 4-8, 28 of them GPR's fit; ``--methods
+rigid,kbm`` leaves GPR out)::
 
     nice -n 10 python benchmarks/bench_figaroh.py \\
         --staubli ../shared/data/real/staubli_tx40 \\
