@@ -41,7 +41,7 @@ def _np_mass(model, q):
     out = _mlp(p, "L", (q - s["q_mean"]) / s["q_scale"], model.n_layers)
     L = np.diag(np.logaddexp(0.0, out[:n]) + 1e-3)
     L[np.tril_indices(n, -1)] = out[n:]
-    L *= np.sqrt(s["m"])
+    L *= np.sqrt(s["m"])[:, None]
     return L @ L.T
 
 

@@ -26,24 +26,28 @@ _TUNABLE = (
     "batch_size",
     "weight_decay",
 )
-#: ``tune=True`` with ``param_grid=None``: two widths, two depths and two
-#: activations at one learning rate and weight decay (6 trainings), the
-#: epochs chosen on the validation curve of each (every ``_CHUNK`` epochs).
+#: ``tune=True`` with ``param_grid=None``: a centre (64 units, 2 layers,
+#: softplus, learning rate 3e-3, weight decay 1e-5) and one change of each
+#: kind from it (tanh, 128 units, 3 layers, learning rate 1e-3, weight decay
+#: 1e-4): six trainings, the epochs of each chosen on its validation curve
+#: (every 50 epochs up to ``max_epochs``).
+_CENTRE = {
+    "n_units": 64,
+    "n_layers": 2,
+    "activation": "softplus",
+    "learning_rate": 3e-3,
+    "weight_decay": 1e-5,
+}
 DEFAULT_DELAN_GRID = [
-    {
-        "n_units": [64, 128],
-        "n_layers": [2],
-        "activation": ["softplus", "tanh"],
-        "learning_rate": [1e-3],
-        "weight_decay": [1e-5],
-    },
-    {
-        "n_units": [64],
-        "n_layers": [3],
-        "activation": ["softplus", "tanh"],
-        "learning_rate": [1e-3],
-        "weight_decay": [1e-5],
-    },
+    {k: [v] for k, v in (_CENTRE | change).items()}
+    for change in (
+        {},
+        {"activation": "tanh"},
+        {"n_units": 128},
+        {"n_layers": 3},
+        {"learning_rate": 1e-3},
+        {"weight_decay": 1e-4},
+    )
 ]
 #: Epochs per compiled block of Adam steps (and between validation scores).
 _CHUNK = 50
@@ -94,7 +98,8 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
     minimised by Adam on minibatches (the learning rate decays exponentially
     to a tenth over the training). Inputs are standardised and the outputs of
     the networks scaled by fixed factors of the training data (the torques'
-    standard deviations over the accelerations', the positions').
+    standard deviations over the accelerations' per joint for ``L``'s rows,
+    their mean times the positions' for ``V``).
     Computation is in float64 on JAX (CPU or accelerator).
 
     Parameters
@@ -106,7 +111,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
     activation : {"softplus", "tanh", "elu", "relu", "sin"}, default="softplus"
         Hidden activation (``M`` and ``V`` are differentiated: a smooth one
         gives smooth Coriolis and gravity terms; relu gives piecewise ones).
-    learning_rate : float, default=1e-3
+    learning_rate : float, default=3e-3
         Adam's initial step size.
     max_epochs : int, default=500
         Passes over the training data.
@@ -188,7 +193,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         n_units=64,
         n_layers=2,
         activation="softplus",
-        learning_rate=1e-3,
+        learning_rate=3e-3,
         max_epochs=500,
         batch_size=256,
         weight_decay=1e-5,
@@ -271,7 +276,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
             "q_mean": q.mean(axis=0),
             "q_scale": q_scale,
             "tau": tau,
-            "m": np.asarray(tau.mean() / _positive(qdd.std(axis=0)).mean()),
+            "m": tau / _positive(qdd.std(axis=0)),
             "v": np.asarray(tau.mean() * q_scale.mean()),
             "f": np.c_[tau / _positive(qd.std(axis=0)), tau],
         }

@@ -38,7 +38,7 @@ __all__ = [
 
 #: Shift added to the softplus of ``L``'s diagonal (in the scaled units of
 #: ``L``): ``M`` is positive definite with eigenvalues at least of order
-#: ``DIAGONAL_SHIFT**2 * scales["m"]``.
+#: ``DIAGONAL_SHIFT**2 * min(scales["m"])``.
 DIAGONAL_SHIFT = 1e-3
 
 ACTIVATIONS = {
@@ -87,7 +87,9 @@ def cholesky(p, s, q, cfg):
     rows, cols = np.tril_indices(n, -1)
     L = jnp.zeros((n, n), out.dtype).at[rows, cols].set(out[n:])
     L = L + jnp.diag(diag)
-    return L * jnp.sqrt(s["m"])
+    # rows scaled per joint: M = D L L^T D, D = diag(sqrt(m)), still positive
+    # definite, with each joint's inertia of the order of its torques
+    return jnp.sqrt(s["m"])[:, None] * L
 
 
 def mass(p, s, q, cfg):

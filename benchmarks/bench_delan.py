@@ -1,0 +1,326 @@
+"""Deep Lagrangian Networks (``DeLaNRegressor``): sanity check, the 7-joint
+table and the measured logs.
+
+Three parts (``--parts``), each row appended to ``--out`` (JSON) after every
+fit, so that a stopped run keeps what it measured:
+
+- ``sanity``: a noise-free 2-joint arm (the first two joints of the PUMA 560,
+  the DeLaN paper's 2-DoF set-up in spirit: a planar-like two-link arm, no
+  noise), 2000 training and 1000 test samples drawn uniformly on
+  ``q in +-pi/2, qd in +-1, qdd in +-2``; goal: test torque nMSE <= 1e-3;
+- ``table``: Panda and xArm7 of example-robot-data as in
+  ``bench_seven_joints.py``: training on +-45 deg around the centre of each
+  joint's range, tests on +-45 deg (interpolation) and +-90 deg
+  (extrapolation), 1000 noise-free test samples each, 5 % noise on the
+  training torques (sigma = 5 % of each joint's torque range); DeLaN tuned
+  on the training data only (``tune=True``, its default grid), one row per
+  robot, size and seed;
+- ``logs``: the measured logs (``--panda``, ``--baxter``, ``--staubli``
+  paths; the package ships none), split and filtered as
+  ``bench_real_logs.py`` / ``kbm-bench --log`` do (Savitzky-Golay window 21,
+  201 on the Stäubli at every 10th sample; the first 70 % of the time
+  trains on the Panda and the Stäubli, the 12 training trajectories on the
+  Baxter), ``--n`` training rows drawn as ``run_log`` draws them, DeLaN
+  tuned with friction.
+
+nMSE: mean over joints of MSE / variance of the test torques (noise-free in
+the table). Fit time is wall time of ``fit`` (tuning included); predict time
+the median of 20 one-sample ``predict`` calls after a warm-up call (the
+first call compiles).
+
+This script imports only public names of ``sklearn_kbm``. The helpers below
+copy small pieces of the package's private benchmark code: the regions of
+``sklearn_kbm.experiments._seven.seven_regions`` and the Baxter, Panda and
+Stäubli splits of ``bench_real_logs.py``.
+
+Run (one core, low priority)::
+
+    XLA_FLAGS=--xla_force_host_platform_device_count=1 nice -n 10 taskset -c 1 \\
+      python benchmarks/bench_delan.py --parts sanity,logs,table \\
+      --panda /work/shared/data/real/panda_gaz2019.npz \\
+      --baxter /work/shared/data/real/baxter_left_arm.npz \\
+      --staubli /work/shared/data/real/staubli_tx40
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sklearn_kbm.baselines import DeLaNRegressor
+from sklearn_kbm.datasets import (
+    JointLog,
+    add_paper_noise,
+    inverse_dynamics_from_log,
+    joint_side_log,
+    load_robot,
+    make_inverse_dynamics,
+    paper_regions,
+    read_joint_log,
+)
+
+
+def _uptime():
+    return os.popen("uptime").read().strip()
+
+
+def _commit():
+    return os.popen("git rev-parse --short HEAD 2>/dev/null").read().strip()
+
+
+def nmse_per_joint(p, y):
+    return np.mean((p - y) ** 2, 0) / np.var(y, 0)
+
+
+def predict_time(model, X):
+    """Median wall time of a one-sample ``predict`` after a warm-up call."""
+    model.predict(X[:1])
+    times = []
+    for k in range(20):
+        t0 = time.perf_counter()
+        model.predict(X[k : k + 1])
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _score(model, X, y):
+    per = nmse_per_joint(model.predict(X), y)
+    return dict(
+        nmse=float(per.mean()),
+        nmse_pct=round(100 * float(per.mean()), 4),
+        nmse_per_joint=per.round(6).tolist(),
+        nmse_per_joint_pct=(100 * per).round(4).tolist(),
+        n_test=int(len(y)),
+    )
+
+
+def _tuning(model):
+    if not getattr(model, "tune", False):
+        return {}
+    return dict(
+        best_params=model.best_params_,
+        best_epoch=int(model.n_iter_),
+        candidates=[
+            dict(params=r["params"], best_nmse=r["best_nmse"], epoch=r["best_epoch"])
+            for r in model.cv_results_
+        ],
+    )
+
+
+# --- sanity ---------------------------------------------------------------
+def sanity(save, seed=0, max_epochs=2000):
+    robot = load_robot("puma560", n_joints=2)
+    kw = dict(q_range=np.pi / 2, qd_range=1.0, qdd_range=2.0)
+    X, y = make_inverse_dynamics(robot, 2000, random_state=seed, **kw)
+    Xt, yt = make_inverse_dynamics(robot, 1000, random_state=seed + 1, **kw)
+    model = DeLaNRegressor(
+        n_units=64,
+        n_layers=2,
+        activation="softplus",
+        learning_rate=3e-3,
+        batch_size=128,
+        max_epochs=max_epochs,
+        weight_decay=0.0,
+        random_state=seed,
+    )
+    t0 = time.perf_counter()
+    model.fit(X, y)
+    fit_s = time.perf_counter() - t0
+    row = dict(
+        part="sanity",
+        robot="puma560 (2 joints)",
+        n_train=2000,
+        noise=0.0,
+        params={k: v for k, v in model.get_params().items() if k != "param_grid"},
+        fit_s=round(fit_s, 1),
+        predict_one_s=predict_time(model, Xt),
+        test=_score(model, Xt, yt),
+        train_loss_last=float(model.loss_curve_[-1]),
+    )
+    row["goal_met"] = bool(row["test"]["nmse"] <= 1e-3)
+    save(row)
+    return row
+
+
+# --- the 7-joint table ------------------------------------------------------
+def seven_regions(robot):
+    """+-45 deg around the centre of every joint's range, and twice that
+    half-width (as ``sklearn_kbm.experiments._seven.seven_regions``)."""
+    n = robot.n_joints
+    center = 0.5 * (robot.lower + robot.upper)
+    return paper_regions(n, center=center, volume_factor=2.0**n)
+
+
+def table_cell(name, n, seed, save, noise=0.05, max_epochs=500):
+    robot = load_robot(name)
+    train, test = seven_regions(robot)
+    # the draws of bench_seven_joints.py
+    X, y0 = make_inverse_dynamics(robot, n, q_range=train, random_state=seed + n)
+    rng = np.random.default_rng(seed + n + 1)
+    y = add_paper_noise(y0, noise, rng) if noise else y0
+    model = DeLaNRegressor(tune=True, max_epochs=max_epochs, random_state=seed)
+    t0 = time.perf_counter()
+    model.fit(X, y)
+    fit_s = time.perf_counter() - t0
+    row = dict(
+        part="table",
+        robot=name,
+        n_train=n,
+        noise=noise,
+        seed=seed,
+        max_epochs=max_epochs,
+        fit_s=round(fit_s, 1),
+        **_tuning(model),
+    )
+    for k, (region, r) in enumerate(
+        (("interpolation", train), ("extrapolation", test))
+    ):
+        Xt, yt = make_inverse_dynamics(
+            robot, 1000, q_range=r, random_state=seed + 7 + k
+        )
+        row[region] = _score(model, Xt, yt)
+        if k == 0:
+            row["predict_one_s"] = predict_time(model, Xt)
+    save(row)
+    return row
+
+
+# --- the measured logs (the splits of bench_real_logs.py) -------------------
+def _time_split(X, y):
+    cut = int(0.7 * X.shape[0])
+    return {"train": (X[:cut], y[:cut]), "tests": {"last 30 %": (X[cut:], y[cut:])}}
+
+
+def split_panda(path, window=21):
+    X, y, _, report = inverse_dynamics_from_log(read_joint_log(path), window=window)
+    return _time_split(X, y), report
+
+
+def split_baxter(path, window=21):
+    with np.load(path) as f:
+        d = {k: f[k] for k in f.files}
+    traj = d["trajectory"]
+    dt = float(d["dt"])
+    t = np.empty(traj.size)
+    for label in np.unique(traj):
+        idx = np.flatnonzero(traj == label)
+        t[idx] = np.arange(idx.size) * dt
+    names = [str(n) for n in d["trajectory_names"]]
+    log = JointLog(t=t, q=d["q"], qd=d["qd"], tau=d["tau"], trajectory=traj)
+    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
+    test_ids = np.unique(traj[d["is_test"].astype(bool)])
+    is_test = np.isin(groups, test_ids)
+    tests = {"all 4 test trajectories": (X[is_test], y[is_test])}
+    for label in test_ids:
+        sel = groups == label
+        name = names[int(label)] if int(label) < len(names) else str(label)
+        tests[name] = (X[sel], y[sel])
+    return {"train": (X[~is_test], y[~is_test]), "tests": tests}, report
+
+
+TX40_RATIOS = (32.0, 32.0, 45.0, -48.0, 45.0, 32.0)
+TX40_OFFSET = (0.0, -np.pi / 2, np.pi / 2, 0.0, 0.0, 0.0)
+TX40_DT = 2e-4  # 5 kHz
+
+
+def split_staubli(path, window=201, every=10):
+    path = Path(path)
+    qm = np.loadtxt(path / "pos_read_data.csv", delimiter=",", skiprows=1)
+    taum = np.loadtxt(path / "curr_data.csv", delimiter=",", skiprows=1)
+    R = np.diag(TX40_RATIOS)
+    R[5, 4] = TX40_RATIOS[5]  # the coupled wrist
+    t = np.arange(qm.shape[0]) * TX40_DT
+    log = joint_side_log(t, qm, taum, R, offset=TX40_OFFSET)
+    X, y, _, report = inverse_dynamics_from_log(log, window=window, every=every)
+    return _time_split(X, y), report
+
+
+def log_row(arm, data, report, n, seed, save, max_epochs=500):
+    Xtr, ytr = data["train"]
+    # run_log's draw: sorted random rows of the training part
+    pick = np.sort(
+        np.random.default_rng(seed).choice(len(Xtr), min(n, len(Xtr)), replace=False)
+    )
+    model = DeLaNRegressor(
+        tune=True, friction=True, max_epochs=max_epochs, random_state=seed
+    )
+    t0 = time.perf_counter()
+    model.fit(Xtr[pick], ytr[pick])
+    fit_s = time.perf_counter() - t0
+    first = next(iter(data["tests"].values()))[0]
+    row = dict(
+        part="logs",
+        arm=arm,
+        method="delan",
+        n_train=int(pick.size),
+        seed=seed,
+        friction=True,
+        max_epochs=max_epochs,
+        fit_s=round(fit_s, 1),
+        predict_one_s=predict_time(model, first),
+        filter={k: report[k] for k in ("rate_hz", "window", "polyorder")},
+        friction_coef=model.friction_coef_.round(5).tolist(),
+        **_tuning(model),
+        tests={k: _score(model, X, y) for k, (X, y) in data["tests"].items()},
+    )
+    save(row)
+    return row
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", default="sanity,logs,table")
+    ap.add_argument("--robots", default="panda,xarm7")
+    ap.add_argument("--sizes", default="1000,2000,5000")
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--max-epochs", type=int, default=500)
+    ap.add_argument("--sanity-epochs", type=int, default=2000)
+    ap.add_argument("--panda")
+    ap.add_argument("--baxter")
+    ap.add_argument("--staubli", help="the folder of the TX40 CSVs")
+    ap.add_argument("--n", type=int, default=2000, help="training rows of a log")
+    ap.add_argument("--out", default="benchmarks/results/delan.json")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    rows = json.loads(out.read_text()) if out.exists() else []
+
+    def save(row):
+        row |= dict(uptime=_uptime(), commit=_commit())
+        rows.append(row)
+        out.write_text(json.dumps(rows, indent=1, default=str))
+        print(json.dumps({k: row[k] for k in row if k != "candidates"}), flush=True)
+
+    parts = args.parts.split(",")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    if "sanity" in parts:
+        sanity(save, max_epochs=args.sanity_epochs)
+    if "logs" in parts:
+        for arm, path, split in (
+            ("panda", args.panda, split_panda),
+            ("baxter", args.baxter, split_baxter),
+            ("staubli", args.staubli, split_staubli),
+        ):
+            if path:
+                data, report = split(path)
+                log_row(arm, data, report, args.n, 0, save, args.max_epochs)
+    if "table" in parts:
+        # Panda first, then the other robots, 1000 and 2000 samples before the
+        # larger sizes: a stopped run has those
+        robots = args.robots.split(",")
+        sizes = [int(s) for s in args.sizes.split(",")]
+        cells = sorted(
+            ((r, n) for r in robots for n in sizes),
+            key=lambda c: (c[1] > 2000, robots.index(c[0]), c[1]),
+        )
+        for name, n in cells:
+            for seed in seeds:
+                table_cell(name, n, seed, save, max_epochs=args.max_epochs)
+
+
+if __name__ == "__main__":
+    main()
