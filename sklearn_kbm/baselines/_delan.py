@@ -115,7 +115,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         Adam's initial step size.
     max_epochs : int, default=500
         Passes over the training data.
-    batch_size : int, default=256
+    batch_size : int, default=64
         Rows per Adam step (all rows when there are fewer).
     weight_decay : float, default=1e-5
         Factor of the squared weight matrices in the loss.
@@ -195,7 +195,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         activation="softplus",
         learning_rate=3e-3,
         max_epochs=500,
-        batch_size=256,
+        batch_size=64,
         weight_decay=1e-5,
         friction=False,
         tune=False,

@@ -56,7 +56,8 @@ LR_FINAL_SHARE = 0.1
 
 
 def init_params(rng, n_joints, n_units, n_layers, friction) -> dict:
-    """Glorot-uniform weights, zero biases (numpy float64 arrays)."""
+    """Glorot-uniform weights, zero biases, a small output layer (numpy
+    float64 arrays)."""
     n = n_joints
     n_out = {"L": n + n * (n - 1) // 2, "V": 1}
     p = {}
@@ -66,6 +67,10 @@ def init_params(rng, n_joints, n_units, n_layers, friction) -> dict:
             lim = np.sqrt(6.0 / (a + b))
             p[f"{net}{i}_W"] = rng.uniform(-lim, lim, size=(a, b))
             p[f"{net}{i}_b"] = np.zeros(b)
+        # the output layer starts small: M near diag(scales["m"]) (the
+        # softplus of 0.5413 is 1), V near constant
+        p[f"{net}{n_layers}_W"] *= 0.1
+    p[f"L{n_layers}_b"][:n] = 0.5413
     if friction:
         # softplus(-3) = 0.05 (in units of the scales): small at the start
         p["friction"] = np.full((n, 2), -3.0)
