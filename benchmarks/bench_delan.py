@@ -280,6 +280,7 @@ def main(argv=None):
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--max-epochs", type=int, default=500)
     ap.add_argument("--sanity-epochs", type=int, default=2000)
+    ap.add_argument("--log-epochs", type=int, default=500)
     ap.add_argument("--panda")
     ap.add_argument("--baxter")
     ap.add_argument("--staubli", help="the folder of the TX40 CSVs")
@@ -307,7 +308,7 @@ def main(argv=None):
         ):
             if path:
                 data, report = split(path)
-                log_row(arm, data, report, args.n, 0, save, args.max_epochs)
+                log_row(arm, data, report, args.n, 0, save, args.log_epochs)
     if "table" in parts:
         # Panda first, then the other robots, 1000 and 2000 samples before the
         # larger sizes: a stopped run has those

@@ -33,6 +33,7 @@ TRUSTED_TYPES = [
     "sklearn_kbm.baselines._ard_gpr.ARDGaussianProcessRegressor",
     "sklearn_kbm.baselines._gpr.PerOutputRegressor",
     "sklearn_kbm.baselines._lwpr.LWPRRegressor",
+    "sklearn_kbm.baselines._delan.DeLaNRegressor",
     "sklearn_kbm.baselines._lwpr_core.LWPRSubmodel",
     "sklearn_kbm.baselines._lwpr_core.Options",
     "sklearn_kbm.baselines._lwpr_core.ReceptiveField",

@@ -1,5 +1,7 @@
 """scikit-learn's estimator checks over every public estimator of the package."""
 
+import importlib.util
+
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from sklearn_kbm import (
@@ -41,6 +43,10 @@ ESTIMATORS = [
     RigidBodyRegressor(robot=load_robot("ur5", n_joints=1)),
     SemiParametricRegressor(RigidBodyRegressor(robot=load_robot("ur5", n_joints=1))),
 ]
+if importlib.util.find_spec("jax") is not None:  # the optional extra "deep"
+    from sklearn_kbm.baselines import DeLaNRegressor
+
+    ESTIMATORS.append(DeLaNRegressor(n_units=4, max_epochs=2, random_state=0))
 # make_gpr returns a Pipeline of scikit-learn's own StandardScaler and
 # ARDGaussianProcessRegressor (checked above with its default kernel); its ARD
 # kernel has one length scale per input of the robot, so generic data of other
@@ -87,6 +93,14 @@ EXPECTED_FAILED = {
         _CONTRACT,  # it has no partial_fit
     ),
     "KBMChainDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
+    "DeLaNRegressor": dict.fromkeys(
+        [
+            c
+            for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS
+            if "partial_fit" not in c and "n_iter" not in c
+        ],
+        _CONTRACT,  # no partial_fit; n_iter_ is checked on 3 columns and passes
+    ),
     # its parts are the inverse-dynamics estimators above
     "SemiParametricRegressor": dict.fromkeys(
         [c for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS if "n_iter" not in c], _CONTRACT

@@ -142,7 +142,19 @@ def _public_estimators():
             "predict",
         ),
         "LWPRRegressor": (LWPRRegressor(n_epochs=1, random_state=0), X, y, "predict"),
+        "DeLaNRegressor": (_delan(), X, y, "predict"),
     }
+
+
+def _delan():
+    """DeLaNRegressor, small and short; None (the case skipped) without JAX."""
+    import importlib.util
+
+    if importlib.util.find_spec("jax") is None:
+        return None
+    from sklearn_kbm.baselines import DeLaNRegressor
+
+    return DeLaNRegressor(n_units=4, max_epochs=2, friction=True, random_state=0)
 
 
 @pytest.mark.parametrize("name", list(_public_estimators()))
@@ -150,6 +162,8 @@ def test_every_public_estimator_round_trips(name, tmp_path):
     """Each public estimator, fitted, saved by ``io.dump`` and read back by
     ``io.load`` (only trusted types), gives the same outputs bit for bit."""
     estimator, X, y, method = _public_estimators()[name]
+    if estimator is None:
+        pytest.skip(f"{name} needs an optional dependency (jax)")
     estimator.fit(X, y)
     path = tmp_path / "model.skops"
     dump(estimator, path)
