@@ -272,6 +272,57 @@ def log_row(arm, data, report, n, seed, save, max_epochs=500):
     return row
 
 
+def summary(rows) -> str:
+    """Markdown tables of the rows: the sanity check, the logs, and the table
+    cells (mean and spread over seeds)."""
+    lines = []
+    for r in (r for r in rows if r["part"] == "sanity"):
+        t = r["test"]
+        lines.append(
+            f"sanity {r['robot']}, {r['n_train']} samples, noise-free: test nMSE "
+            f"{t['nmse']:.3g} (per joint {t['nmse_per_joint']}), goal <= 1e-3 "
+            f"{'met' if r['goal_met'] else 'NOT met'}; fit {r['fit_s']} s, "
+            f"one-sample predict {1e3 * r['predict_one_s']:.2f} ms"
+        )
+    logs = [r for r in rows if r["part"] == "logs"]
+    if logs:
+        lines += ["", "| log | n | fit s | predict ms | test set | nMSE | per joint |"]
+        lines.append("|---|---|---|---|---|---|---|")
+        for r in logs:
+            for k, t in r["tests"].items():
+                per = ", ".join(f"{v:.3g}" for v in t["nmse_per_joint"])
+                lines.append(
+                    f"| {r['arm']} | {r['n_train']} | {r['fit_s']} | "
+                    f"{1e3 * r['predict_one_s']:.2f} | {k[:28]} | {t['nmse']:.3g} | "
+                    f"{per} |"
+                )
+    cells = {}
+    for r in (r for r in rows if r["part"] == "table"):
+        cells.setdefault((r["robot"], r["n_train"]), []).append(r)
+    if cells:
+        lines += [
+            "",
+            "| robot | n | seeds | fit s | predict ms | interpolation nMSE % "
+            "| extrapolation nMSE % | per joint % (interpolation, mean) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for (robot, n), rs in cells.items():
+
+            def ms(key, rs=rs):
+                v = np.array([r[key]["nmse_pct"] for r in rs])
+                return f"{v.mean():.3g} +- {v.std():.2g} ({v.min():.3g}-{v.max():.3g})"
+
+            fit = np.array([r["fit_s"] for r in rs])
+            pred = 1e3 * np.array([r["predict_one_s"] for r in rs])
+            per = np.mean([r["interpolation"]["nmse_per_joint_pct"] for r in rs], 0)
+            lines.append(
+                f"| {robot} | {n} | {len(rs)} | {fit.mean():.0f} +- {fit.std():.0f} "
+                f"| {pred.mean():.2f} | {ms('interpolation')} | "
+                f"{ms('extrapolation')} | {', '.join(f'{v:.3g}' for v in per)} |"
+            )
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="sanity,logs,table")
@@ -286,9 +337,15 @@ def main(argv=None):
     ap.add_argument("--staubli", help="the folder of the TX40 CSVs")
     ap.add_argument("--n", type=int, default=2000, help="training rows of a log")
     ap.add_argument("--out", default="benchmarks/results/delan.json")
+    ap.add_argument(
+        "--summary", action="store_true", help="print the tables of --out and stop"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     rows = json.loads(out.read_text()) if out.exists() else []
+    if args.summary:
+        print(summary(rows))
+        return
 
     def save(row):
         row |= dict(uptime=_uptime(), commit=_commit())

@@ -8,15 +8,17 @@ import sklearn_kbm
 
 def test_import_is_light():
     """The learners never import Pinocchio or matplotlib; datasets import
-    Pinocchio only when a robot is loaded."""
+    Pinocchio only when a robot is loaded; JAX (optional) only when a
+    DeLaNRegressor is fitted or used."""
     code = (
         "import sys, sklearn_kbm, sklearn_kbm.datasets, sklearn_kbm.baselines;"
-        "print('pinocchio' in sys.modules, 'matplotlib' in sys.modules)"
+        "print('pinocchio' in sys.modules, 'matplotlib' in sys.modules,"
+        " 'jax' in sys.modules)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
-    assert out.stdout.split() == ["False", "False"]
+    assert out.stdout.split() == ["False", "False", "False"]
 
 
 def test_public_names():

@@ -123,7 +123,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         Learn viscous and Coulomb friction per joint.
     tune : bool, default=False
         Choose the parameters of ``param_grid`` and the number of epochs by
-        the torque nMSE on a held-out ``validation_fraction`` of the training
+        the torque loss on a held-out ``validation_fraction`` of the training
         rows (scored every 50 epochs), then refit on all training rows with
         the best (same learning-rate schedule, stopped at the best epoch).
     param_grid : dict, list of dict or None, default=None
@@ -155,8 +155,10 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         With ``tune``: the chosen candidate (``max_epochs`` the schedule's
         length); the fit stopped after ``n_iter_`` epochs.
     cv_results_ : list of dict
-        With ``tune``: per candidate its ``params``, the validation nMSE at
-        every checkpoint (``validation_nmse``), the best, and its epoch.
+        With ``tune``: per candidate its ``params``, the validation loss at
+        every checkpoint (``validation_nmse``: the torque MSE per joint over
+        the training torques' variance, averaged over joints), the best
+        (``best_nmse``) and its epoch (``best_epoch``).
 
     Examples
     --------
@@ -218,7 +220,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ fit
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y):
+    def fit(self, X, y) -> DeLaNRegressor:
         """Train the networks on ``X = [q, qd, qdd]`` and torques ``y``.
 
         Parameters
@@ -489,7 +491,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         c = self._call("coriolis", q, qd)
         return c[0] if single else c
 
-    def friction_torque(self, qd, return_std=False):
+    def friction_torque(self, qd, return_std: bool = False) -> np.ndarray:
         """The learned friction torques ``b qd + c sign(qd)``.
 
         Parameters
