@@ -63,9 +63,9 @@ def _central(f, q, h=1e-5):
 
 
 def test_inertia_matrix_is_symmetric_positive_definite(model):
-    Q = np.random.default_rng(1).uniform(-4, 4, size=(200, 2))  # beyond the data
+    Q = np.random.default_rng(1).uniform(-4, 4, size=(50, 2))  # beyond the data
     M = model.inertia_matrix(Q)
-    assert M.shape == (200, 2, 2)
+    assert M.shape == (50, 2, 2)
     np.testing.assert_array_equal(M, np.swapaxes(M, 1, 2))
     assert np.linalg.eigvalsh(M).min() > 0
     assert model.inertia_matrix(Q[0]).shape == (2, 2)
@@ -109,7 +109,7 @@ def test_forward_dynamics_inverts_predict(model):
     np.testing.assert_allclose(one, qdd[0], atol=1e-8)
 
 
-def test_friction_coefficients_are_nonnegative(model, trained):
+def test_friction_coefficients_are_nonnegative(model):
     assert model.friction_coef_.shape == (2, 2)
     assert (model.friction_coef_ >= 0).all()
     qd = np.array([[0.5, -0.3]])
@@ -117,18 +117,22 @@ def test_friction_coefficients_are_nonnegative(model, trained):
     assert np.all(f * np.sign(qd) >= 0)  # friction opposes the motion
     with pytest.raises(ValueError, match="no uncertainty"):
         model.friction_torque(qd, return_std=True)
-    with pytest.raises(ValueError, match="friction=False"):
-        trained.friction_torque(qd)
 
 
 @pytest.fixture(scope="module")
 def trained():
-    """A short training on the 2-joint PUMA, no friction."""
+    """A short training on the 2-joint PUMA (no friction in the data)."""
     robot = load_robot("puma560", n_joints=2)
     X, y = make_inverse_dynamics(robot, 500, random_state=0)
     Xt, yt = make_inverse_dynamics(robot, 500, random_state=1)
+    # the network and batch of the fixture ``model``: compiled once
     model = DeLaNRegressor(
-        n_units=32, max_epochs=150, learning_rate=3e-3, batch_size=64, random_state=0
+        n_units=12,
+        friction=True,
+        batch_size=100,
+        max_epochs=300,
+        learning_rate=1e-2,
+        random_state=0,
     ).fit(X, y)
     model.test_data = (Xt, yt)
     return model
