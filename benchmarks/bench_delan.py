@@ -240,14 +240,18 @@ def split_staubli(path, window=201, every=10):
     return _time_split(X, y), report
 
 
-def log_row(arm, data, report, n, seed, save, max_epochs=500):
+def log_row(arm, data, report, n, seed, save, max_epochs=500, validation="random"):
     Xtr, ytr = data["train"]
     # run_log's draw: sorted random rows of the training part
     pick = np.sort(
         np.random.default_rng(seed).choice(len(Xtr), min(n, len(Xtr)), replace=False)
     )
     model = DeLaNRegressor(
-        tune=True, friction=True, max_epochs=max_epochs, random_state=seed
+        tune=True,
+        friction=True,
+        max_epochs=max_epochs,
+        validation_split=validation,
+        random_state=seed,
     )
     t0 = time.perf_counter()
     model.fit(Xtr[pick], ytr[pick])
@@ -261,6 +265,7 @@ def log_row(arm, data, report, n, seed, save, max_epochs=500):
         seed=seed,
         friction=True,
         max_epochs=max_epochs,
+        validation_split=validation,
         fit_s=round(fit_s, 1),
         predict_one_s=predict_time(model, first),
         filter={k: report[k] for k in ("rate_hz", "window", "polyorder")},
@@ -332,6 +337,12 @@ def main(argv=None):
     ap.add_argument("--max-epochs", type=int, default=500)
     ap.add_argument("--sanity-epochs", type=int, default=2000)
     ap.add_argument("--log-epochs", type=int, default=500)
+    ap.add_argument(
+        "--log-validation",
+        choices=("random", "last"),
+        default="random",
+        help="the tuning's held-out training rows on a log: random or the last",
+    )
     ap.add_argument("--panda")
     ap.add_argument("--baxter")
     ap.add_argument("--staubli", help="the folder of the TX40 CSVs")
@@ -365,7 +376,16 @@ def main(argv=None):
         ):
             if path:
                 data, report = split(path)
-                log_row(arm, data, report, args.n, 0, save, args.log_epochs)
+                log_row(
+                    arm,
+                    data,
+                    report,
+                    args.n,
+                    0,
+                    save,
+                    args.log_epochs,
+                    args.log_validation,
+                )
     if "table" in parts:
         # Panda first, then the other robots, 1000 and 2000 samples before the
         # larger sizes: a stopped run has those

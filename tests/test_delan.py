@@ -162,6 +162,12 @@ def test_tuning_chooses_from_the_grid_on_training_data_only(arm):
     plain = DeLaNRegressor(**(kw | tuned.best_params_)).fit(X, y)
     for k, v in plain.params_.items():
         np.testing.assert_array_equal(tuned.params_[k], v)
+    val = tuned.validation_indices_
+    assert val.size == 60 and np.unique(val).size == 60 and val.max() < len(X)
+    last = DeLaNRegressor(
+        tune=True, param_grid={"learning_rate": [1e-2]}, validation_split="last", **kw
+    ).fit(X, y)
+    np.testing.assert_array_equal(last.validation_indices_, np.arange(240, 300))
     with pytest.raises(ValueError, match="may vary only"):
         DeLaNRegressor(tune=True, param_grid={"friction": [True]}).fit(X, y)
 

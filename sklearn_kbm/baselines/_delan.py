@@ -132,7 +132,12 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         ``learning_rate``, ``max_epochs``, ``batch_size``, ``weight_decay``);
         None is :data:`DEFAULT_DELAN_GRID`.
     validation_fraction : float, default=0.2
-        Share of the training rows held out when tuning (at random).
+        Share of the training rows held out when tuning.
+    validation_split : {"random", "last"}, default="random"
+        Which rows are held out: drawn at random, or the last ones in the
+        order given (for rows in time order, e.g. one logged trajectory: the
+        random split holds out neighbours of training rows and cannot see
+        how the model extrapolates in time).
     random_state : int, RandomState instance or None, default=None
         Seeds the initial weights, the minibatches and the validation split.
 
@@ -154,6 +159,8 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
     best_params_ : dict
         With ``tune``: the chosen candidate (``max_epochs`` the schedule's
         length); the fit stopped after ``n_iter_`` epochs.
+    validation_indices_ : ndarray of int
+        With ``tune``: the training rows held out for the choice.
     cv_results_ : list of dict
         With ``tune``: per candidate its ``params``, the validation loss at
         every checkpoint (``validation_nmse``: the torque MSE per joint over
@@ -186,6 +193,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         "tune": ["boolean"],
         "param_grid": [dict, list, None],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
+        "validation_split": [StrOptions({"random", "last"})],
         "random_state": ["random_state"],
     }
 
@@ -203,6 +211,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         tune=False,
         param_grid=None,
         validation_fraction=0.2,
+        validation_split="random",
         random_state=None,
     ):
         self.n_units = n_units
@@ -216,6 +225,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         self.tune = tune
         self.param_grid = param_grid
         self.validation_fraction = validation_fraction
+        self.validation_split = validation_split
         self.random_state = random_state
 
     # ------------------------------------------------------------------ fit
@@ -301,8 +311,12 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
                 f"validation_fraction={self.validation_fraction} of {m} rows "
                 "leaves no training or no validation row."
             )
-        perm = np.random.default_rng(seed).permutation(m)
-        val, tr = perm[:n_val], perm[n_val:]
+        if self.validation_split == "last":
+            perm = np.arange(m)[::-1]
+        else:
+            perm = np.random.default_rng(seed).permutation(m)
+        val, tr = np.sort(perm[:n_val]), np.sort(perm[n_val:])
+        self.validation_indices_ = val
         results = []
         for cand in ParameterGrid(grid):
             config = base | cand
