@@ -248,6 +248,9 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         X, y = validate_data(
             self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
         )
+        for stale in ("best_params_", "cv_results_", "validation_indices_"):
+            self.__dict__.pop(stale, None)  # of an earlier fit with tune
+        self.__dict__.pop("friction_coef_", None)
         self._y_1d = y.ndim == 1
         Y = y.reshape(len(y), -1)
         n = Y.shape[1]
@@ -523,7 +526,7 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         qd, single = self._angles(qd, "qd")
         if return_std:
             raise ValueError("DeLaNRegressor has no uncertainty: return_std=False.")
-        if not self.friction:
+        if not self._config[3]:
             raise ValueError("the model was fitted with friction=False.")
         f = self._call("friction", qd)
         return f[0] if single else f
