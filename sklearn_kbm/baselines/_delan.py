@@ -130,7 +130,10 @@ class DeLaNRegressor(ForwardDynamicsMixin, RegressorMixin, BaseEstimator):
         The candidates (as for :class:`~sklearn.model_selection.ParameterGrid`;
         keys among ``n_units``, ``n_layers``, ``activation``,
         ``learning_rate``, ``max_epochs``, ``batch_size``, ``weight_decay``);
-        None is :data:`DEFAULT_DELAN_GRID`.
+        None is the default grid: a centre (64 units, 2 layers, softplus,
+        learning rate 3e-3, weight decay 1e-5) and one change of each kind
+        from it (tanh; 128 units; 3 layers; learning rate 1e-3; weight decay
+        1e-4), six candidates.
     validation_fraction : float, default=0.2
         Share of the training rows held out when tuning.
     validation_split : {"random", "last"}, default="random"
