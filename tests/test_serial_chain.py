@@ -116,7 +116,9 @@ def test_exact_from_fewer_samples_than_the_full_model_needs():
     Xt, yt = _data(robot, 500, 1)
     scale = np.abs(yt).max()
     for estimation in ("ridge", "bayesian", "sparse"):
-        model = KBMInverseDynamics(**KW, estimation=estimation, serial_chain_columns=True)
+        model = KBMInverseDynamics(
+            **KW, estimation=estimation, serial_chain_columns=True
+        )
         model.fit(X, y)
         assert model.n_params_ == 410 and model.coef_.shape == (666,)
         assert_allclose(model.predict(Xt), yt, atol=1e-9 * scale)
@@ -138,7 +140,9 @@ def test_least_squares_on_a_narrow_range_in_the_orthonormal_basis():
     train, test = paper_regions(4)
     X, y = _data(robot, 400, 2, q_range=train)
     Xt, yt = _data(robot, 300, 3, q_range=test)
-    model = KBMInverseDynamics(**KW, solver="normal", serial_chain_columns=True).fit(X, y)
+    model = KBMInverseDynamics(**KW, solver="normal", serial_chain_columns=True).fit(
+        X, y
+    )
     assert_allclose(model.predict(Xt), yt, atol=1e-8 * np.abs(yt).max())
 
 
@@ -178,7 +182,10 @@ def test_positive_inertia_projection_keeps_the_support():
     X, y0 = _data(robot, 60, 9, q_range=train)
     y = add_paper_noise(y0, 0.05, np.random.default_rng(10))
     model = KBMInverseDynamics(
-        **KW, estimation="bayesian", serial_chain_columns=True, positive_inertia="enforce"
+        **KW,
+        estimation="bayesian",
+        serial_chain_columns=True,
+        positive_inertia="enforce",
     ).fit(X, y)
     assert model.inertia_certificate_.status != "not positive definite"
     off = np.setdiff1d(np.arange(112), model.layout_.support)

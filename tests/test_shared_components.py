@@ -42,9 +42,21 @@ COMPONENTS = {
 )
 def test_one_signature_for_every_torque_model(cls):
     """The same argument names on every model that gives torques."""
+    _assert_signatures(cls)
+
+
+def _assert_signatures(cls):
     for name, args in COMPONENTS.items():
         params = list(inspect.signature(getattr(cls, name)).parameters)[1:]
         assert params == args, (cls.__name__, name, params)
+
+
+def test_one_signature_on_delan():
+    """The DeLaN baseline too (where JAX is installed)."""
+    pytest.importorskip("jax")
+    from sklearn_kbm.baselines import DeLaNRegressor
+
+    _assert_signatures(DeLaNRegressor)
 
 
 def _states(n, m=6, seed=3):

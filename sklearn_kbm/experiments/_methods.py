@@ -31,11 +31,13 @@ METHODS = method_names("simulation")
 
 #: What runs unless ``--methods`` says otherwise (the shared GPR is the
 #: handicapped variant: available, not run by default; the serial chain's
-#: models, ``kbm-chain-*``, and the factored chain are asked for by name).
+#: models, ``kbm-chain-*``, the factored chain and ``delan``, Deep Lagrangian
+#: Networks on JAX, the ``deep`` extra, are asked for by name).
 DEFAULT_METHODS = tuple(
     m
     for m in METHODS
-    if m not in ("gpr-shared", "kbm-factored") and not m.startswith("kbm-chain")
+    if m not in ("gpr-shared", "kbm-factored", "delan")
+    and not m.startswith("kbm-chain")
 )
 
 

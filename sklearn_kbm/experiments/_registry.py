@@ -251,3 +251,18 @@ def _lwpr(s):
 
 
 register("rigid-body", kinematics=True)(_physics)
+
+
+@register("delan")
+def _delan(s):
+    """Deep Lagrangian Networks, tuned on held-out training rows (the last
+    rows in time on a log), with friction where the data have it; needs JAX
+    (the ``deep`` extra)."""
+    from sklearn_kbm.baselines import DeLaNRegressor
+
+    return DeLaNRegressor(
+        tune=True,
+        friction=s.friction,
+        validation_split="last" if s.friction else "random",
+        random_state=s.random_state,
+    )
