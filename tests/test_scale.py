@@ -5,7 +5,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics, _structures
+from sklearn_kbm import KBMForwardKinematics, KBMInverseDynamics
+from sklearn_kbm._structures import base as _structures  # PREDICT_CHUNK_BYTES
 from sklearn_kbm.datasets import (
     load_robot,
     make_forward_kinematics,

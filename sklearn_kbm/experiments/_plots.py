@@ -23,6 +23,7 @@ _STYLE = {
     "gpr-shared": dict(color="C8", marker="^", ls=":"),
     "lwpr": dict(color="C1", marker="v", ls="-"),
     "rigid-body": dict(color="k", marker="x", ls="-"),
+    "delan": dict(color="C7", marker="P", ls="-"),
 }
 
 
