@@ -14,20 +14,15 @@ from ._components import DynamicsComponentsMixin
 from ._control_rate import ControlRateMixin
 from ._features import _CENTER, _GAMMA
 from ._forward_dynamics import ForwardDynamicsMixin
-from ._friction import check_transmission
+from ._friction import check_transmission, friction_terms
 from ._joint_arrays import check_terms, split_joint_columns
+from ._legacy import upgrade_dynamics_state
 from ._physical import PositiveInertiaMixin
 from ._structures import DYNAMICS_STRUCTURES, LagrangianStructure, PaperStructure
 
 __all__ = ["KBMInverseDynamics"]
 
 _RIGID = ("inertia", "coriolis", "gravity")
-_FRICTION = {
-    False: (),
-    True: ("viscous", "coulomb"),
-    "viscous": ("viscous",),
-    "coulomb": ("coulomb",),
-}
 
 
 class KBMInverseDynamics(
@@ -376,21 +371,7 @@ class KBMInverseDynamics(
         self.criterion = criterion
 
     def __setstate__(self, state):
-        state.setdefault("coulomb_velocity", 0.0)  # files of 0.1.0
-        state.setdefault("positive_inertia", "off")
-        state.setdefault("transmission", None)
-        state.setdefault("stribeck_velocity", None)
-        # files before 0.3 name the column selection serial_chain
-        old = state.get("serial_chain", False)
-        if old != "deprecated":
-            state.setdefault("serial_chain_columns", bool(old))
-            state["serial_chain"] = "deprecated"
-        if "coef_" in state:
-            state.setdefault("coulomb_velocity_", 0.0)
-            state.setdefault("transmission_", None)
-            state.setdefault("stribeck_velocity_", None)
-            state.setdefault("inertia_certificate_", None)
-        super().__setstate__(state)
+        super().__setstate__(upgrade_dynamics_state(state))
 
     # ------------------------------------------------------------- hooks
     def _weights_from_noise(self):
@@ -437,18 +418,14 @@ class KBMInverseDynamics(
 
     def _setup(self, X, Y, *, y_range):
         n = X.shape[1] // 3
-        rigid = check_terms(self.terms, _RIGID)
-        self.terms_ = rigid + _FRICTION[self.friction]
-        self.stribeck_velocity_ = self.stribeck_velocity
-        if self.stribeck_velocity is not None:
-            if "coulomb" not in self.terms_:
-                raise ValueError(
-                    "stribeck_velocity adds Stribeck levels to the Coulomb friction "
-                    "and needs friction=True or 'coulomb'; got "
-                    f"friction={self.friction!r}."
-                )
-            self.terms_ += ("stribeck",)
-            self.stribeck_velocity_ = float(self.stribeck_velocity)
+        self.terms_ = check_terms(self.terms, _RIGID) + friction_terms(
+            self.friction,
+            stribeck_velocity=self.stribeck_velocity,
+            transmission=self.transmission,
+            allowed="friction=True or 'coulomb'",
+        )
+        s = self.stribeck_velocity
+        self.stribeck_velocity_ = None if s is None else float(s)
         self._y_1d = Y.ndim == 1
         if Y.ndim == 1 and n != 1:
             raise ValueError(
@@ -463,11 +440,6 @@ class KBMInverseDynamics(
         self.n_joints_ = n
         self.coulomb_velocity_ = float(self.coulomb_velocity)
         self.transmission_ = check_transmission(self.transmission, n)
-        if self.transmission_ is not None and not self.friction:
-            raise ValueError(
-                "transmission moves the friction terms to the motors and needs "
-                "friction=True, 'viscous' or 'coulomb'; got friction=False."
-            )
         cls = DYNAMICS_STRUCTURES[self.structure]
         chain_columns = self._serial_chain_columns()
         if chain_columns and (not cls.serial_chain_columns or self.basis != "fourier"):

@@ -150,7 +150,7 @@ class ForwardDynamicsMixin(RolloutMixin):
         return qdd[0] if single else qdd
 
     def kinetic_energy(self, q, qd) -> np.ndarray:
-        """Kinetic energy ``qd^T M(q) qd / 2`` of the learned inertia matrix.
+        """Kinetic energy ``qd^T M(q) qd / 2`` of the model's inertia matrix.
 
         Parameters
         ----------

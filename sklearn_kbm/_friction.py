@@ -27,12 +27,62 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "FRICTION_TERMS",
     "check_transmission",
+    "friction_terms",
     "coulomb_columns",
     "coulomb_odd_even",
     "motor_velocities",
     "stribeck_factor",
 ]
+
+
+#: ``friction=`` of the torque models -> its friction terms
+FRICTION_TERMS = {
+    False: (),
+    True: ("viscous", "coulomb"),
+    "viscous": ("viscous",),
+    "coulomb": ("coulomb",),
+}
+
+
+def friction_terms(
+    friction, *, stribeck_velocity=None, transmission=None, allowed="friction=True"
+) -> tuple:
+    """The friction terms of ``friction=`` (with ``"stribeck"`` where
+    ``stribeck_velocity`` is set), or the error every torque model gives for
+    options that need friction.
+
+    Parameters
+    ----------
+    friction : bool or {"viscous", "coulomb"}
+        The model's ``friction``.
+    stribeck_velocity : float or None, default=None
+        The Stribeck levels' velocity scale; they need the Coulomb term.
+    transmission : array-like or None, default=None
+        A transmission moves the friction to the motors; it needs a term.
+    allowed : str, default="friction=True"
+        The values that would do, as the error names them.
+
+    Returns
+    -------
+    terms : tuple of str
+        In the canonical order.
+    """
+    terms = FRICTION_TERMS[friction]
+    if stribeck_velocity is not None:
+        if "coulomb" not in terms:
+            raise ValueError(
+                "stribeck_velocity adds Stribeck levels to the Coulomb friction "
+                f"and needs {allowed}; got friction={friction!r}."
+            )
+        terms += ("stribeck",)
+    if transmission is not None and not terms:
+        raise ValueError(
+            "transmission moves the friction terms to the motors and needs "
+            f"friction=True or another friction term; got friction={friction!r}."
+        )
+    return terms
 
 
 def stribeck_factor(u: np.ndarray, velocity: float) -> np.ndarray:

@@ -11,7 +11,12 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from .._friction import check_transmission, coulomb_columns, stribeck_factor
+from .._friction import (
+    check_transmission,
+    coulomb_columns,
+    friction_terms,
+    stribeck_factor,
+)
 from .._joint_arrays import range_weights
 from .._warnings import warn_user
 from .adapt import ChainAdaptMixin
@@ -319,11 +324,10 @@ class KBMChainDynamics(
                 f"X has {X.shape[1]} columns and y {n}; inverse dynamics of "
                 f"{n} joints needs 3*n_joints = {3 * n} columns [q, qd, qdd]."
             )
-        if self.stribeck_velocity is not None and not self.friction:
-            raise ValueError(
-                "stribeck_velocity adds Stribeck levels to the Coulomb friction "
-                f"and needs friction=True; got friction={self.friction!r}."
-            )
+        friction_terms(
+            bool(self.friction),
+            stribeck_velocity=self.stribeck_velocity,
+        )
         if not np.any(Y):
             raise ValueError(
                 "y is zero everywhere: the factored chain is learned from "

@@ -10,7 +10,7 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._friction import check_transmission, stribeck_factor
+from .._friction import check_transmission, friction_terms, stribeck_factor
 from .._joint_arrays import range_weights
 from ._rigid_body_components import RigidBodyComponentsMixin
 
@@ -173,11 +173,7 @@ class RigidBodyRegressor(RigidBodyComponentsMixin, RegressorMixin, BaseEstimator
         """
         if self.robot is None:
             raise ValueError("RigidBodyRegressor needs robot=load_robot(...).")
-        if self.stribeck_velocity is not None and not self.friction:
-            raise ValueError(
-                "stribeck_velocity adds Stribeck levels to the friction and needs "
-                "friction=True."
-            )
+        friction_terms(bool(self.friction), stribeck_velocity=self.stribeck_velocity)
         X, y = validate_data(
             self, X, y, multi_output=True, y_numeric=True, dtype=np.float64
         )

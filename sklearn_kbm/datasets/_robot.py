@@ -7,12 +7,12 @@ import warnings
 
 import numpy as np
 
-from .._forward_dynamics import RolloutMixin
+from .._forward_dynamics import ForwardDynamicsMixin
 
 __all__ = ["Robot"]
 
 
-class Robot(RolloutMixin):
+class Robot(ForwardDynamicsMixin):
     """A serial revolute arm: a ``pinocchio.Model`` plus drive friction.
 
     Use :func:`load_robot` to build one. All methods take many samples at once
@@ -335,48 +335,18 @@ class Robot(RolloutMixin):
         ).reshape(Q.shape)
         return qdd[0] if single else qdd
 
-    def kinetic_energy(self, q, qd) -> np.ndarray:
-        """Kinetic energy ``qd^T M(q) qd / 2`` (the armature's included).
+    def _require(self, term):  # the robot has every term
+        """Every term is there (the shared energies ask)."""
 
-        Parameters
-        ----------
-        q : array-like of shape (n_samples, n_joints) or (n_joints,)
-            Joint angles (radians).
-        qd : array-like of the shape of ``q``
-            Joint velocities (radians per second).
-
-        Returns
-        -------
-        T : ndarray of shape (n_samples,) or float
-            Kinetic energy (J).
-        """
-        (Q, Qd), single = self._states(q, qd, names=("q", "qd"))
-        T = 0.5 * np.einsum("mi,mij,mj->m", Qd, self.inertia_matrix(Q), Qd)
-        return float(T[0]) if single else T
-
-    def potential_energy(self, q) -> np.ndarray:
-        """Gravitational potential energy of the links (Pinocchio's, zero at
-        the base's height).
-
-        Parameters
-        ----------
-        q : array-like of shape (n_samples, n_joints) or (n_joints,)
-            Joint angles (radians).
-
-        Returns
-        -------
-        V : ndarray of shape (n_samples,) or float
-            Potential energy (J); its gradient is :meth:`gravity`.
-        """
+    def _potential(self, q):
+        """Pinocchio's potential energy of the links at validated angles."""
         pin = self._pin
-        (Q,), single = self._states(q, names=("q",))
-        V = np.array(
+        return np.array(
             [
                 pin.computePotentialEnergy(self.model, self.data, self.config(a))
-                for a in Q
+                for a in q
             ]
         )
-        return float(V[0]) if single else V
 
     # ------------------------------------------------------------ kinematics
     def frame_id(self, frame=None) -> int:
