@@ -1,5 +1,6 @@
 """Collection of the package's doctests: the DeLaN modules need the optional
-JAX (``pip install -e ".[deep]"``); without it they are not collected."""
+JAX (``pip install -e ".[deep]"``), the FIGAROH peer the optional FIGAROH
+(``pip install -e ".[figaroh]"``); without them they are not collected."""
 
 import importlib.util
 
@@ -9,3 +10,5 @@ if importlib.util.find_spec("jax") is None:
         "sklearn_kbm/baselines/_delan.py",
         "sklearn_kbm/baselines/_delan_net.py",
     ]
+if importlib.util.find_spec("figaroh") is None:
+    collect_ignore += ["sklearn_kbm/experiments/_figaroh.py"]

@@ -32,51 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
+from sklearn_kbm.datasets import Robot
+from sklearn_kbm.experiments import (
+    FigarohIdentification,
+    figaroh_config,
+    figaroh_quiet,
+)
+
 #: The TX40's reduction ratios (FIGAROH's example configuration)
 TX40_RATIOS = (32.0, 32.0, 45.0, -48.0, 45.0, 32.0)
 TX40_RATE = 5000.0
-
-# a minimal unified FIGAROH configuration (1.0 reads only this format); the
-# TX40 numbers are those of the example's configuration (reference values of
-# the standard parameters: they do not enter the least squares)
-_CONFIG = """\
-robot:
-  name: "{name}"
-  properties:
-    joints:
-      active_joints: {joints}
-    mechanics:
-      reduction_ratios: {ratios}
-      ratio_essential: 30.0
-      friction_coefficients:
-        viscous: {fv}
-        static: {fs}
-      actuator_inertias: {ia}
-      joint_offsets: {off}
-    coupling:
-      has_coupled_wrist: {coupled}
-      Iam6: 0.00964
-      fvm6: 0.616
-      fsm6: 1.95
-tasks:
-  identification:
-    enabled: true
-    problem:
-      include_external_forces: false
-      use_joint_torques: true
-      wls: {wls}
-      model_components:
-        friction: {friction}
-        joint_offset: {offset}
-        actuator_inertia: {armature}
-        static_regressor: true
-        inertia_regressor: true
-    signal_processing:
-      sampling_frequency: {rate}
-      cutoff_frequency: {cutoff}
-      filter_type: "butterworth"
-      filter_order: 4
-"""
 
 _TX40_REFERENCE = dict(
     fv=[8.05, 5.53, 1.97, 1.11, 1.86, 0.65],
@@ -86,38 +51,8 @@ _TX40_REFERENCE = dict(
 )
 
 
-def _write_config(
-    path,
-    *,
-    name,
-    joints,
-    ratios,
-    rate,
-    cutoff,
-    wls=True,
-    coupled=False,
-    friction=True,
-    armature=True,
-    offset=True,
-    reference=None,
-):
-    n = len(joints)
-    ref = reference or dict(fv=[0.0] * n, fs=[0.0] * n, ia=[0.0] * n, off=[0.0] * n)
-    Path(path).write_text(
-        _CONFIG.format(
-            name=name,
-            joints=list(joints),
-            ratios=list(ratios),
-            rate=float(rate),
-            cutoff=float(cutoff),
-            wls=str(bool(wls)).lower(),
-            coupled=str(bool(coupled)).lower(),
-            friction=str(bool(friction)).lower(),
-            armature=str(bool(armature)).lower(),
-            offset=str(bool(offset)).lower(),
-            **ref,
-        ).replace("'", '"')
-    )
+def _write_config(path, **kw):
+    Path(path).write_text(figaroh_config(**kw))
 
 
 def _robot(urdf_path, joints=None):
@@ -270,20 +205,6 @@ def _tx40_ident(log_dir, rows, *, coupling, wls, tmp):
     return ident
 
 
-def _quiet():
-    import contextlib
-    import io
-    import logging
-    import warnings
-
-    logging.getLogger("figaroh").setLevel(logging.ERROR)
-    stack = contextlib.ExitStack()
-    stack.enter_context(contextlib.redirect_stdout(io.StringIO()))
-    stack.enter_context(warnings.catch_warnings())
-    warnings.simplefilter("ignore")
-    return stack
-
-
 def predict_base(ident, q, qd, qdd):
     """Torques ``(n, n_joints)`` of FIGAROH's identified base parameters at new
     states (full-configuration arrays), through FIGAROH's regressor, its
@@ -327,7 +248,7 @@ def tx40_figaroh(
     """
     n_raw = _read_tx40(log_dir)[0].shape[0]
     cut = int(round(train_fraction * n_raw))
-    with tempfile.TemporaryDirectory() as tmp, _quiet():
+    with tempfile.TemporaryDirectory() as tmp, figaroh_quiet():
         train = _tx40_ident(log_dir, slice(0, cut), coupling=coupling, wls=wls, tmp=tmp)
         train.initialize()
         train.solve(
@@ -373,6 +294,20 @@ def _decimated_rows(d, factor):
     return dec(X), dec(y)
 
 
+class _CoupledWrist(FigarohIdentification):
+    """FIGAROH's identification with the TX40 example's wrist-coupling
+    columns (``Iam6``, ``fvm6``, ``fsm6``)."""
+
+    coupled = True
+
+    def _extra_columns(self, W, qd, qdd):
+        return coupling_columns(W, qd, qdd)
+
+    def _extra_parameters(self, ident):
+        for key in ("Iam6", "fvm6", "fsm6"):
+            ident.standard_parameter[key] = float(ident.identif_config[key])
+
+
 def figaroh_log_row(
     X_train,
     y_train,
@@ -380,21 +315,15 @@ def figaroh_log_row(
     urdf_path,
     *,
     joints=None,
-    friction=True,
-    armature=True,
-    offset=True,
     wls=True,
     coupling=None,
-    zero_tolerance=1e-3,
 ):
-    """FIGAROH's identification on rows ``[q, qd, qdd]``: its regressor
-    (rigid body, joint viscous and Coulomb friction, rotor inertia and a
-    torque offset per joint), its zero-column elimination, its base
-    parameters (double QR) and its weighted least squares; predictions at
-    ``X_test``.
-
-    For ``kbm-bench --log`` as an optional method: the rows are those every
-    method gets (the log's filtering and derivatives, not FIGAROH's).
+    """FIGAROH's identification on rows ``[q, qd, qdd]`` (the package's
+    :class:`~sklearn_kbm.experiments.FigarohIdentification`, the method
+    ``figaroh`` of ``kbm-bench --log``): its regressor (rigid body, joint
+    viscous and Coulomb friction, rotor inertia and a torque offset per
+    joint), its zero-column elimination, its base parameters (double QR) and
+    its weighted least squares; predictions at ``X_test``.
 
     Parameters
     ----------
@@ -408,93 +337,17 @@ def figaroh_log_row(
     joints : sequence of str or None, default=None
         The joints of the columns, in the URDF's order; the others (a
         gripper's fingers) are locked at zero. None: every joint of the URDF.
-    friction, armature, offset : bool, default=True
-        FIGAROH's extra columns per joint.
     wls : bool, default=True
-        Refine the least squares with FIGAROH's weighted least squares
-        (inverse residual variance per joint, Gautier 1997).
+        FIGAROH's weighted least squares after the ordinary one.
     coupling : "tx40" or None, default=None
-        Add the TX40 example's wrist-coupling columns (``Iam6``, ``fvm6``,
-        ``fsm6``).
-    zero_tolerance : float, default=1e-3
-        FIGAROH's threshold of the columns' squared norm below which a column
-        is eliminated (its ``solve``'s default).
+        Add the TX40 example's wrist-coupling columns.
 
     Returns
     -------
     y_pred : ndarray of shape (n_test, n_joints)
     """
-    from figaroh.identification.base_identification import BaseIdentification
-
-    robot = _robot(urdf_path, joints)
-    model = robot.model
-    joints = [model.names[i] for i in range(1, model.njoints)]
-    n = len(joints)
-    X_train, X_test = np.asarray(X_train, float), np.asarray(X_test, float)
-    y_train = np.asarray(y_train, float).reshape(len(X_train), n)
-
-    class Rows(BaseIdentification):
-        def load_trajectory_data(self, data_source=None):  # pragma: no cover
-            raise NotImplementedError
-
-        def _compute_validation_metrics(self):
-            return None
-
-    with tempfile.TemporaryDirectory() as tmp, _quiet():
-        cfg = os.path.join(tmp, "arm.yaml")
-        _write_config(
-            cfg,
-            name=model.name,
-            joints=joints,
-            ratios=[1.0] * n,
-            rate=1000.0,
-            cutoff=100.0,
-            wls=wls,
-            coupled=coupling is not None,
-            friction=friction,
-            armature=armature,
-            offset=offset,
-        )
-        ident = Rows(robot, cfg)
-        c = ident.identif_config
-        jid = [model.getJointId(j) for j in joints]
-        c["act_Jid"] = jid
-        c["act_J"] = [model.joints[i] for i in jid]
-        c["act_idxq"] = [model.joints[i].idx_q for i in jid]
-        c["act_idxv"] = [model.joints[i].idx_v for i in jid]
-        c["idx_act_joints"] = [i - 1 for i in jid]
-        ident.coupling = coupling is not None
-
-        def full(X):
-            m = X.shape[0]
-            out = []
-            for k, (width, idx) in enumerate(
-                (
-                    (model.nq, c["act_idxq"]),
-                    (model.nv, c["act_idxv"]),
-                    (model.nv, c["act_idxv"]),
-                )
-            ):
-                a = np.zeros((m, width))
-                a[:, idx] = X[:, k * n : (k + 1) * n]
-                out.append(a)
-            return out
-
-        q, qd, qdd = full(X_train)
-        ident.processed_data = {
-            "positions": q,
-            "velocities": qd,
-            "accelerations": qdd,
-            "torques": y_train,
-        }
-        ident.num_samples = q.shape[0]
-        ident.calculate_full_regressor()
-        ident.initialize_standard_parameters()
-        if ident.coupling:
-            for key in ("Iam6", "fvm6", "fsm6"):
-                ident.standard_parameter[key] = float(c[key])
-            ident.dynamic_regressor = coupling_columns(ident.dynamic_regressor, qd, qdd)
-        ident.solve(
-            decimate=False, zero_tolerance=zero_tolerance, plotting=False, wls=wls
-        )
-    return predict_base(ident, *full(X_test))
+    model = _robot(urdf_path, joints).model
+    robot = Robot(model, name=model.name or "arm", end_frame=None)
+    cls = _CoupledWrist if coupling == "tx40" else FigarohIdentification
+    est = cls(robot=robot, wls=wls).fit(X_train, y_train)
+    return est.predict(X_test)

@@ -190,6 +190,80 @@ def table_cell(name, n, seed, save, noise=0.05, max_epochs=500):
     return row
 
 
+# --- the package's models and the other peers, same samples, same run -----
+#: LWPR's distance metric candidates (its ``init_d``) at 21 inputs: the
+#: paper's 0.1 is tuned for 4 joints; chosen per cell on held-out training rows
+LWPR_INIT_D = (0.02, 0.05, 0.1, 0.3, 1.0)
+
+
+def _tuned_lwpr(X, y, seed):
+    """LWPR with ``init_d`` chosen on the last 20 % of the (shuffled) training
+    rows, refitted on all of them: its best configuration on this cell."""
+    from sklearn.base import clone
+
+    from sklearn_kbm.baselines import LWPRRegressor
+
+    cut = int(0.8 * len(X))
+    base = LWPRRegressor(n_epochs=3, random_state=seed)
+    scores = {}
+    for d in LWPR_INIT_D:
+        m = clone(base).set_params(init_d=d).fit(X[:cut], y[:cut])
+        scores[d] = float(nmse_per_joint(m.predict(X[cut:]), y[cut:]).mean())
+    best = min(scores, key=scores.get)
+    return clone(base).set_params(init_d=best), dict(
+        lwpr_init_d=best, lwpr_validation_nmse=scores
+    )
+
+
+def peer_rows(
+    name, n, seed, save, noise=0.05, methods=("kbm-factored", "rigid-body", "lwpr")
+):
+    """The package's factored chain, the rigid-body identification given the
+    true URDF (the oracle) and tuned LWPR on the samples of
+    :func:`table_cell`, each row with its fit time and one-sample predict
+    time measured in this run."""
+    from sklearn_kbm.experiments import make_method
+
+    robot = load_robot(name)
+    train, test = seven_regions(robot)
+    X, y0 = make_inverse_dynamics(robot, n, q_range=train, random_state=seed + n)
+    rng = np.random.default_rng(seed + n + 1)
+    y = add_paper_noise(y0, noise, rng) if noise else y0
+    tests = [
+        make_inverse_dynamics(robot, 1000, q_range=r, random_state=seed + 7 + k)
+        for k, r in enumerate((train, test))
+    ]
+    rows = []
+    for method in methods:
+        extra = {}
+        t0 = time.perf_counter()
+        if method == "lwpr":
+            model, extra = _tuned_lwpr(X, y, seed)
+            tune_s = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            extra["lwpr_tuning_s"] = round(tune_s, 1)
+        else:
+            model = make_method(method, robot, noise=noise)
+        model.fit(X, y)
+        fit_s = time.perf_counter() - t0
+        row = dict(
+            part="table-peer",
+            robot=name,
+            method=method,
+            n_train=n,
+            noise=noise,
+            seed=seed,
+            fit_s=round(fit_s, 1),
+            predict_one_s=predict_time(model, tests[0][0]),
+            **extra,
+        )
+        for region, (Xt, yt) in zip(("interpolation", "extrapolation"), tests):
+            row[region] = _score(model, Xt, yt)
+        save(row)
+        rows.append(row)
+    return rows
+
+
 # --- the measured logs (the splits of bench_real_logs.py) -------------------
 def _time_split(X, y):
     cut = int(0.7 * X.shape[0])
@@ -347,6 +421,15 @@ def main(argv=None):
     ap.add_argument("--baxter")
     ap.add_argument("--staubli", help="the folder of the TX40 CSVs")
     ap.add_argument("--n", type=int, default=2000, help="training rows of a log")
+    ap.add_argument(
+        "--peers",
+        default="",
+        help="table: also fit these methods on each cell's samples in the same "
+        "run (kbm-factored, rigid-body, lwpr)",
+    )
+    ap.add_argument(
+        "--peers-only", action="store_true", help="table: the peers, not DeLaN"
+    )
     ap.add_argument("--out", default="benchmarks/results/delan.json")
     ap.add_argument(
         "--summary", action="store_true", help="print the tables of --out and stop"
@@ -395,9 +478,13 @@ def main(argv=None):
             ((r, n) for r in robots for n in sizes),
             key=lambda c: (c[1] > 2000, robots.index(c[0]), c[1]),
         )
+        peers = [m for m in args.peers.split(",") if m]
         for name, n in cells:
             for seed in seeds:
-                table_cell(name, n, seed, save, max_epochs=args.max_epochs)
+                if peers:
+                    peer_rows(name, n, seed, save, methods=peers)
+                if not args.peers_only:
+                    table_cell(name, n, seed, save, max_epochs=args.max_epochs)
 
 
 if __name__ == "__main__":

@@ -47,6 +47,10 @@ if importlib.util.find_spec("jax") is not None:  # the optional extra "deep"
     from sklearn_kbm.baselines import DeLaNRegressor
 
     ESTIMATORS.append(DeLaNRegressor(n_units=4, max_epochs=2, random_state=0))
+if importlib.util.find_spec("figaroh") is not None:  # the optional extra "figaroh"
+    from sklearn_kbm.experiments import FigarohIdentification
+
+    ESTIMATORS.append(FigarohIdentification(robot=load_robot("ur5", n_joints=2)))
 # make_gpr returns a Pipeline of scikit-learn's own StandardScaler and
 # ARDGaussianProcessRegressor (checked above with its default kernel); its ARD
 # kernel has one length scale per input of the robot, so generic data of other
@@ -93,6 +97,31 @@ EXPECTED_FAILED = {
         _CONTRACT,  # it has no partial_fit
     ),
     "KBMChainDynamics": dict.fromkeys(_ID_CHECKS + _ID_REGRESSOR_CHECKS, _CONTRACT),
+    # FIGAROH 1.0.2 fails on a one-joint arm (Pinocchio returns its 1 x 10
+    # regressor as a 1-D array), so the checked arm has two joints: 6 columns,
+    # and the generic data of these checks has 3 (verified: each stops at the
+    # column-count ValueError)
+    "FigarohIdentification": dict.fromkeys(
+        [
+            c
+            for c in _ID_CHECKS + _ID_REGRESSOR_CHECKS
+            if "partial_fit" not in c and "n_iter" not in c
+        ]
+        + [
+            "check_dict_unchanged",
+            "check_dont_overwrite_parameters",
+            "check_estimators_nan_inf",
+            "check_estimators_pickle",
+            "check_f_contiguous_array_estimator",
+            "check_fit2d_predict1d",
+            "check_fit_score_takes_y",
+            "check_methods_sample_order_invariance",
+            "check_methods_subset_invariance",
+            "check_pipeline_consistency",
+            "check_supervised_y_2d",
+        ],
+        _CONTRACT,
+    ),
     "DeLaNRegressor": dict.fromkeys(
         [
             c

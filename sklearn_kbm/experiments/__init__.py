@@ -4,6 +4,7 @@ from .._semiparametric import last_groups
 from ._cli import main, summary_table
 from ._cli_args import velocity_delay
 from ._control import closed_loop
+from ._figaroh import FigarohIdentification, figaroh_config, figaroh_quiet
 from ._hooks import (
     chain_problem,
     chain_start_cost,
@@ -30,9 +31,12 @@ __all__ = [
     "LOG_METHODS",
     "METHODS",
     "Config",
+    "FigarohIdentification",
     "chain_problem",
     "chain_start_cost",
     "closed_loop",
+    "figaroh_config",
+    "figaroh_quiet",
     "lagrangian_design",
     "lagrangian_layout",
     "lagrangian_to_paper",

@@ -253,6 +253,17 @@ def _lwpr(s):
 register("rigid-body", kinematics=True)(_physics)
 
 
+@register("figaroh", where=("log",), kinematics=True)
+def _figaroh(s):
+    """FIGAROH's identification (base parameters, weighted least squares) with
+    its friction, rotor-inertia and offset columns; needs ``figaroh`` (the
+    ``figaroh`` extra) and the arm's kinematics (``--urdf``)."""
+    from ._figaroh import FigarohIdentification
+
+    robot = s.physics.robot if s.physics is not None else s.robot
+    return FigarohIdentification(robot=robot)
+
+
 @register("delan")
 def _delan(s):
     """Deep Lagrangian Networks, tuned on held-out training rows (the last
