@@ -19,11 +19,19 @@ Reported per load:
   last link's ten parameters, Pinocchio's joint torque regressor, on the
   torques less the true bare arm's, the rows weighted by the noise), on the
   same data; the ratio of our errors to its;
+- **classical, identified arm**: the classical estimate with the arm's
+  torques from the identification given the true URDF
+  (``RigidBodyRegressor``) on the same 2000 bare samples: what an arm
+  learned from those samples allows a method that knows the kinematics;
 - **online**: the evaluator of ``adaptive_predictor(forgetting_factor)``
   stepped once per sample through 2 s bare, the grasp, 4 s loaded; the
   torque RMSE against the noise-free loaded torques in 50 ms windows, its
   steady state (the last second), and the time after the grasp until a
   window is within 1.2x of it; no adaptation for comparison.
+
+``--seeds 0,1,2,3,4 --batch-only`` repeats the batch part over seeds (the
+arm's samples and noise, the excitation's noise) and writes
+``results/payload_seeds.json``: the errors' spread, which one draw hides.
 
 Then the evaluator's steps per second (7 joints), and ``pinocchio.rnea`` of
 the true arm in the same run as the reference. Writes
@@ -134,8 +142,83 @@ def main():
     ap.add_argument("--hour", type=float, default=1.0, help="hours of unloaded motion")
     ap.add_argument("--drift-sd", type=float, default=1.0, help="the detector's drift")
     ap.add_argument("--forgetting", type=float, default=0.995)
-    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--seeds", default="0", help="comma-separated seeds")
+    ap.add_argument(
+        "--batch-only",
+        action="store_true",
+        help="only the batch estimates (no online part, no hour, no timing)",
+    )
     args = ap.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    if args.batch_only:
+        rows = []
+        out = Path(args.out or OUT.with_name("payload_seeds.json"))
+        for seed in seeds:
+            rows.append(batch_seed(seed, args.n, args.joints))
+            out.write_text(json.dumps(rows, indent=1))
+        return
+    if args.out is None:
+        args.out = str(OUT)
+    run(args)
+
+
+def _errors(est_mass, est_com, load, true_r, true_a):
+    return {
+        "mass": float(est_mass),
+        "mass_rel_error": abs(est_mass - load["mass"]) / load["mass"],
+        "radial_error_m": abs(float(np.hypot(est_com[0], est_com[1])) - true_r),
+        "along_error_m": abs(float(est_com[2]) - true_a),
+    }
+
+
+def batch_seed(seed, n_train, joints):
+    """The batch estimates of every load for one seed: ours, the classical
+    with the true arm, the classical with the identified arm."""
+    from sklearn_kbm.baselines import RigidBodyRegressor
+
+    rng = np.random.default_rng(seed)
+    bare = load_robot("panda", n_joints=joints)
+    n = bare.n_joints
+    X, y0 = make_inverse_dynamics(bare, n_train, random_state=seed)
+    sigma = 0.05 * (y0.max(0) - y0.min(0))
+    y = noisy(y0, rng, sigma)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = KBMChainDynamics(random_state=seed).fit(X, y)
+    fit_s = time.perf_counter() - t0
+    ident = RigidBodyRegressor(robot=bare).fit(X, y)
+    _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed)
+    shift = bare.inverse_dynamics(Xe) - ident.predict(Xe)
+    row = dict(
+        seed=seed,
+        n_train=n_train,
+        fit_s=round(fit_s, 1),
+        learned_last_offset_d=float(model.dh_[-1, 3]),
+        uptime=os.popen("uptime").read().strip(),
+        commit=os.popen("git rev-parse --short HEAD").read().strip(),
+        loads=[],
+    )
+    for load in LOADS:
+        loaded = load_robot("panda", n_joints=joints, payload=load)
+        ye = noisy(loaded.inverse_dynamics(Xe), rng, sigma)
+        true_r, true_a = true_frame_free(bare, load["com"])
+        t1 = time.perf_counter()
+        est = model.fit_payload(Xe, ye).payload_
+        r = {"mass": load["mass"], "batch_s": round(time.perf_counter() - t1, 1)}
+        r["batch"] = _errors(est["mass"], est["com"], load, true_r, true_a)
+        r["batch"]["mass_std"] = est["mass_std"]
+        for key, torques in (("classical", ye), ("classical_identified", ye + shift)):
+            p = classical(bare, Xe, torques, sigma)
+            rr, aa = true_frame_free(bare, p[1:4] / p[0], frame="joint")
+            r[key] = _errors(p[0], [rr, 0.0, aa], load, true_r, true_a)
+        print(seed, json.dumps(r), flush=True)
+        row["loads"].append(r)
+    return row
+
+
+def run(args):
     import pinocchio as pin
 
     rng = np.random.default_rng(0)

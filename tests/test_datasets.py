@@ -268,6 +268,39 @@ def test_figure_eight_traces_eq_10():
     assert np.ptp(X[:, 3]) > 0.5  # joint 4 moves on its own
 
 
+def test_figure_eight_on_the_panda_scaled_by_other_joints():
+    """The Panda traces the curve at 0.6 of its size with joints 1, 2, 4
+    (Pinocchio's forward kinematics of its end frame); the other joints move
+    about their centres; the velocities are the positions' derivatives."""
+    robot = load_robot("panda")
+    kw = dict(
+        origin=(0.2, -0.1, 0.35),
+        scale=0.6,
+        ik_joints=(0, 1, 3),
+        q_init=(-0.8, 0.3, -1.8),
+        wrist_center=(0.0, 0.0, 1.8, 0.8),
+        wrist_amplitude=0.3,
+    )
+    t, X, y = figure_eight(robot, n_samples=401, n_dense=4, **kw)
+    alpha = np.linspace(-2 * np.pi, 2 * np.pi, 401)
+    expected = 0.6 * np.c_[
+        0.4 * np.sin(alpha), -0.5 * np.ones(401), 0.4 * np.cos(alpha / 2) + 0.2
+    ] + [0.2, -0.1, 0.35]
+    P = robot.forward_kinematics(X[:, :7])
+    assert np.abs(P - expected).max() < 1e-9
+    q = X[:, :7]
+    assert np.all((q >= robot.lower) & (q <= robot.upper))
+    free = q[:, [2, 4, 5, 6]]
+    assert np.allclose(free.mean(0), [0, 0, 1.8, 0.8], atol=0.01)
+    dt = t[1] - t[0]
+    fd = (q[2:] - q[:-2]) / (2 * dt)
+    assert np.abs(fd - X[1:-1, 7:14]).max() < 1e-2 * np.abs(X[:, 7:14]).max()
+    with pytest.raises(ValueError, match="3 distinct joints"):
+        figure_eight(robot, ik_joints=(0, 1, 1))
+    with pytest.raises(ValueError, match="wrist_center must have 4 values"):
+        figure_eight(robot, ik_joints=(0, 1, 3), wrist_center=(0.0,))
+
+
 def test_figure_eight_derivatives_consistent():
     robot = load_robot("puma560", n_joints=4)
     t, X, _ = figure_eight(robot, n_samples=2001, n_dense=2)
