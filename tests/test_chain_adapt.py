@@ -162,3 +162,33 @@ def test_rls_inflation_set_after_the_fit_speeds_adaptation(panda4):
         m.partial_fit(Xl, yl)
         errors[c] = normalized_mean_squared_error(yt, m.predict(Xt))
     assert errors[1e4] < 1e-3 * errors[1.0], errors
+
+
+def test_fit_payload_std_holds_the_arms_uncertainty():
+    """An arm learned at 5 % noise from 300 samples: its own errors bias the
+    load (its mass off by up to 2 standard deviations of the estimate were
+    the arm exact); the reported standard deviation, with the arm's
+    uncertainty marginalised out by the refinement, is wider and covers the
+    error. For the arm learned noise-free the two agree."""
+    bare = load_robot("panda", n_joints=4)
+    loaded = load_robot("panda", n_joints=4, payload=LOAD)
+    Xl, yl0 = make_inverse_dynamics(loaded, 2000, random_state=50)
+    for seed in (0, 1):
+        X, y0 = make_inverse_dynamics(bare, 300, random_state=seed)
+        rng = np.random.default_rng(100 + seed)
+        sigma = 0.05 * (y0.max(0) - y0.min(0))
+        model = KBMChainDynamics(random_state=0).fit(
+            X, y0 + rng.normal(size=y0.shape) * sigma
+        )
+        p = model.fit_payload(Xl, yl0 + rng.normal(size=yl0.shape) * sigma).payload_
+        given_arm = np.sqrt(p["covariance_given_arm"][0, 0])
+        assert p["mass_std"] > 2 * given_arm
+        assert abs(p["mass"] - LOAD["mass"]) < 2 * p["mass_std"]
+    model = KBMChainDynamics(random_state=0).fit(
+        *make_inverse_dynamics(bare, 300, random_state=0)
+    )
+    model.noise_std_ = sigma  # the loaded data's noise; the arm stays exact
+    p = model.fit_payload(Xl, yl0 + rng.normal(size=yl0.shape) * sigma).payload_
+    assert p["mass_std"] == pytest.approx(
+        np.sqrt(p["covariance_given_arm"][0, 0]), rel=0.05
+    )

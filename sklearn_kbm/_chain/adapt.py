@@ -209,8 +209,11 @@ class ChainAdaptMixin:
             ``payload_``: a dict with ``mass`` (kg), ``com`` (3,) (m, in the
             last link's frame: the last joint's axis is ``z``), ``inertia``
             (3, 3) about the centre of mass (kg m^2), ``params`` (10,),
-            ``covariance`` (10, 10) of ``params``, ``mass_std``, ``com_std``
-            (3,), and ``excitation`` (10,): the singular values of the
+            ``covariance`` (10, 10) of ``params`` (with ``refine=True`` the
+            arm's own uncertainty marginalised out: the refinement's
+            Gauss-Newton posterior of arm and load; ``covariance_given_arm``
+            is the covariance were the arm exact), ``mass_std``, ``com_std``
+            (3,) from ``covariance``, and ``excitation`` (10,): the singular values of the
             whitened regressor, relative to the largest (a direction near 0
             is not excited by the motion and is decided by the prior).
         """
@@ -220,7 +223,7 @@ class ChainAdaptMixin:
         params = model._solve_payload(X, Y)
         estimate, refined, keeps = model, "no", params
         if refine:
-            theta, coef = _refine_with_load(model, X, Y, params, max_iter)
+            theta, coef, cov_marginal = _refine_with_load(model, X, Y, params, max_iter)
             trial = copy.deepcopy(model)
             trial.geometry_, trial.coef_ = theta, coef
             estimate, refined = trial, "estimate"
@@ -237,7 +240,9 @@ class ChainAdaptMixin:
         Aw = A / s[:, None]
         _, sv, Vt = np.linalg.svd(Aw, full_matrices=False)
         keep = sv > 1e-12 * sv[0] if sv[0] > 0 else np.zeros(sv.size, bool)
-        cov = (Vt[keep].T / sv[keep] ** 2) @ Vt[keep]
+        cov_given_arm = (Vt[keep].T / sv[keep] ** 2) @ Vt[keep]
+        # with the refinement, the arm's own uncertainty is in the load's
+        cov = cov_marginal if refine else cov_given_arm
         mass, com, inertia = (v[0] for v in link_bodies(params))
         # the centre of mass h / m by the delta method
         J = np.zeros((3, 10))
@@ -253,6 +258,7 @@ class ChainAdaptMixin:
             "inertia": inertia,
             "params": params,
             "covariance": cov,
+            "covariance_given_arm": cov_given_arm,
             "mass_std": float(np.sqrt(cov[0, 0])),
             "com_std": np.sqrt(np.clip(np.diag(J @ cov @ J.T), 0.0, None)),
             "excitation": sv / sv[0] if sv[0] > 0 else sv,
@@ -330,5 +336,15 @@ def _refine_with_load(model, X, Y, params, max_iter):
         mu /= 3
         if gain < 1e-7:
             break
+    # the load's covariance with the arm's uncertainty marginalised: the
+    # (c, p) block of the inverse Gauss-Newton Hessian at the end point
+    T = problem.torque_jacobian(theta, coef[: 10 * n])
+    Jc = -np.hstack([T, A]) @ V / sq
+    Jp = -A[:, last] / sq
+    # the Schur complement of the arm's block: the arm's directions may be
+    # determined 1e15 times better than the load (a noise-free fit)
+    Hcc = Jc.T @ Jc + np.diag(info**2)
+    schur = Jp.T @ Jp - Jp.T @ Jc @ np.linalg.solve(Hcc, Jc.T @ Jp)
+    cov = np.linalg.pinv(schur, rcond=1e-12, hermitian=True)
     phi = start + V @ c
-    return phi[:ng], phi[ng:]
+    return phi[:ng], phi[ng:], cov
