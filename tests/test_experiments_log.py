@@ -54,6 +54,8 @@ def test_kbm_bench_log_scores_held_out_trajectories(log_file, tmp_path):
     assert res["filter"]["n_trajectories"] == 5
     rows = {r["method"]: r for r in res["rows"]}
     assert set(rows) == {"rigid-body", "kbm", "semi-gate", "gpr"}
+    # the one-sample predict time, beside the fit time
+    assert all(0 < r["predict_one_s"] < r["fit_s"] + 1 for r in rows.values())
     for name in ("rigid-body", "kbm", "semi-gate"):
         tests = rows[name]["tests"]
         assert list(tests) == ["all test trajectories", "3", "4"]

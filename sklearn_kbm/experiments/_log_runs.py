@@ -251,6 +251,7 @@ def run_log(
     -------
     rows : list of dict
         Per method and size: ``method``, ``n_train``, ``capped``, ``fit_s``,
+        ``predict_one_s`` (median time of a one-sample ``predict``),
         the semi-parametric gate (``gate``, ``interval_scale``,
         ``validation_mse``) or KBM's ``noise_std`` where they exist, and per
         test set its scores (``nmse``, ``nmse_per_joint``, ``worst_joint``,
@@ -306,6 +307,9 @@ def run_log(
                 }
                 if model.interval_scale_ is not None:
                     row["interval_scale"] = model.interval_scale_.round(4).tolist()
+            row["predict_one_s"] = _predict_one_s(
+                model, next(iter(data["tests"].values()))[0]
+            )
             row["tests"] = {
                 key: _score(model, Xt, yt) for key, (Xt, yt) in data["tests"].items()
             }
@@ -314,6 +318,18 @@ def run_log(
                 save(row)
             log(_line(row))
     return rows
+
+
+def _predict_one_s(model, X, repeats=20):
+    """Median wall time of a one-sample ``predict`` after a warm-up call (a
+    JIT-compiled model compiles on its first)."""
+    model.predict(X[:1])
+    times = []
+    for k in range(min(repeats, len(X))):
+        t0 = time.perf_counter()
+        model.predict(X[k : k + 1])
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
 
 
 def _line(row):
