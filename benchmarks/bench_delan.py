@@ -399,6 +399,46 @@ def summary(rows) -> str:
                 f"| {pred.mean():.2f} | {ms('interpolation')} | "
                 f"{ms('extrapolation')} | {', '.join(f'{v:.3g}' for v in per)} |"
             )
+    peers = {}
+    for r in (r for r in rows if r["part"] == "table-peer"):
+        peers.setdefault((r["robot"], r["n_train"], r["method"]), []).append(r)
+    if peers:
+        lines += [
+            "",
+            "| robot | n | method | seeds | fit s | predict ms "
+            "| interpolation nMSE % | extrapolation nMSE % |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for (robot, n, method), rs in sorted(peers.items()):
+            vi = np.array([r["interpolation"]["nmse_pct"] for r in rs])
+            ve = np.array([r["extrapolation"]["nmse_pct"] for r in rs])
+            fit = np.mean([r["fit_s"] for r in rs])
+            pred = 1e3 * np.mean([r["predict_one_s"] for r in rs])
+            lines.append(
+                f"| {robot} | {n} | {method} | {len(rs)} | {fit:.3g} | {pred:.2f} "
+                f"| {vi.mean():.3g} +- {vi.std():.2g} | {ve.mean():.3g} +- "
+                f"{ve.std():.2g} |"
+            )
+        # the fit-time ratio chain / DeLaN where both ran in one process
+        # (the same seed, consecutive rows)
+        pairs = []
+        for k, r in enumerate(rows):
+            if r["part"] != "table":
+                continue
+            for prev in rows[max(0, k - 3) : k]:
+                same = (prev.get("robot"), prev.get("n_train"), prev.get("seed")) == (
+                    r["robot"],
+                    r["n_train"],
+                    r["seed"],
+                )
+                if prev.get("method") == "kbm-factored" and same:
+                    pairs.append((r["robot"], r["n_train"], prev["fit_s"] / r["fit_s"]))
+        if pairs:
+            lines.append("")
+            for robot, n, ratio in pairs:
+                lines.append(
+                    f"same run, {robot} {n}: chain fit / DeLaN fit = {ratio:.3f}"
+                )
     return "\n".join(lines)
 
 
