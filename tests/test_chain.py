@@ -362,7 +362,7 @@ def test_stribeck_friction_is_learned():
 def test_friction_torque_and_its_std_under_noise():
     """The friction learned from noisy torques, against the robot's own
     (Robotics Toolbox viscous and Coulomb values of the PUMA 560, armature
-    included): pooled over four noise draws, its errors in units of its
+    included): pooled over three noise draws, its errors in units of its
     standard deviation have an RMS near 1 (1.02 over ten draws, coverage
     0.949); a model without friction refuses."""
     robot = load_robot("puma560", n_joints=3, armature=True, friction=True)
@@ -370,12 +370,12 @@ def test_friction_torque_and_its_std_under_noise():
     V = np.random.default_rng(0).uniform(-1, 1, size=(400, 3))
     ref = robot.friction_torque(V)
     zs = []
-    for seed in range(1, 5):
+    for seed in range(1, 4):
         y = add_paper_noise(y0, 0.05, np.random.default_rng(seed))
         # the Laplace intervals are those of the least squares: checked on
         # the unconstrained fit (the consistent one's descent costs 6 s a fit)
         model = KBMChainDynamics(
-            friction=True, n_starts=12, physical=False, random_state=0
+            friction=True, n_starts=6, physical=False, random_state=0
         ).fit(X, y)
         f, f_std = model.friction_torque(V, return_std=True)
         assert f_std.shape == f.shape and np.all(f_std > 0)

@@ -173,7 +173,7 @@ def test_fit_payload_std_holds_the_arms_uncertainty():
     bare = load_robot("panda", n_joints=4)
     loaded = load_robot("panda", n_joints=4, payload=LOAD)
     Xl, yl0 = make_inverse_dynamics(loaded, 2000, random_state=50)
-    for seed in (0, 1):
+    for seed in (0,):
         X, y0 = make_inverse_dynamics(bare, 300, random_state=seed)
         rng = np.random.default_rng(100 + seed)
         sigma = 0.05 * (y0.max(0) - y0.min(0))

@@ -111,6 +111,7 @@ def figaroh_config(
     Returns
     -------
     text : str
+        The YAML text.
 
     Examples
     --------
@@ -257,12 +258,14 @@ class FigarohIdentification(RegressorMixin, BaseEstimator):
         Parameters
         ----------
         X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]`` of the robot's joints (rad, rad/s, rad/s^2).
         y : array-like of shape (n_samples, n_joints)
             Joint torques.
 
         Returns
         -------
         self : FigarohIdentification
+            The fitted model.
         """
         try:
             import pinocchio as pin
@@ -355,10 +358,12 @@ class FigarohIdentification(RegressorMixin, BaseEstimator):
         Parameters
         ----------
         X : array-like of shape (n_samples, 3 * n_joints)
+            Rows ``[q, qd, qdd]``.
 
         Returns
         -------
         y : ndarray of shape (n_samples, n_joints)
+            Joint torques.
         """
         import pinocchio as pin
         from figaroh.tools.regressor import (
