@@ -192,8 +192,11 @@ def table_cell(name, n, seed, save, noise=0.05, max_epochs=500):
 
 # --- the package's models and the other peers, same samples, same run -----
 #: LWPR's distance metric candidates (its ``init_d``) at 21 inputs: the
-#: paper's 0.1 is tuned for 4 joints; chosen per cell on held-out training rows
-LWPR_INIT_D = (0.02, 0.05, 0.1, 0.3, 1.0)
+#: paper's 0.1 is tuned for 4 joints; chosen per cell on held-out training rows.
+#: Larger values (narrower receptive fields) were tried first (0.3, 1.0): at
+#: 21 inputs they grow so many receptive fields that one Panda cell did not
+#: finish its tuning in 27 minutes
+LWPR_INIT_D = (0.01, 0.03, 0.1)
 
 
 def _tuned_lwpr(X, y, seed):
