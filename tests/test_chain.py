@@ -391,3 +391,22 @@ def test_friction_torque_and_its_std_under_noise():
     plain = KBMChainDynamics(n_starts=1).fit(X[:50], y0[:50])
     with pytest.raises(ValueError, match="friction=False"):
         plain.friction_torque(V)
+
+
+def test_fit_memory_does_not_grow_with_the_square_of_the_rows():
+    """The geometry's null space comes from the right singular vectors only:
+    a left basis of (rows x rows) would be 288 MB for these 3000 samples of
+    2 joints (36 GiB at 10,000 samples of 7 joints, where it crashed)."""
+    import tracemalloc
+
+    robot = load_robot("puma560", n_joints=2)
+    X, y = make_inverse_dynamics(robot, 3000, random_state=0)
+    tracemalloc.start()
+    try:
+        model = KBMChainDynamics(random_state=0).fit(X, y)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 100e6, peak / 1e6
+    Xt, yt = make_inverse_dynamics(robot, 200, random_state=1)
+    assert np.abs(model.predict(Xt) - yt).max() < 1e-8 * np.abs(yt).max()

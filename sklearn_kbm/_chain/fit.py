@@ -247,7 +247,9 @@ def canonical_geometry(problem, theta, *, max_iter=60, rtol=1e-7, exact=1e-20):
     lengths[3::4] = True  # a_k
     lengths[5::4] = True  # d_k
     L = lengths[free].astype(float)
-    _, s, Vt = np.linalg.svd(J[:, free], full_matrices=True)
+    # the whole right basis (free x free); never the left one, which is
+    # (rows x rows) with full_matrices: 36 GiB at 10,000 samples of 7 joints
+    _, s, Vt = np.linalg.svd(J[:, free], full_matrices=J.shape[0] < free.size)
     s = np.concatenate([s, np.zeros(free.size - s.size)])
     null = Vt[s <= rtol * s[0]].T if s.size and s[0] > 0 else np.zeros((free.size, 0))
     limit = before * (1 + 1e-3) + exact * problem.norm2

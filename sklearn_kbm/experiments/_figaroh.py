@@ -184,7 +184,7 @@ class FigarohIdentification(RegressorMixin, BaseEstimator):
     ----------
     n_base_params_ : int
         Base parameters FIGAROH identified.
-    phi_base_ : ndarray of shape (n_base_params_,)
+    phi_base_ : ndarray of shape (n_base_params,)
         Their values.
     n_features_in_ : int
 
