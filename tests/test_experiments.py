@@ -91,6 +91,7 @@ def test_every_method_has_a_plot_style():
     assert set(_STYLE) == set(METHODS)
 
 
+@pytest.mark.slow  # 23-34 s; the tiny run above covers the command
 def test_kbm_bench_several_robots(tmp_path, capsys):
     methods = "kbm-lagrangian-ridge,rigid-body"
     assert (

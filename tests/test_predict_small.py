@@ -41,7 +41,7 @@ CASES = [
     (3, "paper", "bayesian"),
     (3, "lagrangian", "ridge"),
     (4, "lagrangian", "sparse"),
-    (5, "lagrangian", "ridge"),
+    pytest.param(5, "lagrangian", "ridge", marks=pytest.mark.slow),  # 25 s
 ]
 
 

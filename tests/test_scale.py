@@ -101,6 +101,7 @@ def test_predict_of_1e5_samples_under_a_memory_bound(puma4, structure):
     )
 
 
+@pytest.mark.slow  # 28-48 s: the default run stays under 10 minutes
 def test_default_5_joint_lagrangian_fit_is_exact():
     # the reduced-size check of the 6-joint default (Bezier, gamma 0.5, full circle)
     robot = load_robot("puma560", n_joints=5)
