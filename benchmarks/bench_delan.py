@@ -28,10 +28,9 @@ the table). Fit time is wall time of ``fit`` (tuning included); predict time
 the median of 20 one-sample ``predict`` calls after a warm-up call (the
 first call compiles).
 
-This script imports only public names of ``sklearn_kbm``. The helpers below
-copy small pieces of the package's private benchmark code: the regions of
-``sklearn_kbm.experiments._seven.seven_regions`` and the Baxter, Panda and
-Stäubli splits of ``bench_real_logs.py``.
+This script imports only public names of ``sklearn_kbm``; the regions are
+``sklearn_kbm.experiments.seven_regions``, the logs' splits those of
+``bench_real_logs.py`` (imported from beside this script).
 
 Run (one core, low priority)::
 
@@ -54,15 +53,11 @@ import numpy as np
 
 from sklearn_kbm.baselines import DeLaNRegressor
 from sklearn_kbm.datasets import (
-    JointLog,
     add_paper_noise,
-    inverse_dynamics_from_log,
-    joint_side_log,
     load_robot,
     make_inverse_dynamics,
-    paper_regions,
-    read_joint_log,
 )
+from sklearn_kbm.experiments import seven_regions
 
 
 def _uptime():
@@ -148,21 +143,8 @@ def sanity(save, seed=0, max_epochs=2000):
 
 
 # --- the 7-joint table ------------------------------------------------------
-def seven_regions(robot):
-    """+-45 deg around the centre of every joint's range, and twice that
-    half-width (as ``sklearn_kbm.experiments._seven.seven_regions``)."""
-    n = robot.n_joints
-    center = 0.5 * (robot.lower + robot.upper)
-    return paper_regions(n, center=center, volume_factor=2.0**n)
-
-
 def table_cell(name, n, seed, save, noise=0.05, max_epochs=500):
-    robot = load_robot(name)
-    train, test = seven_regions(robot)
-    # the draws of bench_seven_joints.py
-    X, y0 = make_inverse_dynamics(robot, n, q_range=train, random_state=seed + n)
-    rng = np.random.default_rng(seed + n + 1)
-    y = add_paper_noise(y0, noise, rng) if noise else y0
+    robot, X, y, tests = cell_data(name, n, seed, noise)
     model = DeLaNRegressor(tune=True, max_epochs=max_epochs, random_state=seed)
     t0 = time.perf_counter()
     model.fit(X, y)
@@ -177,17 +159,27 @@ def table_cell(name, n, seed, save, noise=0.05, max_epochs=500):
         fit_s=round(fit_s, 1),
         **_tuning(model),
     )
-    for k, (region, r) in enumerate(
-        (("interpolation", train), ("extrapolation", test))
-    ):
-        Xt, yt = make_inverse_dynamics(
-            robot, 1000, q_range=r, random_state=seed + 7 + k
-        )
+    for region, (Xt, yt) in zip(("interpolation", "extrapolation"), tests):
         row[region] = _score(model, Xt, yt)
-        if k == 0:
-            row["predict_one_s"] = predict_time(model, Xt)
+    row["predict_one_s"] = predict_time(model, tests[0][0])
     save(row)
     return row
+
+
+def cell_data(name, n, seed, noise):
+    """A table cell's samples, the draws of ``bench_seven_joints.py``: the
+    robot, noisy training rows on +-45 deg and the noise-free tests inside
+    (+-45 deg) and outside (+-90 deg)."""
+    robot = load_robot(name)
+    train, test = seven_regions(robot)
+    X, y0 = make_inverse_dynamics(robot, n, q_range=train, random_state=seed + n)
+    rng = np.random.default_rng(seed + n + 1)
+    y = add_paper_noise(y0, noise, rng) if noise else y0
+    tests = [
+        make_inverse_dynamics(robot, 1000, q_range=r, random_state=seed + 7 + k)
+        for k, r in enumerate((train, test))
+    ]
+    return robot, X, y, tests
 
 
 # --- the package's models and the other peers, same samples, same run -----
@@ -227,15 +219,7 @@ def peer_rows(
     time measured in this run."""
     from sklearn_kbm.experiments import make_method
 
-    robot = load_robot(name)
-    train, test = seven_regions(robot)
-    X, y0 = make_inverse_dynamics(robot, n, q_range=train, random_state=seed + n)
-    rng = np.random.default_rng(seed + n + 1)
-    y = add_paper_noise(y0, noise, rng) if noise else y0
-    tests = [
-        make_inverse_dynamics(robot, 1000, q_range=r, random_state=seed + 7 + k)
-        for k, r in enumerate((train, test))
-    ]
+    robot, X, y, tests = cell_data(name, n, seed, noise)
     rows = []
     for method in methods:
         extra = {}
@@ -268,53 +252,26 @@ def peer_rows(
 
 
 # --- the measured logs (the splits of bench_real_logs.py) -------------------
-def _time_split(X, y):
-    cut = int(0.7 * X.shape[0])
-    return {"train": (X[:cut], y[:cut]), "tests": {"last 30 %": (X[cut:], y[cut:])}}
-
-
+# the splits of bench_real_logs.py itself (a script beside this one)
 def split_panda(path, window=21):
-    X, y, _, report = inverse_dynamics_from_log(read_joint_log(path), window=window)
-    return _time_split(X, y), report
+    return _real_logs()._split_panda(path, window)
 
 
 def split_baxter(path, window=21):
-    with np.load(path) as f:
-        d = {k: f[k] for k in f.files}
-    traj = d["trajectory"]
-    dt = float(d["dt"])
-    t = np.empty(traj.size)
-    for label in np.unique(traj):
-        idx = np.flatnonzero(traj == label)
-        t[idx] = np.arange(idx.size) * dt
-    names = [str(n) for n in d["trajectory_names"]]
-    log = JointLog(t=t, q=d["q"], qd=d["qd"], tau=d["tau"], trajectory=traj)
-    X, y, groups, report = inverse_dynamics_from_log(log, window=window)
-    test_ids = np.unique(traj[d["is_test"].astype(bool)])
-    is_test = np.isin(groups, test_ids)
-    tests = {"all 4 test trajectories": (X[is_test], y[is_test])}
-    for label in test_ids:
-        sel = groups == label
-        name = names[int(label)] if int(label) < len(names) else str(label)
-        tests[name] = (X[sel], y[sel])
-    return {"train": (X[~is_test], y[~is_test]), "tests": tests}, report
-
-
-TX40_RATIOS = (32.0, 32.0, 45.0, -48.0, 45.0, 32.0)
-TX40_OFFSET = (0.0, -np.pi / 2, np.pi / 2, 0.0, 0.0, 0.0)
-TX40_DT = 2e-4  # 5 kHz
+    return _real_logs()._split_baxter(path, window)
 
 
 def split_staubli(path, window=201, every=10):
-    path = Path(path)
-    qm = np.loadtxt(path / "pos_read_data.csv", delimiter=",", skiprows=1)
-    taum = np.loadtxt(path / "curr_data.csv", delimiter=",", skiprows=1)
-    R = np.diag(TX40_RATIOS)
-    R[5, 4] = TX40_RATIOS[5]  # the coupled wrist
-    t = np.arange(qm.shape[0]) * TX40_DT
-    log = joint_side_log(t, qm, taum, R, offset=TX40_OFFSET)
-    X, y, _, report = inverse_dynamics_from_log(log, window=window, every=every)
-    return _time_split(X, y), report
+    return _real_logs()._split_staubli(path, window, every=every)
+
+
+def _real_logs():
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_real_logs
+
+    return bench_real_logs
 
 
 def log_row(arm, data, report, n, seed, save, max_epochs=500, validation="random"):

@@ -308,13 +308,16 @@ def _refine_with_load(model, X, Y, params, max_iter):
         A = problem.design(theta)
         return np.r_[(problem.b - A @ coef) / sq, info * c], theta, coef, A
 
+    def jacobians(theta, coef, A):
+        """The residual's derivatives in the arm's directions and the load."""
+        T = problem.torque_jacobian(theta, coef[: 10 * n])
+        return -np.hstack([T, A]) @ V / sq, -A[:, last] / sq
+
     c, p = np.zeros(V.shape[1]), params.copy()
     r, theta, coef, A = evaluate(c, p)
     f, mu = float(r @ r), None
     for _ in range(max_iter):
-        T = problem.torque_jacobian(theta, coef[: 10 * n])
-        Jc = -np.hstack([T, A]) @ V / sq
-        Jp = -A[:, last] / sq
+        Jc, Jp = jacobians(theta, coef, A)
         J = np.vstack(
             [np.hstack([Jc, Jp]), np.hstack([np.diag(info), np.zeros((c.size, 10))])]
         )
@@ -338,9 +341,7 @@ def _refine_with_load(model, X, Y, params, max_iter):
             break
     # the load's covariance with the arm's uncertainty marginalised: the
     # (c, p) block of the inverse Gauss-Newton Hessian at the end point
-    T = problem.torque_jacobian(theta, coef[: 10 * n])
-    Jc = -np.hstack([T, A]) @ V / sq
-    Jp = -A[:, last] / sq
+    Jc, Jp = jacobians(theta, coef, A)
     # the Schur complement of the arm's block: the arm's directions may be
     # determined 1e15 times better than the load (a noise-free fit)
     Hcc = Jc.T @ Jc + np.diag(info**2)
