@@ -145,6 +145,11 @@ def main():
     ap.add_argument("--out", default=None)
     ap.add_argument("--seeds", default="0", help="comma-separated seeds")
     ap.add_argument(
+        "--tare",
+        action="store_true",
+        help="also the estimate given 10 s of the unloaded arm on the same excitation",
+    )
+    ap.add_argument(
         "--batch-only",
         action="store_true",
         help="only the batch estimates (no online part, no hour, no timing)",
@@ -155,7 +160,7 @@ def main():
         rows = []
         out = Path(args.out or OUT.with_name("payload_seeds.json"))
         for seed in seeds:
-            rows.append(batch_seed(seed, args.n, args.joints))
+            rows.append(batch_seed(seed, args.n, args.joints, tare=args.tare))
             out.write_text(json.dumps(rows, indent=1))
         return
     if args.out is None:
@@ -172,9 +177,11 @@ def _errors(est_mass, est_com, load, true_r, true_a):
     }
 
 
-def batch_seed(seed, n_train, joints):
+def batch_seed(seed, n_train, joints, tare=False):
     """The batch estimates of every load for one seed: ours, the classical
-    with the true arm, the classical with the identified arm."""
+    with the true arm, the classical with the identified arm; with ``tare``
+    also ours given the unloaded arm on the same excitation (fresh noise,
+    one tare for the three loads)."""
     from sklearn_kbm.baselines import RigidBodyRegressor
 
     rng = np.random.default_rng(seed)
@@ -191,6 +198,7 @@ def batch_seed(seed, n_train, joints):
     ident = RigidBodyRegressor(robot=bare).fit(X, y)
     _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed)
     shift = bare.inverse_dynamics(Xe) - ident.predict(Xe)
+    ye_bare = noisy(bare.inverse_dynamics(Xe), rng, sigma) if tare else None
     row = dict(
         seed=seed,
         n_train=n_train,
@@ -209,6 +217,12 @@ def batch_seed(seed, n_train, joints):
         r = {"mass": load["mass"], "batch_s": round(time.perf_counter() - t1, 1)}
         r["batch"] = _errors(est["mass"], est["com"], load, true_r, true_a)
         r["batch"]["mass_std"] = est["mass_std"]
+        if tare:
+            t1 = time.perf_counter()
+            est = model.fit_payload(Xe, ye, tare=(Xe, ye_bare)).payload_
+            r["tare_s"] = round(time.perf_counter() - t1, 1)
+            r["tare"] = _errors(est["mass"], est["com"], load, true_r, true_a)
+            r["tare"]["mass_std"] = est["mass_std"]
         for key, torques in (("classical", ye), ("classical_identified", ye + shift)):
             p = classical(bare, Xe, torques, sigma)
             rr, aa = true_frame_free(bare, p[1:4] / p[0], frame="joint")

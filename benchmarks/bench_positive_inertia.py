@@ -270,12 +270,27 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0, which=None):
         "chain_unconstrained": lambda: KBMChainDynamics(
             physical=False, random_state=seed
         ).fit(X, y),
+        # the geometry snapped to right angles and zero lengths where the
+        # data allow it; without armature (the truth has none, and the
+        # oracle is not given it), as the oracle's model class
+        "chain_snapped": lambda: KBMChainDynamics(
+            snap_geometry=True, random_state=seed
+        ).fit(X, y),
+        "chain_no_armature": lambda: KBMChainDynamics(
+            armature=False, random_state=seed
+        ).fit(X, y),
+        "chain_snapped_no_armature": lambda: KBMChainDynamics(
+            armature=False, snap_geometry=True, random_state=seed
+        ).fit(X, y),
     }
     which = list(fits) if which is None else list(which)
     fitted = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rb = RigidBodyRegressor(robot=robot).fit(X, y)
+        # the oracle of the chain's default model class: a rotor inertia per
+        # joint too
+        rba = RigidBodyRegressor(robot=robot, armature=True).fit(X, y)
         for name in which:
             fitted[name] = fits[name]()
 
@@ -296,6 +311,7 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0, which=None):
             except ValueError:
                 pass
     models["rigid_body_oracle"] = _accel_of_predictor(rb.predict, n)
+    models["rigid_body_oracle_armature"] = _accel_of_predictor(rba.predict, n)
     steps = int(round(seconds / dt))
     marks = {"0.5s": int(round(0.5 / dt)), "2s": steps}
     errors = {k: {t: [] for t in marks} for k in models}
@@ -337,16 +353,19 @@ def rollouts(n_traj=5, seconds=2.0, dt=1e-3, m=2000, seed=0, which=None):
     # the ratio of the mean errors to the oracle's, with a bootstrap over
     # trajectories (the same resample for both)
     boot = np.random.default_rng(seed + 20).integers(0, n_traj, (2000, n_traj))
-    oracle = errors["rigid_body_oracle"]
     for name in which:
-        out[name]["ratio_to_oracle"] = {}
-        for t in marks:
-            a, b = np.asarray(errors[name][t]), np.asarray(oracle[t])
-            r = a[boot].mean(1) / b[boot].mean(1)
-            out[name]["ratio_to_oracle"][t] = {
-                "ratio": float(a.mean() / b.mean()),
-                "bootstrap_90": np.percentile(r, [5, 95]).round(3).tolist(),
-            }
+        for key, oracle in (
+            ("ratio_to_oracle", errors["rigid_body_oracle"]),
+            ("ratio_to_oracle_armature", errors["rigid_body_oracle_armature"]),
+        ):
+            out[name][key] = {}
+            for t in marks:
+                a, b = np.asarray(errors[name][t]), np.asarray(oracle[t])
+                r = a[boot].mean(1) / b[boot].mean(1)
+                out[name][key][t] = {
+                    "ratio": float(a.mean() / b.mean()),
+                    "bootstrap_90": np.percentile(r, [5, 95]).round(3).tolist(),
+                }
     return out | {
         "per_trajectory": errors,
         "n_traj": n_traj,

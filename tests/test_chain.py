@@ -18,6 +18,13 @@ pin = pytest.importorskip("pinocchio")
 def _random_chain(n, rng):
     """A Pinocchio chain of ``n`` z-joints placed by a random geometry."""
     theta = np.concatenate([[0.3, 0.7], rng.normal(size=4 * (n - 1))])
+    return _chain_of(theta, rng)
+
+
+def _chain_of(theta, rng):
+    """A Pinocchio chain of z-joints placed by ``theta`` (the chain's
+    geometry), with random bodies."""
+    n = (len(theta) - 2) // 4 + 1
     model = pin.Model()
     b, c = theta[0], theta[1]
     g = 9.81 * np.array([np.sin(b) * np.cos(c), np.sin(b) * np.sin(c), -np.cos(b)])

@@ -192,3 +192,34 @@ def test_fit_payload_std_holds_the_arms_uncertainty():
     assert p["mass_std"] == pytest.approx(
         np.sqrt(p["covariance_given_arm"][0, 0]), rel=0.05
     )
+
+
+def test_a_tare_cancels_the_arms_errors_from_the_load():
+    """The same arm learned at 5 % noise, and 2000 samples of the unloaded
+    arm on the loaded data's motion (fresh noise): the arm's errors along
+    what the load excites are then measured, not inherited. The mass error
+    and its reported standard deviation both shrink, and the error stays
+    within two of the latter."""
+    bare = load_robot("panda", n_joints=4)
+    loaded = load_robot("panda", n_joints=4, payload=LOAD)
+    Xl, yl0 = make_inverse_dynamics(loaded, 2000, random_state=50)
+    yb0 = bare.inverse_dynamics(Xl)
+    X, y0 = make_inverse_dynamics(bare, 300, random_state=0)
+    rng = np.random.default_rng(100)
+    sigma = 0.05 * (y0.max(0) - y0.min(0))
+    model = KBMChainDynamics(random_state=0).fit(
+        X, y0 + rng.normal(size=y0.shape) * sigma
+    )
+    yl = yl0 + rng.normal(size=yl0.shape) * sigma
+    yb = yb0 + rng.normal(size=yb0.shape) * sigma
+    plain = model.fit_payload(Xl, yl).payload_
+    tared = model.fit_payload(Xl, yl, tare=(Xl, yb)).payload_
+    err_plain = abs(plain["mass"] - LOAD["mass"])
+    err_tared = abs(tared["mass"] - LOAD["mass"])
+    assert err_tared < 0.5 * err_plain
+    assert tared["mass_std"] < 0.7 * plain["mass_std"]
+    assert err_tared < 2 * tared["mass_std"]
+    with pytest.raises(ValueError, match="refine=True"):
+        model.fit_payload(Xl, yl, tare=(Xl, yb), refine=False)
+    with pytest.raises(ValueError, match="pair"):
+        model.fit_payload(Xl, yl, tare=Xl)

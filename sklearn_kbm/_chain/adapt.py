@@ -163,7 +163,7 @@ class ChainAdaptMixin:
             self, forgetting_factor=forgetting_factor, inflation=inflation
         )
 
-    def fit_payload(self, X, y, *, refine=True, max_iter=20):
+    def fit_payload(self, X, y, *, tare=None, refine=True, max_iter=20):
         """Identify a load fixed to the last link from loaded joint data.
 
         The torques ``y`` of the arm carrying the load, less this model's
@@ -191,12 +191,24 @@ class ChainAdaptMixin:
         without, 1.3 % with (the last lever 0.0798 m learned, 0.0888 m
         refined, 0.088 m true).
 
+        A *tare*, joint data of the arm without the load on the same motion
+        (as a scale is zeroed before it weighs), tells the refinement what
+        the arm alone does along exactly the directions the load's
+        excitation exercises: the arm's errors then cancel from the load
+        instead of entering it. Measured on the same Panda, five draws of
+        the arm, 10 s of loaded and 10 s of unloaded excitation: see the
+        user guide's payload section.
+
         Parameters
         ----------
         X : array-like of shape (n_samples, 3 * n_joints)
             Rows ``[q, qd, qdd]`` of the loaded arm.
         y : array-like of shape (n_samples, n_joints) or (n_samples,)
             Its joint torques (N m).
+        tare : tuple (X_tare, y_tare) or None, default=None
+            Rows ``[q, qd, qdd]`` and torques of the arm *without* the load,
+            best on the same motion as ``X``. They enter the refinement as
+            the arm's data (so they need ``refine=True``).
         refine : bool, default=True
             Refine the arm together with the load first.
         max_iter : int, default=20
@@ -218,12 +230,26 @@ class ChainAdaptMixin:
             is not excited by the motion and is decided by the prior).
         """
         X, Y = self._adapt_data(X, y)
+        if tare is not None:
+            if not refine:
+                raise ValueError(
+                    "tare data enter the refinement of the arm; pass refine=True "
+                    "(or tare=None)."
+                )
+            if not isinstance(tare, (tuple, list)) or len(tare) != 2:
+                raise ValueError(
+                    "tare must be a pair (X_tare, y_tare) of the unloaded arm's "
+                    f"rows [q, qd, qdd] and torques; got {type(tare).__name__}."
+                )
+            tare = self._adapt_data(*tare)
         n = self.n_joints_
         model = copy.deepcopy(self)
         params = model._solve_payload(X, Y)
         estimate, refined, keeps = model, "no", params
         if refine:
-            theta, coef, cov_marginal = _refine_with_load(model, X, Y, params, max_iter)
+            theta, coef, cov_marginal = _refine_with_load(
+                model, X, Y, params, max_iter, tare
+            )
             trial = copy.deepcopy(model)
             trial.geometry_, trial.coef_ = theta, coef
             estimate, refined = trial, "estimate"
@@ -284,11 +310,11 @@ class ChainAdaptMixin:
         return params
 
 
-def _refine_with_load(model, X, Y, params, max_iter):
+def _refine_with_load(model, X, Y, params, max_iter, tare=None):
     """Gauss-Newton on the arm (geometry and linear parameters, along the
     directions its fit determined, with the fit's Laplace approximation as
-    the prior) and an unconstrained load, on loaded data: the arm's refined
-    ``(geometry, coef)``."""
+    the prior) and an unconstrained load, on loaded data and the unloaded
+    ``tare`` data if given: the arm's refined ``(geometry, coef)``."""
     n = model.n_joints_
     R = model._cov_root  # covariance root of (geometry, coef): v_i sqrt(s2) / s_i
     norms = np.sqrt((R**2).sum(axis=0))
@@ -297,27 +323,39 @@ def _refine_with_load(model, X, Y, params, max_iter):
     ng = model.geometry_.size
     # the fit's common noise scale of the weighted rows
     sq = np.sqrt(np.mean((model.noise_std_ * model.output_weights_) ** 2))
-    problem = model._problem(X, Y)
+    problems = [model._problem(X, Y)]
+    if tare is not None:
+        problems.append(model._problem(*tare))
     start = np.r_[model.geometry_, model.coef_]
     last = slice(10 * (n - 1), 10 * n)
 
     def evaluate(c, p):
+        """Residuals (loaded rows, tare rows, prior) and the point's
+        geometry, arm and arm-with-load parameters, and designs."""
         phi = start + V @ c
-        theta, coef = phi[:ng], phi[ng:].copy()
-        coef[last] += p
-        A = problem.design(theta)
-        return np.r_[(problem.b - A @ coef) / sq, info * c], theta, coef, A
+        theta, arm = phi[:ng], phi[ng:]
+        loaded = arm.copy()
+        loaded[last] += p
+        As = [pr.design(theta) for pr in problems]
+        r = [(pr.b - A @ x) / sq for pr, A, x in zip(problems, As, (loaded, arm))]
+        return np.concatenate(r + [info * c]), (theta, loaded, arm, As)
 
-    def jacobians(theta, coef, A):
-        """The residual's derivatives in the arm's directions and the load."""
-        T = problem.torque_jacobian(theta, coef[: 10 * n])
-        return -np.hstack([T, A]) @ V / sq, -A[:, last] / sq
+    def jacobians(point):
+        """The data residuals' derivatives in the arm's directions and the
+        load, the tare's rows below the loaded ones."""
+        theta, loaded, arm, As = point
+        Jc, Jp = [], []
+        for pr, A, x in zip(problems, As, (loaded, arm)):
+            T = pr.torque_jacobian(theta, x[: 10 * n])
+            Jc.append(-np.hstack([T, A]) @ V / sq)
+            Jp.append(-A[:, last] / sq if x is loaded else np.zeros((len(A), 10)))
+        return np.vstack(Jc), np.vstack(Jp)
 
     c, p = np.zeros(V.shape[1]), params.copy()
-    r, theta, coef, A = evaluate(c, p)
+    r, point = evaluate(c, p)
     f, mu = float(r @ r), None
     for _ in range(max_iter):
-        Jc, Jp = jacobians(theta, coef, A)
+        Jc, Jp = jacobians(point)
         J = np.vstack(
             [np.hstack([Jc, Jp]), np.hstack([np.diag(info), np.zeros((c.size, 10))])]
         )
@@ -326,7 +364,7 @@ def _refine_with_load(model, X, Y, params, max_iter):
         mu = 1e-6 * float(np.diag(H).max()) if mu is None else mu
         for _ in range(12):
             step = np.linalg.solve(H + mu * D, -g)
-            rn, tn, cn, An = evaluate(c + step[: c.size], p + step[c.size :])
+            rn, pn = evaluate(c + step[: c.size], p + step[c.size :])
             fn = float(rn @ rn)
             if fn < f:
                 break
@@ -335,13 +373,13 @@ def _refine_with_load(model, X, Y, params, max_iter):
             break
         gain = (f - fn) / f
         c, p = c + step[: c.size], p + step[c.size :]
-        r, theta, coef, A, f = rn, tn, cn, An, fn
+        r, point, f = rn, pn, fn
         mu /= 3
         if gain < 1e-7:
             break
     # the load's covariance with the arm's uncertainty marginalised: the
     # (c, p) block of the inverse Gauss-Newton Hessian at the end point
-    Jc, Jp = jacobians(theta, coef, A)
+    Jc, Jp = jacobians(point)
     # the Schur complement of the arm's block: the arm's directions may be
     # determined 1e15 times better than the load (a noise-free fit)
     Hcc = Jc.T @ Jc + np.diag(info**2)

@@ -115,6 +115,15 @@ class KBMChainDynamics(
         consistent parameters"). Then ``inertia_matrix`` is positive
         definite at every ``q``. False: the minimum-norm least-squares
         solution, which fits at least as well and need not be a body.
+    snap_geometry : bool, default=False
+        Put the learned twists, joint offsets and gravity's tilt on right
+        angles and short link lengths on zero, where the data cannot tell
+        the change (a model selection by the Bayesian information
+        criterion; user guide, "Snapping the geometry"). Arms are built
+        so; the snapped parameters no longer carry noise into the inertial
+        ones (the 7-joint Panda at 5 % noise on +-90 degrees: test nMSE
+        4.5e-4 to 3.2e-4 without armature, the identification given the
+        URDF 3.1e-4). Axes that are not at right angles stay as learned.
     forgetting : float in (0, 1], default=1.0
         :meth:`partial_fit`'s forgetting factor per sample: 1 weighs every
         sample alike; below 1 a sample's weight halves after
@@ -135,6 +144,9 @@ class KBMChainDynamics(
     geometry_ : ndarray of shape (4 * (n_joints - 1) + 2,)
         Gravity's tilt and azimuth, then ``(alpha, a, theta, d)`` per joint
         ``1 .. n-1``.
+    snapped_ : ndarray of bool, shape (4 * (n_joints - 1) + 2,)
+        The entries of ``geometry_`` put on a right angle or zero by
+        ``snap_geometry`` (all False without it).
     dh_ : ndarray of shape (n_joints - 1, 4)
         The modified Denavit-Hartenberg table of joints ``1 .. n-1``.
     gravity_vector_ : ndarray of shape (3,)
@@ -209,6 +221,7 @@ class KBMChainDynamics(
         "rcond": [Interval(Real, 0, 1, closed="neither")],
         "n_jobs": [Integral, None],
         "physical": ["boolean"],
+        "snap_geometry": ["boolean"],
         "forgetting": [Interval(Real, 0, 1, closed="right")],
         "rls_inflation": [Interval(Real, 0, None, closed="neither")],
         "random_state": ["random_state"],
@@ -230,6 +243,7 @@ class KBMChainDynamics(
         rcond=1e-10,
         n_jobs=None,
         physical=True,
+        snap_geometry=False,
         forgetting=1.0,
         rls_inflation=1.0,
         random_state=None,
@@ -247,6 +261,7 @@ class KBMChainDynamics(
         self.rcond = rcond
         self.n_jobs = n_jobs
         self.physical = physical
+        self.snap_geometry = snap_geometry
         self.forgetting = forgetting
         self.rls_inflation = rls_inflation
         self.random_state = random_state

@@ -5,6 +5,8 @@ uncertainty."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
@@ -12,6 +14,7 @@ from .._warnings import warn_user
 from .fit import canonical_geometry, levenberg_marquardt, multistart, wrap_angles
 from .newton_euler import gravity_vector, split_geometry
 from .refine import consistent_geometry
+from .snap import snap_geometry
 
 __all__ = ["COMPROMISE", "EXACT_COST", "ChainSearchMixin"]
 
@@ -58,21 +61,20 @@ class ChainSearchMixin:
         theta = wrap_angles(theta)
         coef, r, _, self.rank_ = full.solve(theta)
         self.unconstrained_cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
-        if self.physical:
-            coef, r = self._physical(full, theta)
-            # (the noise prior's own price is far smaller: 2e-4 of the cost
-            # on a 6-joint UR5 at 5 % noise, where the search's geometry cost
-            # 7.5e-3 more and the descent took it back)
-            limit = (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2
-            if float(r @ r) > limit:
-                theta, coef, r, _ = consistent_geometry(
-                    full,
-                    theta,
-                    lambda t: self._physical(full, t),
-                    max_iter=self.max_iter,
-                    floor=self.unconstrained_cost_ * full.norm2,
-                )
-                theta = wrap_angles(theta)
+        theta, coef, r = self._returned(full, theta)
+        self.snapped_ = np.zeros(theta.size, bool)
+        if self.snap_geometry:
+            theta, coef, r, self.snapped_, free = snap_geometry(
+                full,
+                theta,
+                coef,
+                r,
+                partial(self._returned, full),
+                max_iter=self.max_iter,
+            )
+            # the snapped values are the model's: its uncertainty, the
+            # adaptation's basis and the payload's refinement keep them
+            full.free = free
         self.geometry_, self.coef_ = theta, coef
         self._set_links()
         beta, gamma, self.dh_ = split_geometry(theta, n)
@@ -80,6 +82,29 @@ class ChainSearchMixin:
         self.cost_ = float(r @ r) / full.norm2 if full.norm2 > 0 else 0.0
         self._set_uncertainty(full, r)
         self._init_adaptation(full)
+
+    def _returned(self, full, theta):
+        """The fit returned from a geometry: the minimum-norm parameters, or
+        with ``physical`` the consistent ones and, where they compromise
+        the fit, the geometry's descent under them."""
+        if not self.physical:
+            coef, r, _, _ = full.solve(theta)
+            return theta, coef, r
+        coef, r = self._physical(full, theta)
+        # (the noise prior's own price is far smaller: 2e-4 of the cost
+        # on a 6-joint UR5 at 5 % noise, where the search's geometry cost
+        # 7.5e-3 more and the descent took it back)
+        limit = (1 + COMPROMISE) * self.unconstrained_cost_ * full.norm2
+        if float(r @ r) > limit:
+            theta, coef, r, _ = consistent_geometry(
+                full,
+                theta,
+                lambda t: self._physical(full, t),
+                max_iter=self.max_iter,
+                floor=self.unconstrained_cost_ * full.norm2,
+            )
+            theta = wrap_angles(theta)
+        return theta, coef, r
 
     def _set_uncertainty(self, problem, r):
         """The noise per joint and the Laplace covariance of all parameters."""
