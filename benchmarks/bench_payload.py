@@ -150,6 +150,13 @@ def main():
         help="also the estimate given 10 s of the unloaded arm on the same excitation",
     )
     ap.add_argument(
+        "--tare-repeats",
+        type=int,
+        default=1,
+        help="the tare's runs of the excitation (fresh noise each; measured once "
+        "for all loads)",
+    )
+    ap.add_argument(
         "--batch-only",
         action="store_true",
         help="only the batch estimates (no online part, no hour, no timing)",
@@ -160,7 +167,14 @@ def main():
         rows = []
         out = Path(args.out or OUT.with_name("payload_seeds.json"))
         for seed in seeds:
-            rows.append(batch_seed(seed, args.n, args.joints, tare=args.tare))
+            rows.append(
+                batch_seed(
+                    seed,
+                    args.n,
+                    args.joints,
+                    tare=args.tare_repeats if args.tare else 0,
+                )
+            )
             out.write_text(json.dumps(rows, indent=1))
         return
     if args.out is None:
@@ -177,11 +191,11 @@ def _errors(est_mass, est_com, load, true_r, true_a):
     }
 
 
-def batch_seed(seed, n_train, joints, tare=False):
+def batch_seed(seed, n_train, joints, tare=0):
     """The batch estimates of every load for one seed: ours, the classical
     with the true arm, the classical with the identified arm; with ``tare``
-    also ours given the unloaded arm on the same excitation (fresh noise,
-    one tare for the three loads)."""
+    also ours given ``tare`` runs of the unloaded arm on the same excitation
+    (fresh noise, one tare for the three loads)."""
     from sklearn_kbm.baselines import RigidBodyRegressor
 
     rng = np.random.default_rng(seed)
@@ -198,10 +212,13 @@ def batch_seed(seed, n_train, joints, tare=False):
     ident = RigidBodyRegressor(robot=bare).fit(X, y)
     _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed)
     shift = bare.inverse_dynamics(Xe) - ident.predict(Xe)
-    ye_bare = noisy(bare.inverse_dynamics(Xe), rng, sigma) if tare else None
+    if tare:
+        Xb = np.tile(Xe, (tare, 1))
+        yb = noisy(bare.inverse_dynamics(Xb), rng, sigma)
     row = dict(
         seed=seed,
         n_train=n_train,
+        tare_repeats=tare,
         fit_s=round(fit_s, 1),
         learned_last_offset_d=float(model.dh_[-1, 3]),
         uptime=os.popen("uptime").read().strip(),
@@ -219,7 +236,7 @@ def batch_seed(seed, n_train, joints, tare=False):
         r["batch"]["mass_std"] = est["mass_std"]
         if tare:
             t1 = time.perf_counter()
-            est = model.fit_payload(Xe, ye, tare=(Xe, ye_bare)).payload_
+            est = model.fit_payload(Xe, ye, tare=(Xb, yb)).payload_
             r["tare_s"] = round(time.perf_counter() - t1, 1)
             r["tare"] = _errors(est["mass"], est["com"], load, true_r, true_a)
             r["tare"]["mass_std"] = est["mass_std"]

@@ -124,6 +124,12 @@ def main():
     parser.add_argument("--q-range", type=float, default=np.pi)
     parser.add_argument("--tag", default="full torus")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    parser.add_argument(
+        "--snap",
+        action="store_true",
+        help="also the chain with snap_geometry=True, and both without armature "
+        "(the truth has none: the oracle's model class)",
+    )
     args = parser.parse_args()
     import pinocchio as pin
 
@@ -156,6 +162,35 @@ def main():
             "nmse": normalized_mean_squared_error(yt, oracle.predict(Xt)),
             "M_rel_error": _m_error(_inertia_of_predictor(oracle.predict, Q), M_true),
         }
+        # the oracle in the chain's default model class: a rotor inertia per
+        # joint too (the truth has none; the chain is not told so)
+        oracle_a = RigidBodyRegressor(robot=robot, armature=True).fit(X, y)
+        row["oracle_armature"] = {
+            "nmse": normalized_mean_squared_error(yt, oracle_a.predict(Xt)),
+            "M_rel_error": _m_error(_inertia_of_predictor(oracle_a.predict, Q), M_true),
+        }
+        for key, kw in (
+            {
+                "snapped": dict(snap_geometry=True),
+                "no_armature": dict(armature=False),
+                "snapped_no_armature": dict(armature=False, snap_geometry=True),
+            }.items()
+            if args.snap
+            else ()
+        ):
+            t = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model = KBMChainDynamics(random_state=0, **kw).fit(X, y)
+            row[key] = {
+                "fit_s": time.perf_counter() - t,
+                "nmse": normalized_mean_squared_error(yt, model.predict(Xt)),
+                "cost": model.cost_,
+                "snapped": int(model.snapped_.sum()),
+                "links_not_bodies": not_bodies(model),
+                "min_eig_M_minimiser": torus(model, seed=3)[1],
+                "M_rel_error": _m_error(model.inertia_matrix(Q), M_true),
+            }
         models = {}
         for physical in (True, False):
             t = time.perf_counter()

@@ -97,7 +97,18 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--reference", default=str(HERE / "results" / "real_logs.json"))
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument(
+        "--variants",
+        default="physical,unconstrained",
+        help="comma-separated: physical, unconstrained, snapped (physical with "
+        "snap_geometry=True)",
+    )
     args = ap.parse_args(argv)
+    variants = {
+        "physical": dict(physical=True),
+        "unconstrained": dict(physical=False),
+        "snapped": dict(physical=True, snap_geometry=True),
+    }
     out = Path(args.out)
     results = json.loads(out.read_text()) if out.exists() else []
     for arm, path, split, window in (
@@ -128,12 +139,12 @@ def main(argv=None):
             "commit": os.popen("git rev-parse --short HEAD").read().strip(),
             "gpr_per_joint": reference_rows(args.reference, arm, args.n),
         }
-        for physical in (True, False):
-            key = "physical" if physical else "unconstrained"
+        for key in args.variants.split(","):
             model = log_method(
                 "kbm-factored", n, kbm_params=params, random_state=args.seed
             )
-            model.set_params(physical=physical)
+            model.set_params(**variants[key])
+            physical = variants[key]["physical"]
             t = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -143,6 +154,7 @@ def main(argv=None):
                 "cost": model.cost_,
                 "unconstrained_cost": model.unconstrained_cost_,
                 "links_not_bodies": not_bodies(model),
+                "snapped": int(model.snapped_.sum()),
             }
             (
                 entry["min_eig_M_torus"],
