@@ -157,6 +157,11 @@ def main():
         "for all loads)",
     )
     ap.add_argument(
+        "--snap",
+        action="store_true",
+        help="the arm learned with snap_geometry=True (batch estimates only)",
+    )
+    ap.add_argument(
         "--batch-only",
         action="store_true",
         help="only the batch estimates (no online part, no hour, no timing)",
@@ -173,6 +178,7 @@ def main():
                     args.n,
                     args.joints,
                     tare=args.tare_repeats if args.tare else 0,
+                    snap=args.snap,
                 )
             )
             out.write_text(json.dumps(rows, indent=1))
@@ -191,7 +197,7 @@ def _errors(est_mass, est_com, load, true_r, true_a):
     }
 
 
-def batch_seed(seed, n_train, joints, tare=0):
+def batch_seed(seed, n_train, joints, tare=0, snap=False):
     """The batch estimates of every load for one seed: ours, the classical
     with the true arm, the classical with the identified arm; with ``tare``
     also ours given ``tare`` runs of the unloaded arm on the same excitation
@@ -207,7 +213,7 @@ def batch_seed(seed, n_train, joints, tare=0):
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = KBMChainDynamics(random_state=seed).fit(X, y)
+        model = KBMChainDynamics(snap_geometry=snap, random_state=seed).fit(X, y)
     fit_s = time.perf_counter() - t0
     ident = RigidBodyRegressor(robot=bare).fit(X, y)
     _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed)
@@ -219,6 +225,8 @@ def batch_seed(seed, n_train, joints, tare=0):
         seed=seed,
         n_train=n_train,
         tare_repeats=tare,
+        snap_geometry=snap,
+        snapped=int(model.snapped_.sum()),
         fit_s=round(fit_s, 1),
         learned_last_offset_d=float(model.dh_[-1, 3]),
         uptime=os.popen("uptime").read().strip(),

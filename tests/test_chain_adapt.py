@@ -164,46 +164,14 @@ def test_rls_inflation_set_after_the_fit_speeds_adaptation(panda4):
     assert errors[1e4] < 1e-3 * errors[1.0], errors
 
 
-def test_fit_payload_std_holds_the_arms_uncertainty():
-    """An arm learned at 5 % noise from 300 samples: its own errors bias the
-    load (its mass off by up to 2 standard deviations of the estimate were
-    the arm exact); the reported standard deviation, with the arm's
-    uncertainty marginalised out by the refinement, is wider and covers the
-    error. For the arm learned noise-free the two agree."""
+@pytest.fixture(scope="module")
+def noisy_panda4():
+    """A 4-joint Panda learned at 5 % noise from 300 samples, 2000 loaded
+    samples and the unloaded arm's torques on the same motion, each with
+    fresh noise, and the load estimated without a tare."""
     bare = load_robot("panda", n_joints=4)
     loaded = load_robot("panda", n_joints=4, payload=LOAD)
     Xl, yl0 = make_inverse_dynamics(loaded, 2000, random_state=50)
-    for seed in (0,):
-        X, y0 = make_inverse_dynamics(bare, 300, random_state=seed)
-        rng = np.random.default_rng(100 + seed)
-        sigma = 0.05 * (y0.max(0) - y0.min(0))
-        model = KBMChainDynamics(random_state=0).fit(
-            X, y0 + rng.normal(size=y0.shape) * sigma
-        )
-        p = model.fit_payload(Xl, yl0 + rng.normal(size=yl0.shape) * sigma).payload_
-        given_arm = np.sqrt(p["covariance_given_arm"][0, 0])
-        assert p["mass_std"] > 2 * given_arm
-        assert abs(p["mass"] - LOAD["mass"]) < 2 * p["mass_std"]
-    model = KBMChainDynamics(random_state=0).fit(
-        *make_inverse_dynamics(bare, 300, random_state=0)
-    )
-    model.noise_std_ = sigma  # the loaded data's noise; the arm stays exact
-    p = model.fit_payload(Xl, yl0 + rng.normal(size=yl0.shape) * sigma).payload_
-    assert p["mass_std"] == pytest.approx(
-        np.sqrt(p["covariance_given_arm"][0, 0]), rel=0.05
-    )
-
-
-def test_a_tare_cancels_the_arms_errors_from_the_load():
-    """The same arm learned at 5 % noise, and 2000 samples of the unloaded
-    arm on the loaded data's motion (fresh noise): the arm's errors along
-    what the load excites are then measured, not inherited. The mass error
-    and its reported standard deviation both shrink, and the error stays
-    within two of the latter."""
-    bare = load_robot("panda", n_joints=4)
-    loaded = load_robot("panda", n_joints=4, payload=LOAD)
-    Xl, yl0 = make_inverse_dynamics(loaded, 2000, random_state=50)
-    yb0 = bare.inverse_dynamics(Xl)
     X, y0 = make_inverse_dynamics(bare, 300, random_state=0)
     rng = np.random.default_rng(100)
     sigma = 0.05 * (y0.max(0) - y0.min(0))
@@ -211,8 +179,41 @@ def test_a_tare_cancels_the_arms_errors_from_the_load():
         X, y0 + rng.normal(size=y0.shape) * sigma
     )
     yl = yl0 + rng.normal(size=yl0.shape) * sigma
-    yb = yb0 + rng.normal(size=yb0.shape) * sigma
+    yb = bare.inverse_dynamics(Xl) + rng.normal(size=yl0.shape) * sigma
     plain = model.fit_payload(Xl, yl).payload_
+    return dict(model=model, Xl=Xl, yl0=yl0, yl=yl, yb=yb, sigma=sigma, plain=plain)
+
+
+def test_fit_payload_std_holds_the_arms_uncertainty(noisy_panda4):
+    """An arm learned at 5 % noise from 300 samples: its own errors bias the
+    load (its mass off by up to 2 standard deviations of the estimate were
+    the arm exact); the reported standard deviation, with the arm's
+    uncertainty marginalised out by the refinement, is wider and covers the
+    error. For the arm learned noise-free the two agree."""
+    d = noisy_panda4
+    p = d["plain"]
+    given_arm = np.sqrt(p["covariance_given_arm"][0, 0])
+    assert p["mass_std"] > 2 * given_arm
+    assert abs(p["mass"] - LOAD["mass"]) < 2 * p["mass_std"]
+    bare = load_robot("panda", n_joints=4)
+    model = KBMChainDynamics(random_state=0).fit(
+        *make_inverse_dynamics(bare, 300, random_state=0)
+    )
+    model.noise_std_ = d["sigma"]  # the loaded data's noise; the arm stays exact
+    p = model.fit_payload(d["Xl"], d["yl"]).payload_
+    assert p["mass_std"] == pytest.approx(
+        np.sqrt(p["covariance_given_arm"][0, 0]), rel=0.05
+    )
+
+
+def test_a_tare_cancels_the_arms_errors_from_the_load(noisy_panda4):
+    """The same arm, and the unloaded arm on the loaded data's motion: the
+    arm's errors along what the load excites are then measured, not
+    inherited. The mass error and its reported standard deviation both
+    shrink, and the error stays within two of the latter."""
+    d = noisy_panda4
+    model, Xl, yl, yb = d["model"], d["Xl"], d["yl"], d["yb"]
+    plain = d["plain"]
     tared = model.fit_payload(Xl, yl, tare=(Xl, yb)).payload_
     err_plain = abs(plain["mass"] - LOAD["mass"])
     err_tared = abs(tared["mass"] - LOAD["mass"])
