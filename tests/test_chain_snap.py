@@ -84,3 +84,18 @@ def test_an_oblique_arm_keeps_its_angles():
     err_plain = normalized_mean_squared_error(yt, plain.predict(Xt))
     err_snap = normalized_mean_squared_error(yt, snap.predict(Xt))
     assert err_snap < 1.05 * err_plain
+
+
+def test_the_candidates_and_their_values():
+    """Each free angle within 0.1 rad of a right angle (the short way round:
+    -pi + 0.02 is next to pi) and each free length within 1 cm of zero."""
+    from sklearn_kbm._chain.fit import free_geometry
+    from sklearn_kbm._chain.snap import _targets
+
+    # gravity (tilt, azimuth), then (alpha, a, theta, d) for joints 1, 2
+    theta = np.array([0.02, 1.0, -np.pi + 0.02, 0.004, 1.65, 0.3, 0.9, 0.02, 1.57, 0])
+    value = _targets(theta, free_geometry(3))
+    expected = [0.0, np.nan, np.pi, 0.0, np.pi / 2, np.nan, np.nan, np.nan, np.nan]
+    np.testing.assert_array_equal(value[:9], expected)
+    # the last joint's offset and shift are not free: never candidates
+    assert np.isnan(value[8]) and np.isnan(value[9])

@@ -109,7 +109,13 @@ def snap_geometry(problem, theta, coef, r, inner, *, max_iter=100):
     free = problem.free.copy()
     value = _targets(theta, free)
     sd = geometry_std(problem, theta, coef, r)
-    z2 = np.where(sd > 0, ((theta - value) / np.where(sd > 0, sd, 1.0)) ** 2, np.inf)
+    # the distance to the value, an angle's the short way round (pi and -pi
+    # are one twist)
+    dist = theta - value
+    angle = np.zeros(theta.size, bool)
+    angle[0], angle[2::4], angle[4::4] = True, True, True
+    dist[angle] = np.angle(np.exp(1j * dist[angle]))
+    z2 = np.where(sd > 0, (dist / np.where(sd > 0, sd, 1.0)) ** 2, np.inf)
     cand = np.flatnonzero(np.isfinite(value) & (z2 < penalty))
     for _ in range(MAX_TRIALS):
         if cand.size == 0:
