@@ -103,6 +103,13 @@ def main(argv=None):
         help="comma-separated: physical, unconstrained, snapped (physical with "
         "snap_geometry=True)",
     )
+    ap.add_argument(
+        "--staubli-stribeck",
+        type=float,
+        default=None,
+        help="Stribeck levels at the Staubli's motors with this velocity (motor "
+        "rad/s; 30 is what stribeck_scan.py's validation on the training rows picks)",
+    )
     args = ap.parse_args(argv)
     variants = {
         "physical": dict(physical=True),
@@ -127,14 +134,17 @@ def main(argv=None):
         )
         X, y = Xtr[pick], ytr[pick]
         n = y.shape[1]
+        stribeck = args.staubli_stribeck if arm == "staubli" else None
         params = log_kbm_params(
             transmission=_tx40_transmission() if arm == "staubli" else None,
             coulomb_velocity=0.0 if arm == "staubli" else 0.03,
+            stribeck_velocity=stribeck,
         )
         row = {
             "arm": arm,
             "n_train": len(X),
             "seed": args.seed,
+            "stribeck_velocity": stribeck,
             "uptime": os.popen("uptime").read().strip(),
             "commit": os.popen("git rev-parse --short HEAD").read().strip(),
             "gpr_per_joint": reference_rows(args.reference, arm, args.n),
