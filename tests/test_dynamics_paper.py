@@ -99,7 +99,10 @@ def test_exact_and_extrapolates_in_velocity(arm4):
     assert np.abs(model.coriolis(q, qd) - robot.coriolis(q, qd)).max() < 1e-9
 
 
-@pytest.mark.parametrize("name", ["puma560", "ur5"])
+# the PUMA 560's case takes 20 s: with -m slow (the UR5's runs by default)
+@pytest.mark.parametrize(
+    "name", [pytest.param("puma560", marks=pytest.mark.slow), "ur5"]
+)
 def test_extrapolates_to_16x_region(name):
     robot = load_robot(name, n_joints=4)
     train, test = paper_regions(4)
@@ -144,7 +147,10 @@ def test_components_alone():
         C.gravity(Qt)
 
 
-@pytest.mark.parametrize("basis", ["bezier", "fourier"])
+# the Fourier basis' case takes 20 s: with -m slow (the Bezier one by default)
+@pytest.mark.parametrize(
+    "basis", ["bezier", pytest.param("fourier", marks=pytest.mark.slow)]
+)
 def test_noise_is_averaged_out_below_the_sensor(basis):
     """The paper's Fig. 3 claim: with 5 % noise and 3p samples the error of every
     joint is below the noise standard deviation."""

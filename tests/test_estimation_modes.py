@@ -156,7 +156,11 @@ def test_std_covers_noisy_torques_and_grows_outside(noisy_puma):
     assert np.allclose(g, model.gravity(Xi[:, :4]))
 
 
-@pytest.mark.parametrize("structure, n_samples", [("lagrangian", 300), ("paper", 2500)])
+# the paper structure's case takes 16 s: with -m slow
+@pytest.mark.parametrize(
+    "structure, n_samples",
+    [("lagrangian", 300), pytest.param("paper", 2500, marks=pytest.mark.slow)],
+)
 def test_bayesian_is_exact_without_noise(structure, n_samples):
     robot = load_robot("puma560", n_joints=4)
     X, y = make_inverse_dynamics(robot, n_samples, random_state=0)
