@@ -153,52 +153,33 @@ def main():
             "n_train": args.n,
             "load": os.getloadavg()[0],
         }
-        t = time.perf_counter()
-        oracle = RigidBodyRegressor(robot=robot).fit(
-            X, y
-        )  # no armature: the truth has none
-        row["oracle"] = {
-            "fit_s": time.perf_counter() - t,
-            "nmse": normalized_mean_squared_error(yt, oracle.predict(Xt)),
-            "M_rel_error": _m_error(_inertia_of_predictor(oracle.predict, Q), M_true),
-        }
-        # the oracle in the chain's default model class: a rotor inertia per
-        # joint too (the truth has none; the chain is not told so)
-        oracle_a = RigidBodyRegressor(robot=robot, armature=True).fit(X, y)
-        row["oracle_armature"] = {
-            "nmse": normalized_mean_squared_error(yt, oracle_a.predict(Xt)),
-            "M_rel_error": _m_error(_inertia_of_predictor(oracle_a.predict, Q), M_true),
-        }
-        for key, kw in (
-            {
+        # the oracle in the truth's model class (no armature: the truth has
+        # none) and in the chain's default one (a rotor inertia per joint;
+        # the chain is not told there is none)
+        for key, kw in (("oracle", {}), ("oracle_armature", dict(armature=True))):
+            t = time.perf_counter()
+            oracle = RigidBodyRegressor(robot=robot, **kw).fit(X, y)
+            row[key] = {
+                "fit_s": time.perf_counter() - t,
+                "nmse": normalized_mean_squared_error(yt, oracle.predict(Xt)),
+                "M_rel_error": _m_error(
+                    _inertia_of_predictor(oracle.predict, Q), M_true
+                ),
+            }
+        variants = {"physical": {}, "unconstrained": dict(physical=False)}
+        if args.snap:
+            variants |= {
                 "snapped": dict(snap_geometry=True),
                 "no_armature": dict(armature=False),
                 "snapped_no_armature": dict(armature=False, snap_geometry=True),
-            }.items()
-            if args.snap
-            else ()
-        ):
+            }
+        models = {}
+        for key, kw in variants.items():
             t = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 model = KBMChainDynamics(random_state=0, **kw).fit(X, y)
-            row[key] = {
-                "fit_s": time.perf_counter() - t,
-                "nmse": normalized_mean_squared_error(yt, model.predict(Xt)),
-                "cost": model.cost_,
-                "snapped": int(model.snapped_.sum()),
-                "links_not_bodies": not_bodies(model),
-                "min_eig_M_minimiser": torus(model, seed=3)[1],
-                "M_rel_error": _m_error(model.inertia_matrix(Q), M_true),
-            }
-        models = {}
-        for physical in (True, False):
-            t = time.perf_counter()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                model = KBMChainDynamics(physical=physical, random_state=0).fit(X, y)
             fit_s = time.perf_counter() - t
-            key = "physical" if physical else "unconstrained"
             models[key] = model
             low, found, share = torus(model, seed=3)
             row[key] = {
@@ -206,6 +187,7 @@ def main():
                 "nmse": normalized_mean_squared_error(yt, model.predict(Xt)),
                 "cost": model.cost_,
                 "unconstrained_cost": model.unconstrained_cost_,
+                "snapped": int(model.snapped_.sum()),
                 "links_not_bodies": not_bodies(model),
                 "min_eig_M_torus": low,
                 "min_eig_M_minimiser": found,

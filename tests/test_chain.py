@@ -92,16 +92,24 @@ def test_complex_step_jacobian_matches_finite_differences():
 
 
 @pytest.mark.parametrize(
-    "name, n_joints, n_train, physical",
+    "name, n_joints, n_train, physical, snap",
     # the PUMA 560's published links 1 and 3 are no rigid bodies (pseudo-
     # inertia eigenvalues -0.175 and -0.0037): only the unconstrained chain
     # reproduces it exactly (the consistent one: test_physical.py)
-    [("puma560", 4, 120, False), ("ur5", 4, 120, True), ("z1", 5, 200, True)],
+    # (and with the geometry snapped where the data allow it: still exact)
+    [
+        ("puma560", 4, 120, False, False),
+        ("ur5", 4, 120, True, False),
+        ("ur5", 4, 120, True, True),
+        ("z1", 5, 200, True, False),
+    ],
 )
-def test_noise_free_fit_is_exact(name, n_joints, n_train, physical):
+def test_noise_free_fit_is_exact(name, n_joints, n_train, physical, snap):
     robot = load_robot(name, n_joints=n_joints)
     X, y = make_inverse_dynamics(robot, n_train, random_state=0)
-    model = KBMChainDynamics(physical=physical, random_state=0).fit(X, y)
+    model = KBMChainDynamics(physical=physical, snap_geometry=snap, random_state=0).fit(
+        X, y
+    )
     assert model.cost_ < 1e-20
     Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
     nmse = normalized_mean_squared_error(

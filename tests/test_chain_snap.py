@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from sklearn_kbm import KBMChainDynamics
+from sklearn_kbm._chain.fit import free_geometry
 from sklearn_kbm._chain.snap import SNAP_ANGLE
 from sklearn_kbm.datasets import load_robot, make_inverse_dynamics
 from sklearn_kbm.metrics import normalized_mean_squared_error
@@ -41,20 +42,15 @@ def test_a_right_angled_arm_is_snapped_and_predicts_better():
     s2 = plain.cost_ / N
     k = snap.snapped_.sum()
     assert snap.cost_ - plain.cost_ <= k * np.log(N) * s2 * (1 + 1e-9)
-    # the snapped values stay fixed in the model's uncertainty
-    assert snap.rls_basis_.shape[1] <= plain.rls_basis_.shape[1]
-
-
-def test_noise_free_fits_stay_exact():
-    robot = load_robot("ur5", n_joints=4)
-    X, y = make_inverse_dynamics(robot, 120, random_state=0)
-    model = KBMChainDynamics(snap_geometry=True, random_state=0).fit(X, y)
-    assert model.cost_ < 1e-20
-    Xt, yt = make_inverse_dynamics(robot, 300, random_state=1)
-    nmse = normalized_mean_squared_error(
-        yt, model.predict(Xt), multioutput="raw_values"
-    )
-    assert nmse.max() < 1e-16
+    # the snapped values are fixed: no uncertainty in the Laplace
+    # covariance's rows of the geometry, where every free unsnapped value has
+    # some
+    # (rounding: 7e-17 at most, where the free ones have 6.5e-3 and more)
+    geo = np.sqrt((snap._cov_root[: snap.geometry_.size] ** 2).sum(axis=1))
+    free = free_geometry(4) & ~snap.snapped_
+    free[1] &= not snap.snapped_[0]  # a vertical gravity's azimuth is moot
+    assert free.any() and np.all(geo[free] > 0)
+    assert geo[snap.snapped_].max() < 1e-10 * geo[free].min()
 
 
 def test_an_oblique_arm_keeps_its_angles():
@@ -89,13 +85,15 @@ def test_an_oblique_arm_keeps_its_angles():
 def test_the_candidates_and_their_values():
     """Each free angle within 0.1 rad of a right angle (the short way round:
     -pi + 0.02 is next to pi) and each free length within 1 cm of zero."""
-    from sklearn_kbm._chain.fit import free_geometry
     from sklearn_kbm._chain.snap import _targets
 
     # gravity (tilt, azimuth), then (alpha, a, theta, d) for joints 1, 2
     theta = np.array([0.02, 1.0, -np.pi + 0.02, 0.004, 1.65, 0.3, 0.9, 0.02, 1.57, 0])
-    value = _targets(theta, free_geometry(3))
+    value, dist = _targets(theta, free_geometry(3))
     expected = [0.0, np.nan, np.pi, 0.0, np.pi / 2, np.nan, np.nan, np.nan, np.nan]
     np.testing.assert_array_equal(value[:9], expected)
+    # the signed distances from the values: -pi + 0.02 is 0.02 past pi
+    ok = np.isfinite(value)
+    np.testing.assert_allclose(dist[ok], [0.02, 0.02, 0.004, 1.65 - np.pi / 2])
     # the last joint's offset and shift are not free: never candidates
     assert np.isnan(value[8]) and np.isnan(value[9])

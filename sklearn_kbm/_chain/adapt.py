@@ -345,10 +345,10 @@ def _refine_with_load(model, X, Y, params, max_iter, tare=None):
         load, the tare's rows below the loaded ones."""
         theta, loaded, arm, As = point
         Jc, Jp = [], []
-        for pr, A, x in zip(problems, As, (loaded, arm)):
+        for pr, A, x, carries in zip(problems, As, (loaded, arm), (True, False)):
             T = pr.torque_jacobian(theta, x[: 10 * n])
             Jc.append(-np.hstack([T, A]) @ V / sq)
-            Jp.append(-A[:, last] / sq if x is loaded else np.zeros((len(A), 10)))
+            Jp.append(-A[:, last] / sq if carries else np.zeros((len(A), 10)))
         return np.vstack(Jc), np.vstack(Jp)
 
     c, p = np.zeros(V.shape[1]), params.copy()

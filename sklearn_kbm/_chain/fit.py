@@ -101,6 +101,24 @@ class ChainProblem:
             cols[:, idx] = tau.T
         return cols
 
+    def laplace_root(self, theta, coef, r):
+        """``(root, dof)``: the Laplace covariance of (geometry, linear
+        parameters) at a fit as ``root @ root.T`` (the Gauss-Newton
+        information's identifiable directions, scaled by the weighted
+        residual variance), and their count."""
+        G = np.concatenate(
+            [
+                self.torque_jacobian(theta, coef[: 10 * self.n_joints]),
+                self.design(theta),
+            ],
+            axis=1,
+        )
+        _, s, Vt = np.linalg.svd(G, full_matrices=False)
+        keep = s > 1e-8 * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
+        dof = int(keep.sum())
+        s2 = float(r @ r) / max(G.shape[0] - dof, 1)
+        return Vt[keep].T / s[keep] * np.sqrt(s2), dof
+
     def jacobian(self, theta, coef, U):
         """Kaufman's Jacobian of the residual in ``theta``."""
         V = self.torque_jacobian(theta, coef[: 10 * self.n_joints])

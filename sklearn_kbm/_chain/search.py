@@ -109,20 +109,9 @@ class ChainSearchMixin:
     def _set_uncertainty(self, problem, r):
         """The noise per joint and the Laplace covariance of all parameters."""
         n, m = self.n_joints_, problem.n_samples
-        G = np.concatenate(
-            [
-                problem.torque_jacobian(self.geometry_, self.coef_[: 10 * n]),
-                problem.design(self.geometry_),
-            ],
-            axis=1,
-        )
-        # the identifiable directions of (geometry, linear) at the solution
-        U, s, Vt = np.linalg.svd(G, full_matrices=False)
-        keep = s > 1e-8 * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
-        dof = int(keep.sum())
+        # over the identifiable directions of (geometry, linear) at the
+        # solution, scaled by the weighted residual variance
+        self._cov_root, dof = problem.laplace_root(self.geometry_, self.coef_, r)
         R = r.reshape(m, n) / self.output_weights_
         per_joint = max(m - dof / n, 1.0)
         self.noise_std_ = np.sqrt((R**2).sum(axis=0) / per_joint)
-        # weighted residual variance: the common scale of the covariance
-        s2 = float(r @ r) / max(m * n - dof, 1)
-        self._cov_root = Vt[keep].T / s[keep] * np.sqrt(s2)

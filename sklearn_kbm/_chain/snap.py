@@ -22,7 +22,7 @@ import numpy as np
 
 from .fit import RIGHT_ANGLES, levenberg_marquardt
 
-__all__ = ["SNAP_ANGLE", "SNAP_LENGTH", "geometry_std", "snap_geometry"]
+__all__ = ["SNAP_ANGLE", "SNAP_LENGTH", "snap_geometry"]
 
 #: Angles (rad) this close to a right angle are candidates.
 SNAP_ANGLE = 0.1
@@ -32,27 +32,12 @@ SNAP_LENGTH = 0.01
 MAX_TRIALS = 4
 
 
-def geometry_std(problem, theta, coef, r):
-    """Laplace standard deviations of the geometric parameters at a fit:
-    the Gauss-Newton covariance of (geometry, linear parameters), the
-    geometry's block (0 where not free)."""
-    n = problem.n_joints
-    G = np.concatenate(
-        [problem.torque_jacobian(theta, coef[: 10 * n]), problem.design(theta)],
-        axis=1,
-    )
-    _, s, Vt = np.linalg.svd(G, full_matrices=False)
-    keep = s > 1e-8 * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
-    s2 = float(r @ r) / max(G.shape[0] - int(keep.sum()), 1)
-    R = Vt[keep].T[: theta.size] / s[keep]
-    return np.sqrt((R**2).sum(axis=1) * s2)
-
-
 def _targets(theta, free):
-    """Each free parameter's nearest built-in value and whether it is
-    within the window: gravity's tilt and the joints' twists and offsets on
-    the right angles, the lengths ``a`` and ``d`` at zero."""
-    value = np.full(theta.size, np.nan)
+    """Each free parameter's nearest built-in value (NaN where none is
+    within the window) and its signed distance from it: gravity's tilt and
+    the joints' twists and offsets from the right angles, the short way
+    round (pi and -pi are one twist), the lengths ``a`` and ``d`` from
+    zero."""
     angles = np.zeros(theta.size, bool)
     angles[0] = True  # gravity's tilt
     angles[2::4] = True  # twists
@@ -61,13 +46,15 @@ def _targets(theta, free):
     lengths[3::4] = True
     lengths[5::4] = True
     d = np.angle(np.exp(1j * (theta[:, None] - RIGHT_ANGLES[None])))
-    nearest = RIGHT_ANGLES[np.argmin(np.abs(d), axis=1)]
-    gap = np.abs(np.angle(np.exp(1j * (theta - nearest))))
-    ok = angles & free & (gap < SNAP_ANGLE)
-    value[ok] = nearest[ok]
-    short = lengths & free & (np.abs(theta) < SNAP_LENGTH)
-    value[short] = 0.0
-    return value
+    k = np.argmin(np.abs(d), axis=1)
+    turn = d[np.arange(theta.size), k]
+    dist = np.where(angles, turn, theta)
+    ok = free & (
+        (angles & (np.abs(turn) < SNAP_ANGLE))
+        | (lengths & (np.abs(theta) < SNAP_LENGTH))
+    )
+    value = np.where(ok, np.where(angles, RIGHT_ANGLES[k], 0.0), np.nan)
+    return value, dist
 
 
 def snap_geometry(problem, theta, coef, r, inner, *, max_iter=100):
@@ -107,14 +94,10 @@ def snap_geometry(problem, theta, coef, r, inner, *, max_iter=100):
     s2 = f0 / N
     penalty = np.log(N)
     free = problem.free.copy()
-    value = _targets(theta, free)
-    sd = geometry_std(problem, theta, coef, r)
-    # the distance to the value, an angle's the short way round (pi and -pi
-    # are one twist)
-    dist = theta - value
-    angle = np.zeros(theta.size, bool)
-    angle[0], angle[2::4], angle[4::4] = True, True, True
-    dist[angle] = np.angle(np.exp(1j * dist[angle]))
+    value, dist = _targets(theta, free)
+    # the geometry's Laplace standard deviations (0 where not free)
+    root, _ = problem.laplace_root(theta, coef, r)
+    sd = np.sqrt((root[: theta.size] ** 2).sum(axis=1))
     z2 = np.where(sd > 0, (dist / np.where(sd > 0, sd, 1.0)) ** 2, np.inf)
     cand = np.flatnonzero(np.isfinite(value) & (z2 < penalty))
     for _ in range(MAX_TRIALS):
