@@ -62,13 +62,17 @@ LOADS = [
 ]
 
 
-def excitation(n, seconds, rate, seed):
-    """Sum-of-sines joint trajectories: ``X = [q, qd, qdd]`` at ``rate``."""
+def excitation(n, seconds, rate, seed, wrist_gain=1.0):
+    """Sum-of-sines joint trajectories: ``X = [q, qd, qdd]`` at ``rate``;
+    the last two joints' amplitudes times ``wrist_gain`` (a float or one
+    per joint)."""
     rng = np.random.default_rng(seed)
+    gain = np.ones(n)
+    gain[-2:] = wrist_gain
     t = np.arange(int(seconds * rate)) / rate
     q, qd, qdd = (np.zeros((t.size, n)) for _ in range(3))
     for _ in range(3):
-        amp = rng.uniform(0.15, 0.35, n)
+        amp = rng.uniform(0.15, 0.35, n) * gain
         w = 2 * np.pi * rng.uniform(0.1, 0.5, n)
         ph = rng.uniform(0, 2 * np.pi, n)
         s = np.sin(np.outer(t, w) + ph)
@@ -157,6 +161,18 @@ def main():
         "for all loads)",
     )
     ap.add_argument(
+        "--wrist-gain",
+        default="1",
+        help="the last two joints' excitation amplitudes times this, one or two "
+        "comma-separated factors (batch only; 2.8,4.6: the Panda's joint 6 over "
+        "+-1.88 rad, joint 7 over +-2.86 rad, about their ranges)",
+    )
+    ap.add_argument(
+        "--tare-only",
+        action="store_true",
+        help="with --tare, skip the estimate without the tare",
+    )
+    ap.add_argument(
         "--snap",
         action="store_true",
         help="the arm learned with snap_geometry=True (batch estimates only)",
@@ -179,6 +195,8 @@ def main():
                     args.joints,
                     tare=args.tare_repeats if args.tare else 0,
                     snap=args.snap,
+                    wrist_gain=[float(g) for g in args.wrist_gain.split(",")],
+                    plain=not (args.tare and args.tare_only),
                 )
             )
             out.write_text(json.dumps(rows, indent=1))
@@ -197,7 +215,7 @@ def _errors(est_mass, est_com, load, true_r, true_a):
     }
 
 
-def batch_seed(seed, n_train, joints, tare=0, snap=False):
+def batch_seed(seed, n_train, joints, tare=0, snap=False, wrist_gain=1.0, plain=True):
     """The batch estimates of every load for one seed: ours, the classical
     with the true arm, the classical with the identified arm; with ``tare``
     also ours given ``tare`` runs of the unloaded arm on the same excitation
@@ -216,7 +234,7 @@ def batch_seed(seed, n_train, joints, tare=0, snap=False):
         model = KBMChainDynamics(snap_geometry=snap, random_state=seed).fit(X, y)
     fit_s = time.perf_counter() - t0
     ident = RigidBodyRegressor(robot=bare).fit(X, y)
-    _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed)
+    _, Xe = excitation(n, 10.0, 1000, seed=1 + 1000 * seed, wrist_gain=wrist_gain)
     shift = bare.inverse_dynamics(Xe) - ident.predict(Xe)
     if tare:
         Xb = np.tile(Xe, (tare, 1))
@@ -227,6 +245,8 @@ def batch_seed(seed, n_train, joints, tare=0, snap=False):
         tare_repeats=tare,
         snap_geometry=snap,
         snapped=int(model.snapped_.sum()),
+        wrist_gain=wrist_gain,
+        wrist_max_rad=np.abs(Xe[:, n - 2 : n]).max(0).tolist(),
         fit_s=round(fit_s, 1),
         learned_last_offset_d=float(model.dh_[-1, 3]),
         uptime=os.popen("uptime").read().strip(),
@@ -237,11 +257,13 @@ def batch_seed(seed, n_train, joints, tare=0, snap=False):
         loaded = load_robot("panda", n_joints=joints, payload=load)
         ye = noisy(loaded.inverse_dynamics(Xe), rng, sigma)
         true_r, true_a = true_frame_free(bare, load["com"])
-        t1 = time.perf_counter()
-        est = model.fit_payload(Xe, ye).payload_
-        r = {"mass": load["mass"], "batch_s": round(time.perf_counter() - t1, 1)}
-        r["batch"] = _errors(est["mass"], est["com"], load, true_r, true_a)
-        r["batch"]["mass_std"] = est["mass_std"]
+        r = {"mass": load["mass"]}
+        if plain:
+            t1 = time.perf_counter()
+            est = model.fit_payload(Xe, ye).payload_
+            r["batch_s"] = round(time.perf_counter() - t1, 1)
+            r["batch"] = _errors(est["mass"], est["com"], load, true_r, true_a)
+            r["batch"]["mass_std"] = est["mass_std"]
         if tare:
             t1 = time.perf_counter()
             est = model.fit_payload(Xe, ye, tare=(Xb, yb)).payload_

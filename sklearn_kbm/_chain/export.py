@@ -20,7 +20,7 @@ from sklearn.utils.validation import check_is_fitted
 from .._warnings import warn_user
 from .evaluator import ChainRNEAEvaluator, ChainTorqueEvaluator
 from .newton_euler import joint_placements
-from .physical import link_bodies, pseudo_inertia
+from .physical import body_parameters, link_bodies, pseudo_inertia
 
 __all__ = [
     "ChainExportMixin",
@@ -155,17 +155,7 @@ def check_rigid_form(params):
     (near) zero mass with a nonzero first moment, which only an
     unconstrained fit has."""
     p = np.asarray(params).reshape(-1, 10)
-    mass, com, Ic = link_bodies(p.reshape(-1))
-    shift = np.einsum("ki,ki->k", com, com)[:, None, None] * np.eye(3)
-    Io = Ic + mass[:, None, None] * (shift - np.einsum("ki,kj->kij", com, com))
-    back = np.concatenate(
-        [
-            mass[:, None],
-            mass[:, None] * com,
-            Io[:, [0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]],
-        ],
-        axis=1,
-    )
+    back = body_parameters(*link_bodies(p.reshape(-1)))
     bad = ~np.all(np.isclose(back, p, rtol=1e-8, atol=1e-10 * np.abs(p).max()), axis=1)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])

@@ -116,6 +116,21 @@ def link_bodies(inertial):
     return m, com, Io - m[:, None, None] * shift
 
 
+def body_parameters(mass, com, inertia):
+    """The ten parameters ``(n, 10)`` of bodies (``mass`` (n,), ``com``
+    (n, 3), ``inertia`` about the centre of mass (n, 3, 3), in the link's
+    frame): the inverse of :func:`link_bodies`."""
+    mass = np.atleast_1d(np.asarray(mass, dtype=float))
+    com = np.asarray(com, dtype=float).reshape(-1, 3)
+    Ic = np.asarray(inertia, dtype=float).reshape(-1, 3, 3)
+    shift = np.einsum("ki,ki->k", com, com)[:, None, None] * np.eye(3)
+    Io = Ic + mass[:, None, None] * (shift - np.einsum("ki,kj->kij", com, com))
+    rows, cols = zip(*_INERTIA_ENTRIES)
+    return np.concatenate(
+        [mass[:, None], mass[:, None] * com, Io[:, list(rows), list(cols)]], axis=1
+    )
+
+
 class _Barrier:
     """The divergence ``D_total`` of the links and the constrained joint terms,
     its gradient and Hessian in ``x``."""
