@@ -454,6 +454,12 @@ def main():
         help="comma-separated subset of the rollout's models (results under "
         "'rollout_<first>')",
     )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="the rollout's training draw (results under '..._seed<k>' if not 0)",
+    )
     parser.add_argument("--skip-table", action="store_true")
     parser.add_argument("--seven", type=int, default=0, help="7-joint Panda samples")
     parser.add_argument(
@@ -485,7 +491,8 @@ def main():
     if args.rollout:
         which = args.rollout_models.split(",") if args.rollout_models else None
         key = "rollout" if which is None else f"rollout_{which[0]}"
-        results[key] = rollouts(n_traj=args.trajectories, which=which)
+        key += f"_seed{args.seed}" if args.seed else ""
+        results[key] = rollouts(n_traj=args.trajectories, which=which, seed=args.seed)
         print(json.dumps(results[key]), flush=True)
         OUT.write_text(json.dumps(results, indent=1))
 
