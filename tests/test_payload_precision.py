@@ -72,7 +72,7 @@ def test_given_arm_precision_is_pinocchios_on_the_exact_arm():
     assert np.linalg.norm(c) == pytest.approx(1.0, abs=1e-9)  # the mass is estimable
     classical = np.sqrt((c**2 / w[keep]).sum())
     assert plan["mass_std_given_arm"] == pytest.approx(classical, rel=1e-6)
-    assert plan["mass_std"] == pytest.approx(classical, rel=1e-3)
+    assert plan["mass_std"] == pytest.approx(classical, rel=1e-6)
 
 
 def test_a_mass_on_three_axes_meeting_at_a_point_is_undetermined():
@@ -175,9 +175,9 @@ def test_learned_arm_precision_is_the_finite_difference_fisher(learned3):
         J[:, 0] = -p[1:4] / p[0] ** 2
         J[:, 1:4] = np.eye(3) / p[0]
         plan = model.payload_precision(Xl, **LOAD, tare=tare)
-        assert plan["mass_std"] == pytest.approx(np.sqrt(cov[0, 0]), rel=1e-3)
+        assert plan["mass_std"] == pytest.approx(np.sqrt(cov[0, 0]), rel=1e-6)
         assert plan["com_std"] == pytest.approx(
-            np.sqrt(np.diag(J @ cov @ J.T)), rel=1e-3
+            np.sqrt(np.diag(J @ cov @ J.T)), rel=1e-6
         )
     tared = model.payload_precision(Xl, **LOAD, tare=Xl)["mass_std"]
     plain = model.payload_precision(Xl, **LOAD)["mass_std"]
