@@ -6,7 +6,7 @@ The bench's setup (``bench_payload.py``): the 7-joint Panda, ``n`` uniform
 training samples of the bare arm, 10 s of 1 kHz sum-of-sines excitation with
 the load, 5 % noise (of each joint's torque range over the training set).
 The true arm in the chain's parameters is the chain fitted to noise-free
-torques (exact: its torques match Pinocchio's to ~1e-9). The Fisher
+torques (exact: its torques match Pinocchio's to 2e-13 N m). The Fisher
 information of all parameters -- the free geometry, the links' ten inertial
 parameters each, armature and friction, and the load's ten -- is summed
 over the data sets (the training samples and the loaded excitation; with
@@ -124,10 +124,8 @@ def main():
             # the load's ten parameters in the chain's last frame: fitted
             # exactly on the noise-free loaded torques at the true arm
             resid = loaded.inverse_dynamics(Xe) - truth.predict(Xe)
-            Jl0 = blocks(truth, Xe, True, np.zeros(10), scale)
-            P = Jl0[:, -10:] / np.tile(scale, len(Xe))[:, None]
-            w = truth.output_weights_
-            p = np.linalg.lstsq(P, (resid * w).reshape(-1), rcond=None)[0]
+            A, b = truth._rows(Xe, resid)  # the weighted design and residual
+            p = np.linalg.lstsq(A[:, 10 * (n - 1) : 10 * n], b, rcond=None)[0]
             Jl = blocks(truth, Xe, True, p, scale)
             F_load = Jl.T @ Jl
             m = p[0]

@@ -335,9 +335,9 @@ class ChainAdaptMixin:
             classical method's precision).
         """
         check_is_fitted(self)
-        X = self._rows_only(X)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
         if tare is not None:
-            tare = self._rows_only(tare)
+            tare = validate_data(self, tare, reset=False, dtype=np.float64)
         if not (np.isfinite(mass) and mass > 0):
             raise ValueError(f"mass must be a positive number of kg; got {mass!r}.")
         inertia = np.zeros((3, 3)) if inertia is None else inertia
@@ -351,11 +351,6 @@ class ChainAdaptMixin:
         out = summary(params, marginal)
         out.update({f"{k}_given_arm": v for k, v in summary(params, given).items()})
         return out
-
-    def _rows_only(self, X):
-        """Rows ``[q, qd, qdd]`` of the fitted model's ``3 * n_joints_``
-        columns."""
-        return validate_data(self, X, reset=False, dtype=np.float64)
 
     def _solve_payload(self, X, Y):
         """The load's ten parameters at this model, a rigid body."""
